@@ -238,9 +238,18 @@ def validate_seed(seed: Any) -> int:
 
 
 def default_out(*parts: str) -> Path:
-    """``renders/<parts joined by ->-<timestamp>`` under the current folder."""
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Path("renders") / "-".join([*parts, stamp])
+    """``renders/<parts joined by ->-<date>-<time to the millisecond>`` under the current
+    folder, with a counter appended while that name (or a folder being written under it)
+    exists: two runs started together never share a default folder."""
+    now = datetime.datetime.now()
+    stem = "-".join([*parts, now.strftime("%Y%m%d-%H%M%S-") + f"{now.microsecond // 1000:03d}"])
+    renders = Path("renders")
+    taken = {p.name for p in renders.iterdir()} if renders.is_dir() else set()
+    name, counter = stem, 1
+    while name in taken or any(t.startswith(f".{name}.") for t in taken):
+        counter += 1
+        name = f"{stem}-{counter}"
+    return renders / name
 
 
 def write_timeseries(path: Path, series: Mapping[str, np.ndarray]) -> None:

@@ -1,20 +1,32 @@
-"""Output folders that are complete or absent, and JSON files without NaN.
+"""Output folders that are complete or absent, replaced only when the testbed wrote them.
 
-Every command that writes a folder (``run``, ``compare``, ``sweep``, ``thesis ch3``,
-``thesis ch4``) writes it under a temporary name beside the target and renames it when
-complete (``staged_folder``). An existing target is replaced only if it is empty or one
-of the testbed's own output folders (it holds ``config.json``): pointing ``--out`` at
-an unrelated folder is an error, never a deletion.
+Every command that writes a folder (``run``, ``compare``, ``sweep``'s run folders,
+``sweep-report``, ``thesis ch3``, ``thesis ch4``) writes it under a hidden temporary name
+beside the target (``staged_folder``) and renames it when complete. The last file written
+is ``manifest.json``: every file the testbed put in the folder, with its size and SHA-256.
+
+An existing target is replaced only when it is empty, or when its manifest is the
+testbed's and lists every file and folder in it, each unchanged since it was written. A
+folder with anything else in it (a user's file, a foreign ``config.json``, an edited plot)
+is refused with a one-line ``ValueError`` and left untouched.
+
+While a folder is being written, its hidden staging folder is locked (``flock``) by the
+writing process. A second process writing the same target is refused; staging folders
+whose writer died (killed mid-run) are removed by the next write to the same target.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import hashlib
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -22,7 +34,13 @@ from typing import Any
 import numpy as np
 
 CONFIG_FILE = "config.json"
-"""Every output folder holds one; it marks a folder the testbed may replace."""
+"""A run folder's configuration: everything needed to rerun it."""
+
+MANIFEST_FILE = "manifest.json"
+"""Every output folder's list of what the testbed wrote into it."""
+
+MANIFEST_FORMAT = 1
+_WRITER = "knee-testbed"
 
 
 def to_jsonable(value: Any) -> Any:
@@ -45,58 +63,203 @@ def write_json(path: Path, data: Any) -> None:
     path.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
+# ---------------------------------------------------------------------------
+# The manifest.
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _walk(folder: Path) -> tuple[list[str], list[str], list[str]]:
+    """(files, folders, others) under ``folder`` as POSIX paths relative to it; symbolic
+    links and special files are ``others`` (never followed)."""
+    files: list[str] = []
+    folders: list[str] = []
+    others: list[str] = []
+    for root, dirnames, filenames in os.walk(folder, followlinks=False):
+        base = Path(root)
+        for name in list(dirnames):
+            path = base / name
+            rel = path.relative_to(folder).as_posix()
+            if path.is_symlink():
+                others.append(rel)
+                dirnames.remove(name)
+            else:
+                folders.append(rel)
+        for name in filenames:
+            path = base / name
+            rel = path.relative_to(folder).as_posix()
+            if path.is_symlink() or not path.is_file():
+                others.append(rel)
+            else:
+                files.append(rel)
+    return sorted(files), sorted(folders), sorted(others)
+
+
+def write_manifest(folder: Path) -> None:
+    """``folder/manifest.json``: every file under ``folder`` with its size and SHA-256."""
+    files, _, _ = _walk(folder)
+    entries = {
+        rel: {"bytes": (folder / rel).stat().st_size, "sha256": _sha256(folder / rel)}
+        for rel in files
+        if rel != MANIFEST_FILE
+    }
+    write_json(
+        folder / MANIFEST_FILE, {"written_by": _WRITER, "format": MANIFEST_FORMAT, "files": entries}
+    )
+
+
+def foreign_entry(folder: Path) -> str | None:
+    """Why ``folder`` may not be replaced, or None when the testbed wrote all of it."""
+    files, folders, others = _walk(folder)
+    if not files and not folders and not others:
+        return None
+    try:
+        manifest = json.loads((folder / MANIFEST_FILE).read_text())
+        listed = manifest["files"] if manifest.get("written_by") == _WRITER else None
+        if not isinstance(listed, dict):
+            listed = None
+    except (OSError, ValueError, TypeError, AttributeError, KeyError):
+        listed = None
+    if listed is None:
+        return f"it holds no {MANIFEST_FILE} of the testbed's"
+    if others:
+        return f"{others[0]!r} is a link or special file the testbed did not write"
+    for rel in files:
+        if rel == MANIFEST_FILE:
+            continue
+        entry = listed.get(rel)
+        if not isinstance(entry, dict):
+            return f"{rel!r} is not a file the testbed wrote"
+        path = folder / rel
+        if path.stat().st_size != entry.get("bytes") or _sha256(path) != entry.get("sha256"):
+            return f"{rel!r} was changed after the testbed wrote it"
+    parents = {Path(rel).parent.as_posix() for rel in listed}
+    for rel in folders:
+        if not any(p == rel or p.startswith(rel + "/") for p in parents):
+            return f"{rel + '/'!r} is not a folder the testbed wrote"
+    return None
+
+
 def check_out(out: str | Path) -> Path:
-    """The target folder, if it may be written: new, empty, or an output folder (replaced)."""
+    """The target folder as an absolute path, if it may be written: new, empty, or a folder
+    the testbed wrote and nobody changed (it will be replaced). ValueError otherwise."""
+    if str(out).strip() == "":
+        raise ValueError("--out: the path is empty")
     target = Path(out).expanduser()
-    if target.exists() or target.is_symlink():
+    if target.is_symlink():
+        raise ValueError(f"--out: {str(target)!r} is a symbolic link; give the folder itself")
+    if target.exists():
         if not target.is_dir():
             raise ValueError(f"--out: {str(target)!r} exists and is not a folder")
         try:
-            empty = not any(target.iterdir())
+            reason = foreign_entry(target)
         except OSError as error:
             raise ValueError(f"--out: cannot read {str(target)!r}: {error.strerror}") from None
-        if not empty and not (target / CONFIG_FILE).is_file():
+        if reason is not None:
             raise ValueError(
-                f"--out: {str(target)!r} exists and is not an output folder (no {CONFIG_FILE});"
-                " choose a new path"
+                f"--out: {str(target)!r} is not a folder the testbed wrote ({reason});"
+                " nothing was touched, choose a new path"
             )
     return target.absolute()
 
 
-@contextlib.contextmanager
-def staged_folder(out: str | Path) -> Iterator[Path]:
-    """A temporary folder beside ``out``, renamed to ``out`` when the block completes.
+# ---------------------------------------------------------------------------
+# Staging: one locked hidden folder per writer.
 
-    On any error the temporary folder (and any parent folders created for it) is
-    removed and ``out`` is untouched. Unwritable locations raise ValueError.
-    """
-    target = check_out(out)
-    created: list[Path] = []
-    parent = target.parent
+
+def _staging_pattern(name: str, suffix: str) -> re.Pattern[str]:
+    return re.compile(rf"^\.{re.escape(name)}\.\d{{20}}-[A-Za-z0-9_]+\.{suffix}$")
+
+
+def _make_staging(target: Path, suffix: str) -> Path:
+    """A hidden sibling of ``target`` whose name sorts by creation time."""
+    prefix = f".{target.name}.{time.time_ns():020d}-"
+    return Path(tempfile.mkdtemp(prefix=prefix, suffix=f".{suffix}", dir=target.parent))
+
+
+def _lock(folder: Path) -> int | None:
+    """An exclusive lock on ``folder`` (its descriptor), or None if another process holds it."""
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return None
+    return fd
+
+
+def _claim(target: Path, staging: Path) -> None:
+    """Removes staging folders of dead writers to ``target``; ValueError if a live writer
+    started before this one."""
+    partial = _staging_pattern(target.name, "partial")
+    old = _staging_pattern(target.name, "old")
+    for sibling in sorted(target.parent.iterdir()):
+        if sibling == staging or not sibling.is_dir() or sibling.is_symlink():
+            continue
+        if partial.match(sibling.name):
+            try:
+                fd = _lock(sibling)
+            except OSError:
+                continue
+            if fd is None:
+                if sibling.name < staging.name:
+                    raise ValueError(
+                        f"--out: another knee-testbed process is writing {str(target)!r};"
+                        " wait for it or choose another path"
+                    )
+                continue
+            try:
+                shutil.rmtree(sibling, ignore_errors=True)
+            finally:
+                os.close(fd)
+        elif old.match(sibling.name):
+            shutil.rmtree(sibling, ignore_errors=True)
+
+
+def _missing_parents(target: Path) -> list[Path]:
     missing = []
+    parent = target.parent
     while not parent.exists():
         missing.append(parent)
         parent = parent.parent
+    return missing
+
+
+@contextlib.contextmanager
+def staged_folder(out: str | Path) -> Iterator[Path]:
+    """A locked temporary folder beside ``out``, renamed to ``out`` when the block completes.
+
+    Everything is checked before the block runs: the target may be replaced (``check_out``),
+    its parent is writable, no other process is writing it. On any error the temporary
+    folder (and any parent folders created for it) is removed and ``out`` is untouched.
+    """
+    target = check_out(out)
+    created: list[Path] = []
     try:
-        for folder in reversed(missing):
+        for folder in reversed(_missing_parents(target)):
             folder.mkdir()
             created.append(folder)
-        staging = Path(
-            tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent)
-        )
+        staging = _make_staging(target, "partial")
     except OSError as error:
         _remove_created(created)
         raise ValueError(
             f"--out: cannot write {str(target)!r}: {error.strerror or error}"
         ) from None
+    fd = _lock(staging)
     try:
+        _claim(target, staging)
         yield staging
+        write_manifest(staging)
         os.chmod(staging, 0o755)
-        if target.exists():
-            check_out(target)  # still a run folder?
-            trash = Path(
-                tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
-            )
+        if target.exists() or target.is_symlink():
+            check_out(target)  # still one the testbed may replace?
+            trash = _make_staging(target, "old")
             os.replace(target, trash / "old")
             os.replace(staging, target)
             shutil.rmtree(trash, ignore_errors=True)
@@ -106,6 +269,9 @@ def staged_folder(out: str | Path) -> Iterator[Path]:
         shutil.rmtree(staging, ignore_errors=True)
         _remove_created(created)
         raise
+    finally:
+        if fd is not None:
+            os.close(fd)
 
 
 def _remove_created(created: list[Path]) -> None:

@@ -1256,6 +1256,8 @@ def _write_shipped(folder: Path, run: RunSpec, files: Mapping[str, bytes]) -> No
 def prepare(spec: SweepSpec, out: str | Path) -> tuple[Path, list[RunSpec], list[str], bool]:
     """Validates everything that can be checked without running: (folder, runs, columns,
     resuming). Nothing is written."""
+    if str(out).strip() == "":
+        raise ValueError("--out: the path is empty")
     runs = spec.expand()
     folder = Path(out).expanduser().absolute()
     resuming = check_folder(folder, spec)

@@ -300,5 +300,5 @@ def test_cli_refuses_an_unrelated_folder_untouched(tmp_path, capsys):
     (out / "thesis.pdf").write_text("precious")
     assert main(["thesis", "ch3", "--no-study", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert "not an output folder" in err and "\n" not in err
+    assert "not a folder the testbed wrote" in err and "\n" not in err
     assert [p.name for p in out.iterdir()] == ["thesis.pdf"]

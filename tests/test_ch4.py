@@ -364,17 +364,17 @@ def test_an_unrelated_folder_is_refused_untouched(tmp_path, capsys):
     out.mkdir()
     (out / "chapter4.tex").write_text("precious")
     assert main(["thesis", "ch4", "--duration", "0.2", "--out", str(out)]) == 2
-    assert "not an output folder" in _error_line(capsys)
+    assert "not a folder the testbed wrote" in _error_line(capsys)
     assert [p.name for p in out.iterdir()] == ["chapter4.tex"]
 
 
 def test_an_earlier_output_is_replaced_without_leftovers(tmp_path):
     out = tmp_path / "ch4"
-    out.mkdir()
-    (out / "config.json").write_text(json.dumps({"kind": "thesis_ch4"}))
-    (out / "old.png").write_text("old")
+    with staged_folder(out) as tmp:
+        (tmp / "config.json").write_text(json.dumps({"kind": "thesis_ch4"}))
+        (tmp / "old.png").write_text("old")
     with staged_folder(out) as tmp:
         assert tmp.parent == tmp_path
         (tmp / "table.csv").write_text("new")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ch4"]
-    assert [p.name for p in out.iterdir()] == ["table.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "table.csv"]

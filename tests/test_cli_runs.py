@@ -49,7 +49,14 @@ def test_run_prints_the_metrics_and_the_folder(tmp_path, capsys):
     assert "rms_error" in printed and "realtime_factor" in printed
     assert printed.strip().splitlines()[-1] == f"wrote {out}"
     names = {p.name for p in out.iterdir()}
-    assert names == {"config.json", "metrics.json", "timeseries.csv", "plot.png", "video.mp4"}
+    assert names == {
+        "config.json",
+        "metrics.json",
+        "timeseries.csv",
+        "plot.png",
+        "video.mp4",
+        "manifest.json",
+    }
     metrics = json.loads((out / "metrics.json").read_text())
     assert f"{metrics['rms_error']:.6g}" in printed
     assert abs(video_info(out / "video.mp4")["frames"] - 20) <= 1
@@ -114,7 +121,7 @@ def test_out_that_is_not_a_run_folder_is_refused_untouched(tmp_path, capsys):
     out.mkdir()
     (out / "chapter1.tex").write_text("precious")
     assert main(["run", "--duration", "0.2", "--out", str(out), "--no-video"]) == 2
-    assert "not an output folder" in _error_line(capsys)
+    assert "not a folder the testbed wrote" in _error_line(capsys)
     assert [p.name for p in out.iterdir()] == ["chapter1.tex"]
     a_file = tmp_path / "notes.txt"
     a_file.write_text("x")

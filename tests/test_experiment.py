@@ -153,7 +153,7 @@ def test_run_folder_is_complete_and_reruns_exactly(tmp_path):
     result = run_experiment("pid", duration=1.0, seed=5, out=out, video=False)
     assert result.path == out.absolute()
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [CONFIG_FILE, "metrics.json", "timeseries.csv", "plot.png"]
+        [CONFIG_FILE, "metrics.json", "timeseries.csv", "plot.png", "manifest.json"]
     )
     assert [p.name for p in out.parent.iterdir()] == ["pid"]  # no temporary folder left
     config = json.loads((out / CONFIG_FILE).read_text())
@@ -182,7 +182,7 @@ def test_an_existing_run_folder_is_replaced_other_folders_are_refused(tmp_path):
     other = tmp_path / "photos"
     other.mkdir()
     (other / "cat.jpg").write_bytes(b"\xff\xd8")
-    with pytest.raises(ValueError, match="not an output folder"):
+    with pytest.raises(ValueError, match="not a folder the testbed wrote"):
         run_experiment("pid", duration=0.3, out=other, video=False)
     assert [p.name for p in other.iterdir()] == ["cat.jpg"]
 

@@ -206,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
     n_jobs = args.jobs if args.jobs is not None else default_jobs(len(names))
     if n_jobs < 1:
         raise ValueError(f"--jobs: must be at least 1, got {n_jobs}")
-    out = Path(args.out) if args.out else default_out("compare", args.task)
+    out = args.out if args.out is not None else default_out("compare", args.task)
     target = check_out(out)
     progress = not args.quiet
     start = time.perf_counter()

@@ -118,7 +118,11 @@ def run(args: argparse.Namespace) -> int:
     if args.controller_set:  # the controller's nominal parameters: the plant's, except these
         design = {**params, **parse_assignments(args.controller_set, "--controller-set")}
     video = video_settings(args)
-    out = args.out or default_out(args.controller, args.task)
+    out = (
+        args.out
+        if args.out is not None
+        else default_out(args.controller, args.task, f"seed{args.seed}")
+    )
     result = run_experiment(
         args.controller,
         task=args.task,

@@ -203,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--dask-local: must be at least 1, got {args.dask_local}")
     if not args.connect_timeout > 0:
         raise ValueError(f"--connect-timeout: must be positive, got {args.connect_timeout}")
-    out = Path(args.out) if args.out else Path("renders") / f"sweep-{spec.spec_hash}"
+    out = args.out if args.out is not None else Path("renders") / f"sweep-{spec.spec_hash}"
     prepared = prepare(spec, out)
     folder, runs, _, resuming = prepared
     if args.dry_run:
