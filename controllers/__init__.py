@@ -12,6 +12,7 @@ from controllers.neural import NeuralBacklash
 from controllers.optimal import OptimalGapTraversal
 from controllers.pid import PID, PIDLaw
 from controllers.robust import RobustVSC
+from controllers.zero import ZeroCommand
 from knee_testbed.params import KneeParams
 
 REGISTRY: dict[str, type[Controller]] = {
@@ -23,6 +24,7 @@ REGISTRY: dict[str, type[Controller]] = {
     DFCompensator.name: DFCompensator,
     NeuralBacklash.name: NeuralBacklash,
     OptimalGapTraversal.name: OptimalGapTraversal,
+    ZeroCommand.name: ZeroCommand,
 }
 """Controller name -> class. Every law registers here."""
 
