@@ -41,6 +41,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "knee_testbed.commands.sweep_report",
         "a sweep's heat maps, line plots and robustness table in report.html",
     ),
+    "view": ("knee_testbed.commands.view", "MuJoCo's interactive viewer on a live run (a display)"),
 }
 """Sub-command name -> (module, one-line help)."""
 

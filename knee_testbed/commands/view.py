@@ -1,0 +1,88 @@
+"""``knee-testbed view``: MuJoCo's interactive viewer on a live run of a controller.
+
+The run is the one ``knee-testbed run`` would make with the same options (same model,
+task, seed and controller), stepped in real time (``--speed`` scales it) while the
+viewer window shows the model; the run ends after ``--duration`` or when the window is
+closed. It needs a display: without one (``DISPLAY`` and ``WAYLAND_DISPLAY`` unset) it is
+a one-line error pointing to ``knee-testbed run``, which renders a video offscreen.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from knee_testbed.cli import positive_number
+from knee_testbed.commands.run import parse_assignments
+from knee_testbed.params import FIDELITIES
+from knee_testbed.tasks import TASKS
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--controller", default="pid", help="registry name (default pid)")
+    parser.add_argument("--task", default="track_sine", help=f"one of {', '.join(TASKS)}")
+    parser.add_argument(
+        "--fidelity", default="full", help=f"one of {', '.join(FIDELITIES)} (default full)"
+    )
+    parser.add_argument(
+        "--duration",
+        type=positive_number(float, "--duration"),
+        default=None,
+        help="simulated seconds (default: the task's)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--set", action="append", metavar="PARAM=VALUE", help="model parameter")
+    parser.add_argument("--gain", action="append", metavar="NAME=VALUE", help="controller gain")
+    parser.add_argument(
+        "--speed",
+        type=positive_number(float, "--speed"),
+        default=1.0,
+        help="simulated seconds per wall-clock second (default 1: real time)",
+    )
+
+
+def has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def run(args: argparse.Namespace) -> int:
+    import controllers
+    from knee_testbed.experiment import resolve_duration, resolve_params, validate_seed
+    from knee_testbed.tasks import load
+
+    # Every input is checked before a window opens.
+    params = resolve_params(parse_assignments(args.set, "--set"))
+    policy = controllers.make(args.controller, params, **parse_assignments(args.gain, "--gain"))
+    duration = resolve_duration(args.task, args.duration)
+    env = load(args.task, fidelity=args.fidelity, params=params, seed=validate_seed(args.seed))
+    if not has_display():
+        raise ValueError(
+            "view: no display to open a window on (DISPLAY is not set);"
+            " `knee-testbed run` renders the same run to video.mp4 offscreen"
+        )
+    import mujoco.viewer
+
+    physics = env.physics
+    period = env.control_timestep()
+    time_step = env.reset()
+    policy.reset()
+    steps = max(1, int(round(duration / period)))
+    done = 0
+    viewer = mujoco.viewer.launch_passive(physics.model.ptr, physics.data.ptr)
+    start = time.perf_counter()
+    while done < steps and viewer.is_running():
+        time_step = env.step(policy(time_step))
+        done += 1
+        viewer.sync()
+        ahead = done * period / args.speed - (time.perf_counter() - start)
+        if ahead > 0:
+            time.sleep(ahead)
+    print(f"viewed {args.controller} on {args.task} ({args.fidelity}): {done * period:g} s")
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # The passive viewer's teardown crashes (SIGSEGV) or hangs in about half the closes
+    # under Mesa's software GLX (measured under Xvfb, with or without the testbed); this
+    # command writes no files, so the process ends here, window and all.
+    os._exit(0)
