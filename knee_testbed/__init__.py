@@ -6,7 +6,7 @@ import os
 # Headless by default, and chosen before mujoco and dm_control are imported (they pick
 # their GL backend then; a backend whose library is missing breaks `import mujoco`).
 # Without libEGL or libOSMesa, rendering is disabled and a video request fails with a
-# message naming the package to install (knee_testbed.render.gl_context).
+# message naming the package to install (knee_testbed.video.gl.gl_context).
 if "MUJOCO_GL" not in os.environ:
     if ctypes.util.find_library("EGL"):
         os.environ["MUJOCO_GL"] = "egl"

@@ -84,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from knee_testbed.render import GLUnavailableError  # the package picks the GL backend
+    from knee_testbed.video.gl import GLUnavailableError  # the package picks the GL backend
 
     try:
         parser = build_parser()

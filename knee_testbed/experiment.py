@@ -42,7 +42,7 @@ from knee_testbed import metrics as metrics_module
 from knee_testbed.metrics import COLUMNS
 from knee_testbed.output import CONFIG_FILE, check_out, staged_folder, write_json
 from knee_testbed.params import KneeParams, validate_fidelity
-from knee_testbed.render import VideoSettings
+from knee_testbed.video.settings import VideoSettings
 
 ABSURD_ANGLE = math.pi
 """|knee angle| beyond this (rad) is a diverged simulation, not a knee."""
@@ -398,7 +398,9 @@ def _simulate(
     from dm_control.rl.control import PhysicsError
     from tqdm import tqdm
 
-    from knee_testbed.render import FrameInfo, VideoRecorder, frame_steps
+    from knee_testbed.video.frames import FrameInfo
+    from knee_testbed.video.recorder import VideoRecorder
+    from knee_testbed.video.settings import frame_steps
 
     physics, task = env.physics, env.task
     h = env.control_timestep()

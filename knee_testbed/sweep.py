@@ -1376,69 +1376,6 @@ def run_sweep(
         )
 
 
-def bench_sweep(
-    duration: float = 100.0, *, dask: bool = True, repeats: int = 2
-) -> dict[str, float]:
-    """Wall time of one sweep of 8 full-fidelity runs of ``0.4 * duration`` simulated
-    seconds each (pid on track_sine, mesh gap x leg length) on a local pool of 1 and of 2
-    workers and on a Dask LocalCluster of 2, end to end (workers' start-up included),
-    the best of ``repeats`` interleaved rounds (other load on the machine only slows a
-    round down); and whether all of them gave the same rows."""
-    from knee_testbed.executors import DaskExecutor, LocalPool
-
-    run_time = max(0.5, 0.4 * duration)
-    spec = build_spec(
-        controllers=["pid"],
-        duration=run_time,
-        axes=[
-            parse_axis("mesh_gap_deg", "1.5:3.0:4", sample=False),
-            parse_axis("leg_length", "0.35,0.45", sample=False),
-        ],
-    )
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
-    walls: dict[str, list[float]] = {}
-    rows: list[set] = []
-    makers: dict[str, Callable[[], Any]] = {
-        "pool1": lambda: LocalPool(1),
-        "pool2": lambda: LocalPool(2),
-    }
-    if dask:
-        try:
-            import distributed  # noqa: F401
-        except ImportError:
-            pass
-        else:
-            makers["dask2"] = lambda: DaskExecutor(local_workers=2, processes=True)
-    with tempfile.TemporaryDirectory(prefix="knee-bench-sweep-") as scratch:
-        for round_ in range(max(1, repeats)):
-            for name, make in makers.items():
-                folder = Path(scratch) / f"{name}-{round_}"
-                start = time.perf_counter()
-                with make() as executor:
-                    summary = run_sweep(spec, folder, executor)
-                walls.setdefault(name, []).append(time.perf_counter() - start)
-                if summary.counts["ok"] != summary.total:
-                    raise RuntimeError(f"bench sweep on {name}: {summary.line()}")
-                rows.append(comparable_rows(read_results(folder)[1]))
-    best = {name: min(times) for name, times in walls.items()}
-    result = {
-        "runs": float(len(spec.expand())),
-        "run_simulated_s": run_time,
-        "rounds": float(max(1, repeats)),
-        "load_average_1min_before": load,
-        "pool1_wall_s": best["pool1"],
-        "pool2_wall_s": best["pool2"],
-        "speedup_2_over_1": best["pool1"] / best["pool2"],
-    }
-    if "dask2" in best:
-        result["dask_local2_wall_s"] = best["dask2"]
-        result["dask_local2_speedup_over_1"] = best["pool1"] / best["dask2"]
-    result["same_rows_all_executors"] = float(all(r == rows[0] for r in rows))
-    # Rows that differ would mean a non-deterministic run (or source edited mid-bench).
-    result["rows_differing"] = float(max(len(r ^ rows[0]) for r in rows) / 2)
-    return result
-
-
 def comparable_rows(rows: Iterable[Mapping[str, str]]) -> set[tuple[tuple[str, str], ...]]:
     """The rows as a set, without the wall-time columns (same on any executor)."""
     return {tuple(sorted((k, v) for k, v in row.items() if k not in WALL_COLUMNS)) for row in rows}
@@ -1450,7 +1387,6 @@ __all__ = [
     "SweepSpec",
     "SweepSummary",
     "WALL_COLUMNS",
-    "bench_sweep",
     "build_spec",
     "columns_for",
     "comparable_rows",

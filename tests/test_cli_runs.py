@@ -14,7 +14,7 @@ import pytest
 import controllers
 from knee_testbed.cli import main
 from knee_testbed.params import field_names
-from knee_testbed.render import video_info
+from knee_testbed.video.encode import video_info
 
 VIDEO = ["--fps", "10", "--video-size", "160x120"]
 UNSTABLE = [

@@ -10,36 +10,39 @@ import numpy as np
 import pytest
 
 import knee_testbed
-from knee_testbed import render
 from knee_testbed.experiment import run_experiment
+from knee_testbed.video.encode import read_frames, video_info
+from knee_testbed.video.frames import FrameInfo, FrameRenderer, coupling_occluders
+from knee_testbed.video.grid import compose_grid, grid_shape
+from knee_testbed.video.settings import VideoSettings, frame_steps, parse_size
 
 SMALL = {"width": 160, "height": 120}
 
 
 def test_frame_schedule_has_duration_times_fps_frames():
-    steps = render.frame_steps(2.0, 0.001, 25.0)
+    steps = frame_steps(2.0, 0.001, 25.0)
     assert len(steps) == 50
     np.testing.assert_array_equal(steps, np.arange(50) * 40)  # 25 fps at 1 kHz: every 40th step
-    odd = render.frame_steps(1.5, 0.001, 30.0)
+    odd = frame_steps(1.5, 0.001, 30.0)
     assert len(odd) == 45
     assert np.all(np.diff(odd) > 0)
     np.testing.assert_allclose(odd * 0.001, np.arange(45) / 30.0, atol=0.0005 + 1e-12)
 
 
 def test_settings_make_sizes_even_and_reject_nonsense():
-    settings = render.VideoSettings(width=321, height=241)
+    settings = VideoSettings(width=321, height=241)
     assert (settings.width, settings.height) == (320, 240)
     for bad in ({"fps": 0}, {"fps": math.nan}, {"width": 10}, {"multisample": 3}, {"crf": 99}):
         with pytest.raises(ValueError):
-            render.VideoSettings(**bad)
-    assert render.parse_size("800x600") == (800, 600)
+            VideoSettings(**bad)
+    assert parse_size("800x600") == (800, 600)
     with pytest.raises(ValueError, match="video-size"):
-        render.parse_size("800")
+        parse_size("800")
 
 
 def test_grid_shape_fits_every_panel():
     for n in range(1, 12):
-        rows, cols = render.grid_shape(n)
+        rows, cols = grid_shape(n)
         assert rows * cols >= n and (rows - 1) * cols < n
 
 
@@ -50,8 +53,8 @@ def scene():
     return env.physics
 
 
-def _info(physics, reference: float) -> render.FrameInfo:
-    return render.FrameInfo(
+def _info(physics, reference: float) -> FrameInfo:
+    return FrameInfo(
         time=0.0,
         reference=reference,
         knee=physics.knee_angle(),
@@ -68,7 +71,7 @@ def test_coupling_occluders_are_peeled_until_the_key_is_seen(scene):
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "key")
     if camera < 0 or key < 0:
         pytest.skip("the scene has no coupling camera or key geom")
-    hidden = render.coupling_occluders(model, data, camera)
+    hidden = coupling_occluders(model, data, camera)
     inset_model = copy.copy(model)
     inset_model.geom_rgba[hidden, 3] = 0.0
     hit = np.array([-1], dtype=np.int32)
@@ -82,7 +85,7 @@ def test_coupling_occluders_are_peeled_until_the_key_is_seen(scene):
 
 def test_frames_show_the_ghost_and_the_coupling_inset(scene):
     model, data = scene.model.ptr, scene.data.ptr
-    with render.FrameRenderer(model, data, render.VideoSettings(**SMALL), "pid") as renderer:
+    with FrameRenderer(model, data, VideoSettings(**SMALL), "pid") as renderer:
         still = renderer.render(data, _info(scene, scene.knee_angle())).copy()
         ghosted = renderer.render(data, _info(scene, scene.knee_angle() + 0.6)).copy()
         assert still.shape == (120, 160, 3) and still.dtype == np.uint8
@@ -104,17 +107,17 @@ def test_frames_show_the_ghost_and_the_coupling_inset(scene):
     inset = (slice(y, y + h), slice(x, x + w))
     assert x >= 90 and y + h <= 60  # top right
     assert np.mean(np.any(at_low[inset] != at_high[inset], axis=-1)) > 0.01
-    plain_settings = render.VideoSettings(**SMALL, inset=False, ghost=False)
-    with render.FrameRenderer(model, data, plain_settings, "pid") as plain:
+    plain_settings = VideoSettings(**SMALL, inset=False, ghost=False)
+    with FrameRenderer(model, data, plain_settings, "pid") as plain:
         bare = plain.render(data, _info(scene, scene.knee_angle() + 0.6)).copy()
     assert np.any(bare[inset] != ghosted[inset])
 
 
 @pytest.mark.parametrize(("duration", "fps"), [(2.0, 10.0), (1.5, 30.0)])
 def test_run_video_has_duration_times_fps_frames(tmp_path, duration, fps):
-    settings = render.VideoSettings(fps=fps, **SMALL)
+    settings = VideoSettings(fps=fps, **SMALL)
     result = run_experiment("pid", duration=duration, out=tmp_path / "run", video=settings)
-    info = render.video_info(result.path / "video.mp4")
+    info = video_info(result.path / "video.mp4")
     assert abs(info["frames"] - duration * fps) <= 1
     assert info["fps"] == pytest.approx(fps)
     assert (info["width"], info["height"]) == (160, 120)
@@ -122,7 +125,7 @@ def test_run_video_has_duration_times_fps_frames(tmp_path, duration, fps):
     assert result.metrics["video_frames"] == round(duration * fps)
     # The frames show the scene, not just the overlay: the lit floor and leg cover much
     # of the picture, and the picture changes as the knee moves.
-    _, reader = render._read_frames(result.path / "video.mp4")
+    _, reader = read_frames(result.path / "video.mp4")
     frames = [np.frombuffer(f, np.uint8).reshape(120, 160, 3) for f in reader]
     middle = frames[len(frames) // 2]
     assert np.mean(middle.max(axis=-1) > 40) > 0.2
@@ -132,13 +135,13 @@ def test_run_video_has_duration_times_fps_frames(tmp_path, duration, fps):
 
 
 def test_grid_is_time_synchronous_and_labelled(tmp_path):
-    settings = render.VideoSettings(fps=10.0, **SMALL)
+    settings = VideoSettings(fps=10.0, **SMALL)
     a = run_experiment("pid", duration=1.0, out=tmp_path / "a", video=settings)
     b = run_experiment("pid", duration=0.5, out=tmp_path / "b", video=settings, seed=1)
-    frames = render.compose_grid(
+    frames = compose_grid(
         [a.path / "video.mp4", b.path / "video.mp4"], ["a", "b"], tmp_path / "grid.mp4"
     )
-    info = render.video_info(tmp_path / "grid.mp4")
+    info = video_info(tmp_path / "grid.mp4")
     assert frames == info["frames"] == 10  # the shorter panel holds its last frame
     assert info["width"] == 320 and info["width"] % 2 == 0 and info["height"] % 2 == 0
     assert info["height"] > 120  # a label strip above the panels

@@ -188,9 +188,9 @@ def run(args: argparse.Namespace) -> int:
     )
     from knee_testbed.output import check_out, staged_folder, write_json
     from knee_testbed.params import validate_fidelity
-    from knee_testbed.render import compose_grid
     from knee_testbed.report import plot_comparison, write_report
     from knee_testbed.tasks import validate_task
+    from knee_testbed.video.grid import compose_grid
 
     # Every input is checked here, before any process is spawned or any file written.
     names = resolve_controllers(args.controllers)

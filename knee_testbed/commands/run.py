@@ -31,7 +31,7 @@ def parse_assignments(items: Sequence[str] | None, option: str) -> dict[str, flo
 
 def video_settings(args: argparse.Namespace) -> Any:
     """VideoSettings from --fps / --video-size / --msaa / --shadows, or False for --no-video."""
-    from knee_testbed.render import VideoSettings, parse_size
+    from knee_testbed.video.settings import VideoSettings, parse_size
 
     if args.no_video:
         return False

@@ -1,0 +1,94 @@
+"""H.264 through imageio-ffmpeg's bundled ffmpeg (no system ffmpeg needed): writing, reading, probing."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def ffmpeg_exe() -> str:
+    """imageio-ffmpeg's bundled ffmpeg, also handed to mediapy."""
+    import imageio_ffmpeg
+    import mediapy
+
+    path = imageio_ffmpeg.get_ffmpeg_exe()
+    mediapy.set_ffmpeg(path)
+    return path
+
+
+class VideoWriter:
+    """H.264 mp4 through mediapy and the bundled ffmpeg; browser-ready (yuv420p, faststart)."""
+
+    def __init__(
+        self,
+        path: Path,
+        width: int,
+        height: int,
+        fps: float,
+        crf: int = 23,
+        preset: str = "veryfast",
+    ):
+        import mediapy
+
+        ffmpeg_exe()
+        self.path = Path(path)
+        self.frames = 0
+        self._writer = mediapy.VideoWriter(
+            self.path,
+            shape=(height, width),
+            fps=fps,
+            codec="h264",
+            crf=crf,
+            encoded_format="yuv420p",
+            ffmpeg_args=["-preset", preset, "-movflags", "+faststart", "-profile:v", "high"],
+        )
+        self._writer.__enter__()
+
+    def add(self, frame: np.ndarray) -> None:
+        self._writer.add_image(np.ascontiguousarray(frame))
+        self.frames += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            writer.close()
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_frames(path: Path, output_params: Sequence[str] = ()) -> tuple[dict[str, Any], Any]:
+    """(metadata, generator of RGB frames as bytes) by imageio-ffmpeg's reader."""
+    import logging
+
+    import imageio_ffmpeg
+
+    # It warns when ffmpeg scales the frames, which is what is asked for here.
+    logging.getLogger("imageio_ffmpeg").setLevel(logging.ERROR)
+    frames = imageio_ffmpeg.read_frames(str(path), output_params=list(output_params))
+    return next(frames), frames
+
+
+def video_info(path: Path) -> dict[str, Any]:
+    """Frame count, frame rate, duration and size of a video file (decoded by the bundled ffmpeg)."""
+    import imageio_ffmpeg
+
+    meta, frames = read_frames(path)
+    frames.close()
+    count, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
+    width, height = meta["size"]
+    return {
+        "frames": count,
+        "seconds": seconds,
+        "fps": float(meta["fps"]),
+        "width": width,
+        "height": height,
+        "codec": meta.get("codec"),
+        "pix_fmt": meta.get("pix_fmt"),
+    }

@@ -1,0 +1,251 @@
+"""One video frame of the knee: the ``side`` camera, a reference ghost, the ``coupling`` inset and its gauge, the overlay."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from knee_testbed.video.gl import gl_context
+from knee_testbed.video.overlay import TextPainter, outline
+from knee_testbed.video.settings import VideoSettings
+
+GHOST_RGBA = (0.15, 0.95, 0.35, 0.35)
+"""Colour of the reference ghost."""
+
+
+@dataclasses.dataclass
+class FrameInfo:
+    """What the overlay shows for one frame (radians, seconds, volts)."""
+
+    time: float
+    reference: float
+    knee: float
+    u: float
+    play: float
+    gap: tuple[float, float]
+    contact: int
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix about a unit axis (Rodrigues)."""
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def _name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    return mujoco.mj_name2id(model, kind, name)
+
+
+def coupling_occluders(model: mujoco.MjModel, data: mujoco.MjData, camera: int) -> list[int]:
+    """Geoms between the ``coupling`` camera and the key or slot walls (cast rays, peel, repeat)."""
+    targets = [
+        _name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        for name in ("key", "slot_wall_pos", "slot_wall_neg")
+    ]
+    targets = [target for target in targets if target >= 0]
+    probe = copy.copy(model)
+    origin = data.cam_xpos[camera].copy()
+    hidden: list[int] = []
+    geom_id = np.array([-1], dtype=np.int32)
+    for target in targets:
+        for _ in range(model.ngeom):
+            direction = data.geom_xpos[target] - origin
+            mujoco.mj_ray(probe, data, origin, direction, None, 1, -1, geom_id)
+            hit = int(geom_id[0])
+            if hit < 0 or hit == target or hit in targets:
+                break
+            hidden.append(hit)
+            probe.geom_rgba[hit, 3] = 0.0  # mj_ray skips invisible geoms
+    return hidden
+
+
+class FrameRenderer:
+    """Renders knee frames offscreen with MuJoCo's renderer (own GL context and model copies)."""
+
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, settings: VideoSettings, label: str
+    ):
+        self.settings = settings
+        self.label = label
+        width, height = settings.width, settings.height
+        self._model = copy.copy(model)
+        vis = self._model.vis
+        vis.global_.offwidth = max(width, 32)
+        vis.global_.offheight = max(height, 32)
+        vis.quality.offsamples = settings.multisample
+        vis.quality.shadowsize = 2048 if settings.shadows else 0
+        if settings.shadows:
+            self._model.light_castshadow[:] = 1
+        self._context = gl_context(width, height)
+        self._context.make_current()
+        self._con = mujoco.MjrContext(self._model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
+        self._option = mujoco.MjvOption()
+        self._scene = mujoco.MjvScene(self._model, maxgeom=max(1000, 4 * self._model.ngeom))
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = settings.shadows
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = settings.skybox
+        self._camera = self._fixed_camera("side")
+        self._viewport = mujoco.MjrRect(0, 0, width, height)
+        self._buffer = np.empty((height, width, 3), dtype=np.uint8)
+
+        # The ghost: the shank's geoms, turned about the knee axis to the reference angle.
+        motor = _name2id(self._model, mujoco.mjtObj.mjOBJ_JOINT, "motor")
+        shank = _name2id(self._model, mujoco.mjtObj.mjOBJ_BODY, "shank")
+        self._knee_joint = motor
+        self._ghost_geoms = (
+            [g for g in range(self._model.ngeom) if self._model.geom_bodyid[g] == shank]
+            if settings.ghost and shank >= 0 and motor >= 0
+            else []
+        )
+
+        # The inset: the coupling close-up with whatever hides the key made invisible.
+        coupling = _name2id(self._model, mujoco.mjtObj.mjOBJ_CAMERA, "coupling")
+        self._inset = settings.inset and coupling >= 0
+        if self._inset:
+            self._inset_model = copy.copy(self._model)
+            for geom in coupling_occluders(self._model, data, coupling):
+                self._inset_model.geom_rgba[geom, 3] = 0.0
+            self._inset_scene = mujoco.MjvScene(self._inset_model, maxgeom=self._scene.maxgeom)
+            self._inset_scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = settings.shadows
+            self._inset_scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = settings.skybox
+            self._inset_camera = self._fixed_camera("coupling")
+            inset_w = int(0.36 * width) // 2 * 2
+            inset_h = int(inset_w * 3 / 4) // 2 * 2
+            margin = max(4, width // 80)
+            # Pixel boxes (x, y from the top left, w, h) of the inset and the gauge below it.
+            self._inset_box = (width - inset_w - margin, margin, inset_w, inset_h)
+            gauge_h = max(8, height // 40)
+            self._gauge_box = (width - inset_w - margin, margin + inset_h + 2, inset_w, gauge_h)
+            x, y, w, h = self._inset_box
+            self._inset_rect = mujoco.MjrRect(x, height - y - h, w, h)  # GL: from the bottom
+        self._text = TextPainter(max(9, round(height / 34)))
+        self._title = TextPainter(max(12, round(height / 20)))
+
+    def _fixed_camera(self, name: str) -> mujoco.MjvCamera:
+        camera = mujoco.MjvCamera()
+        camera_id = _name2id(self._model, mujoco.mjtObj.mjOBJ_CAMERA, name)
+        if camera_id < 0:
+            camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+            mujoco.mjv_defaultFreeCamera(self._model, camera)
+        else:
+            camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            camera.fixedcamid = camera_id
+        return camera
+
+    def _add_ghost(self, data: mujoco.MjData, angle: float) -> None:
+        anchor = data.xanchor[self._knee_joint]
+        turn = _rotation(data.xaxis[self._knee_joint], angle)
+        scene = self._scene
+        for geom in self._ghost_geoms:
+            if scene.ngeom >= scene.maxgeom:
+                return
+            pos = anchor + turn @ (data.geom_xpos[geom] - anchor)
+            mat = turn @ data.geom_xmat[geom].reshape(3, 3)
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],
+                int(self._model.geom_type[geom]),
+                self._model.geom_size[geom],
+                pos,
+                mat.flatten(),
+                np.asarray(GHOST_RGBA, dtype=np.float32),
+            )
+            scene.ngeom += 1
+
+    def _gauge(self, frame: np.ndarray, info: FrameInfo) -> None:
+        """The mount play angle across its gap: a bar, its ends (red in contact), a marker."""
+        x, y, w, h = self._gauge_box
+        frame[y : y + h, x : x + w] = (30, 30, 36)
+        low, high = info.gap
+        if high <= low:
+            return
+        inner = int(0.8 * w)
+        left = x + (w - inner) // 2
+        frame[y + 2 : y + h - 2, left : left + inner] = (90, 94, 102)
+        for side, end_x in ((-1, left - 3), (1, left + inner)):
+            frame[y : y + h, end_x : end_x + 3] = (
+                (255, 50, 50) if info.contact == side else (205, 205, 50)
+            )
+        fraction = min(max((info.play - low) / (high - low), -0.1), 1.1)
+        marker = int(left + fraction * inner)
+        frame[y : y + h, max(marker - 2, x) : marker + 2] = (245, 155, 25)
+
+    def render(self, data: mujoco.MjData, info: FrameInfo) -> np.ndarray:
+        """One frame, height x width x 3 uint8 (a view of an internal buffer: copy to keep).
+
+        The 3D views come from MuJoCo; the text, the inset's border and the gauge are
+        drawn on the pixels afterwards (cheaper than GL overlays in software GL).
+        """
+        self._context.make_current()
+        con, every = self._con, mujoco.mjtCatBit.mjCAT_ALL
+        mujoco.mjv_updateScene(
+            self._model, data, self._option, None, self._camera, every, self._scene
+        )
+        if self._ghost_geoms:
+            self._add_ghost(data, info.reference - info.knee)
+        mujoco.mjr_render(self._viewport, self._scene, con)
+        if self._inset:
+            mujoco.mjv_updateScene(
+                self._inset_model,
+                data,
+                self._option,
+                None,
+                self._inset_camera,
+                every,
+                self._inset_scene,
+            )
+            mujoco.mjr_render(self._inset_rect, self._inset_scene, con)
+        mujoco.mjr_readPixels(self._buffer, None, self._viewport, con)
+        frame = self._buffer[::-1]
+
+        width, height = self.settings.width, self.settings.height
+        pad = self._text.height // 3
+        error = math.degrees(info.reference - info.knee)
+        y = self._title.block(frame, pad, pad, [(self.label, "")])
+        self._text.block(
+            frame, pad, y + pad, [("time", f"{info.time:7.2f} s"), ("error", f"{error:+7.2f}°")]
+        )
+        rows = [
+            ("reference", f"{math.degrees(info.reference):+7.2f}°"),
+            ("knee", f"{math.degrees(info.knee):+7.2f}°"),
+            ("command", f"{info.u:+7.3f} V"),
+        ]
+        self._text.block(frame, pad, height - pad - self._text.size(rows)[1], rows)
+        if self._ghost_geoms:
+            note = [("green ghost: reference", "")]
+            w, h = self._text.size(note)
+            self._text.block(frame, width - pad - w, height - pad - h, note)
+        if self._inset:
+            x, y, w, h = self._inset_box
+            gauge_bottom = self._gauge_box[1] + self._gauge_box[3]
+            outline(frame, x - 2, y - 2, w + 4, gauge_bottom - y + 4, (230, 230, 230))
+            self._gauge(frame, info)
+            contact = {-1: "at lower end", 0: "inside", 1: "at upper end"}[int(info.contact)]
+            half = math.degrees(info.gap[1] - info.gap[0]) / 2
+            rows = [
+                ("mount play", f"{math.degrees(info.play):+5.1f}°"),
+                ("gap", f"±{half:.1f}°"),
+                ("contact", contact),
+            ]
+            self._text.block(
+                frame, min(x - 2, width - self._text.size(rows)[0]), gauge_bottom + 4, rows
+            )
+        return frame
+
+    def close(self) -> None:
+        if self._context is None:
+            return
+        self._context.make_current()
+        self._con.free()
+        self._context.free()
+        self._context = None
+
+    def __enter__(self) -> FrameRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

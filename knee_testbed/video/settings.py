@@ -1,0 +1,76 @@
+"""How a run's video is rendered: its settings, its size, the control steps it shows."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+DEFAULT_FPS = 25.0
+"""Video frame rate: 25 fps divides the 1 kHz control rate (a frame every 40 steps)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class VideoSettings:
+    """How a run's video is rendered and encoded (validated; sizes are made even).
+
+    ``multisample`` is the number of MSAA samples (0: off); ``shadows`` turns on the
+    scene's shadow maps, ``skybox`` the gradient background. All are off by default: in
+    software GL they cost about 2.5-3x, 5-7x and 2x the frame time (module docstring).
+    """
+
+    fps: float = DEFAULT_FPS
+    width: int = 640
+    height: int = 480
+    multisample: int = 0
+    shadows: bool = False
+    skybox: bool = False
+    inset: bool = True
+    ghost: bool = True
+    crf: int = 23
+    preset: str = "veryfast"
+
+    def __post_init__(self) -> None:
+        if not (
+            isinstance(self.fps, (int, float)) and math.isfinite(self.fps) and 1 <= self.fps <= 240
+        ):
+            raise ValueError(f"fps: must be in [1, 240], got {self.fps!r}")
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ValueError(f"{name}: expected a whole number of pixels, got {value!r}")
+            if not 32 <= value <= 4096:
+                raise ValueError(f"{name}: must be in [32, 4096] pixels, got {value!r}")
+            # H.264 with 4:2:0 chroma needs even frame sizes.
+            object.__setattr__(self, name, int(value) - int(value) % 2)
+        if self.multisample not in (0, 2, 4, 8, 16):
+            raise ValueError(f"multisample: choose 0, 2, 4, 8 or 16, got {self.multisample!r}")
+        if not 0 <= self.crf <= 51:
+            raise ValueError(f"crf: must be in [0, 51], got {self.crf!r}")
+        presets = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow")
+        if self.preset not in presets:
+            raise ValueError(f"preset: choose one of {', '.join(presets)}, got {self.preset!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` -> (640, 480); raises ValueError on anything else."""
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(part.strip().isdigit() for part in parts):
+        raise ValueError(f"--video-size: expected WIDTHxHEIGHT such as 640x480, got {text!r}")
+    return int(parts[0]), int(parts[1])
+
+
+def frame_steps(duration: float, control_period: float, fps: float) -> np.ndarray:
+    """Control-step indices at which the frames are taken: round(duration x fps) frames.
+
+    Frame j shows the state at the control step nearest to j / fps.
+    """
+    n_frames = int(round(duration * fps))
+    n_steps = int(round(duration / control_period))
+    steps = np.rint(np.arange(n_frames) / fps / control_period).astype(np.int64)
+    return np.minimum(steps, max(n_steps - 1, 0))
