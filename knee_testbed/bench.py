@@ -164,7 +164,10 @@ def bench_sweep(
     the best of ``repeats`` interleaved rounds (other load on the machine only slows a
     round down); and whether all of them gave the same rows."""
     from knee_testbed.executors import DaskExecutor, LocalPool
-    from knee_testbed.sweep import build_spec, comparable_rows, parse_axis, read_results, run_sweep
+    from knee_testbed.sweep.axes import parse_axis
+    from knee_testbed.sweep.results import comparable_rows, read_results
+    from knee_testbed.sweep.runner import run_sweep
+    from knee_testbed.sweep.spec import build_spec
 
     run_time = max(0.5, 0.4 * duration)
     spec = build_spec(

@@ -37,7 +37,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from knee_testbed.sweep import RESULTS_FILE, SPEC_FILE, WALL_COLUMNS, read_results
+from knee_testbed.sweep.results import RESULTS_FILE, SPEC_FILE, WALL_COLUMNS, read_results
 
 REPORT_DIR = "report"
 

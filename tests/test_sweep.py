@@ -13,22 +13,22 @@ from pathlib import Path
 
 import pytest
 
-from knee_testbed import sweep as sweep_module
 from knee_testbed.cli import build_parser, main
 from knee_testbed.commands.sweep import spec_from_args
 from knee_testbed.executors import InlineExecutor
-from knee_testbed.sweep import (
+from knee_testbed.sweep.axes import parse_axis, parse_seeds
+from knee_testbed.sweep.results import (
     RESULTS_FILE,
     ResultsFile,
-    SweepSpec,
-    build_spec,
     columns_for,
     comparable_rows,
-    parse_axis,
-    parse_seeds,
+    format_line,
+    make_row,
     read_results,
-    run_sweep,
 )
+from knee_testbed.sweep.runner import _locked, run_sweep
+from knee_testbed.sweep.spec import SweepSpec, build_spec
+from knee_testbed.sweep.worker import execute_run, run_payload
 
 
 def cli_spec(*words: str) -> SweepSpec:
@@ -287,13 +287,11 @@ def test_truncated_last_line_is_dropped_and_the_file_rewritten(tmp_path):
     table = ResultsFile(path, columns)
     table.load([r.run_id for r in runs])
     for run in runs[:2]:
-        table.append(
-            sweep_module.make_row(run, {"status": "ok", "metrics": {"rms_error": 0.1}}, columns)
-        )
+        table.append(make_row(run, {"status": "ok", "metrics": {"rms_error": 0.1}}, columns))
     table.close()
     complete = path.read_bytes()
-    torn = sweep_module.format_line(
-        sweep_module.make_row(runs[2], {"status": "ok", "metrics": {"rms_error": 0.2}}, columns),
+    torn = format_line(
+        make_row(runs[2], {"status": "ok", "metrics": {"rms_error": 0.2}}, columns),
         columns,
     )
     path.write_bytes(complete + torn.encode()[: len(torn) // 2])
@@ -303,15 +301,15 @@ def test_truncated_last_line_is_dropped_and_the_file_rewritten(tmp_path):
     assert again.repaired == 1
     assert path.read_bytes() == complete
     with pytest.raises(RuntimeError, match="twice"):
-        again.append(sweep_module.make_row(runs[0], {"status": "ok"}, columns))
+        again.append(make_row(runs[0], {"status": "ok"}, columns))
 
 
 def test_error_cells_stay_on_one_line(tmp_path):
     spec = cli_spec()
     run = spec.expand()[0]
     columns = columns_for(spec)
-    row = sweep_module.make_row(run, {"status": "error", "error": 'a, "b"\nc'}, columns)
-    line = sweep_module.format_line(row, columns)
+    row = make_row(run, {"status": "error", "error": 'a, "b"\nc'}, columns)
+    line = format_line(row, columns)
     assert line.count("\n") == 1
     assert next(csv.reader([line]))[columns.index("error")] == 'a, "b" c'
 
@@ -402,8 +400,8 @@ def test_a_finished_run_without_its_row_is_recovered_from_its_folder(tmp_path):
 
 def test_execute_run_ships_the_folder_when_the_sweep_folder_is_not_visible(tmp_path):
     run = cli_spec("--fidelity", "ideal", "--duration", "0.2").expand()[0]
-    payload = sweep_module.run_payload(run, tmp_path / "not-here", video=False)
-    outcome = sweep_module.execute_run(payload)
+    payload = run_payload(run, tmp_path / "not-here", video=False)
+    outcome = execute_run(payload)
     assert outcome["status"] == "ok", outcome.get("error")
     assert {"config.json", "metrics.json", "timeseries.csv", "plot.png"} <= set(outcome["files"])
     assert (
@@ -415,8 +413,8 @@ def test_execute_run_ships_the_folder_when_the_sweep_folder_is_not_visible(tmp_p
 def test_one_sweep_per_folder_at_a_time(tmp_path):
     out = tmp_path / "sweep"
     out.mkdir()
-    with sweep_module._locked(out), pytest.raises(ValueError, match="another sweep"):  # noqa: SIM117
-        with sweep_module._locked(out):
+    with _locked(out), pytest.raises(ValueError, match="another sweep"):  # noqa: SIM117
+        with _locked(out):
             pass
 
 

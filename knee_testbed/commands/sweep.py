@@ -149,7 +149,7 @@ def _assignments(items: list[str] | None, option: str) -> dict[str, str]:
 
 def spec_from_args(args: argparse.Namespace) -> Any:
     """The SweepSpec of the TOML file (if any) overridden by the command-line options."""
-    from knee_testbed.sweep import read_toml, spec_from_options
+    from knee_testbed.sweep.toml_file import read_toml, spec_from_options
 
     options: dict[str, Any] = read_toml(args.spec) if args.spec else {"grid": {}}
     for key in ("controllers", "tasks", "fidelities", "duration", "seeds", "controller_params"):
@@ -194,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
 
     from knee_testbed.executors import make_executor
     from knee_testbed.experiment import format_path
-    from knee_testbed.sweep import prepare, run_sweep
+    from knee_testbed.sweep.runner import prepare, run_sweep
 
     spec = spec_from_args(args)
     if args.workers is not None and args.workers < 1:

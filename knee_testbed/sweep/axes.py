@@ -1,0 +1,227 @@
+"""A sweep's axes: what a name means (parameter, gain, task argument) and its values (a range, a list, one value), and the seed and name lists."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from knee_testbed.params import field_names
+
+_FLOAT_DIGITS = 12
+"""Grid values are rounded to this many significant digits (0.39999999999999997 -> 0.4)."""
+
+
+def clean_float(value: float) -> float:
+    return float(f"{float(value):.{_FLOAT_DIGITS}g}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Axis:
+    """One swept quantity: its name, what it is, and its values (grid) or range (sample)."""
+
+    name: str
+    """As given: ``mesh_gap_deg``, ``gain.kp``, ``pid.kp``, ``task.amplitude_deg``."""
+    kind: str
+    """``param``, ``gain`` or ``task``."""
+    key: str
+    """The parameter, gain or task-argument name."""
+    owner: str | None = None
+    """For a gain of one controller (``pid.kp``), that controller."""
+    values: tuple[float, ...] | None = None
+    """Grid values, or a list to draw from when sampling."""
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    """A sampled range [low, high], log-uniform when ``log``."""
+
+    @property
+    def column(self) -> str:
+        """The results.csv column: the parameter name, ``gain.<name>`` or ``task.<name>``."""
+        return self.key if self.kind == "param" else f"{self.kind}.{self.key}"
+
+    def to_dict(self) -> dict[str, Any]:
+        data: dict[str, Any] = {"name": self.name}
+        if self.values is not None:
+            data["values"] = list(self.values)
+        else:
+            data.update(low=self.low, high=self.high, log=self.log)
+        return data
+
+    def bounds(self) -> tuple[float, float]:
+        if self.values is not None:
+            return min(self.values), max(self.values)
+        assert self.low is not None and self.high is not None
+        return self.low, self.high
+
+
+def resolve_name(name: str, option: str = "--grid") -> tuple[str, str, str | None]:
+    """(kind, key, owner) of an axis or fixed-value name; ValueError if unknown."""
+    import controllers
+
+    name = name.strip()
+    head, dot, tail = name.partition(".")
+    if dot:
+        if not tail:
+            raise ValueError(f"{option} {name}: missing the name after the dot")
+        if head == "gain":
+            return "gain", tail, None
+        if head == "task":
+            return "task", tail, None
+        if head in controllers.REGISTRY:
+            return "gain", tail, head
+        raise ValueError(
+            f"{option} {name}: unknown prefix {head!r} (use gain.NAME, CONTROLLER.NAME or task.NAME)"
+        )
+    if name not in field_names():
+        raise ValueError(f"{option} {name}: unknown parameter (see `knee-testbed list`)")
+    return "param", name, None
+
+
+def parse_number(text: Any, where: str) -> float:
+    if isinstance(text, bool):
+        raise ValueError(f"{where}: expected a number, got {text!r}")
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{where}: must be finite, got {text!r}")
+    return value
+
+
+def parse_axis(name: str, value: Any, *, sample: bool, option: str = "--grid") -> Axis:
+    """An Axis from ``name`` and a value spec: ``"a:b:n[:log]"``, ``"a,b,c"``, a list, a
+    number, or a TOML table ``{start, stop, count, log}``."""
+    kind, key, owner = resolve_name(name, option)
+    where = f"{option} {name}"
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - {"start", "stop", "count", "log"})
+        if unknown:
+            raise ValueError(f"{where}: unknown key {unknown[0]!r} (start, stop, count, log)")
+        if "start" not in value or "stop" not in value:
+            raise ValueError(f"{where}: a range needs start and stop")
+        parts = [value["start"], value["stop"]]
+        if "count" in value:
+            parts.append(value["count"])
+        log = bool(value.get("log", False))
+        return _range_axis(name, kind, key, owner, parts, log, sample=sample, where=where)
+    if isinstance(value, (list, tuple)):
+        items = list(value)
+    elif isinstance(value, str):
+        text = value.strip()
+        if not text:
+            raise ValueError(f"{where}: empty value list")
+        if ":" in text:
+            parts = [p.strip() for p in text.split(":")]
+            log = False
+            if parts[-1].lower() == "log":
+                log = True
+                parts = parts[:-1]
+            return _range_axis(name, kind, key, owner, parts, log, sample=sample, where=where)
+        items = [p.strip() for p in text.split(",") if p.strip()]
+    else:
+        items = [value]
+    if not items:
+        raise ValueError(f"{where}: empty value list")
+    values = tuple(clean_float(parse_number(item, where)) for item in items)
+    if len(set(values)) != len(values):
+        raise ValueError(f"{where}: duplicate values in {list(values)}")
+    return Axis(name, kind, key, owner, values=values)
+
+
+def _range_axis(
+    name: str,
+    kind: str,
+    key: str,
+    owner: str | None,
+    parts: Sequence[Any],
+    log: bool,
+    *,
+    sample: bool,
+    where: str,
+) -> Axis:
+    if len(parts) not in (2, 3):
+        raise ValueError(f"{where}: expected start:stop:count (optionally :log)")
+    if len(parts) == 2 and not sample:
+        raise ValueError(f"{where}: a grid range needs a count: start:stop:count")
+    start, stop = parse_number(parts[0], where), parse_number(parts[1], where)
+    if log and (start <= 0 or stop <= 0):
+        raise ValueError(f"{where}: a log range needs positive ends")
+    if sample:
+        if start == stop:
+            raise ValueError(f"{where}: empty range {start:g}:{stop:g}")
+        low, high = min(start, stop), max(start, stop)
+        return Axis(name, kind, key, owner, low=low, high=high, log=log)
+    count_value = parse_number(parts[2], where)
+    if count_value != int(count_value) or count_value < 1:
+        raise ValueError(f"{where}: count must be a positive integer, got {parts[2]!r}")
+    count = int(count_value)
+    if count == 1 and start != stop:
+        raise ValueError(f"{where}: a count of 1 needs start == stop (or give one value)")
+    if count > 1 and start == stop:
+        raise ValueError(f"{where}: empty range {start:g}:{stop:g} with {count} points")
+    grid = np.geomspace(start, stop, count) if log else np.linspace(start, stop, count)
+    values = tuple(clean_float(v) for v in grid)
+    if len(set(values)) != len(values):
+        raise ValueError(f"{where}: {count} points are too many for {start:g}:{stop:g}")
+    return Axis(name, kind, key, owner, values=values)
+
+
+def parse_seeds(value: Any, where: str = "--seeds") -> tuple[int, ...]:
+    """Seeds from ``N`` (0..N-1), ``"a:b"`` (a..b-1), ``"a,b,c"`` or a list."""
+
+    def seed(item: Any) -> int:
+        number = parse_number(item, where)
+        if number != int(number) or number < 0:
+            raise ValueError(f"{where}: seeds are non-negative integers, got {item!r}")
+        return int(number)
+
+    if isinstance(value, (list, tuple)):
+        seeds = tuple(seed(item) for item in value)
+    elif isinstance(value, str) and ":" in value:
+        parts = value.split(":")
+        if len(parts) != 2:
+            raise ValueError(f"{where}: expected FIRST:STOP, got {value!r}")
+        first, stop = seed(parts[0]), seed(parts[1])
+        seeds = tuple(range(first, stop))
+    elif isinstance(value, str) and "," in value:
+        seeds = tuple(seed(item) for item in value.split(",") if item.strip())
+    else:
+        count = seed(value)
+        if count < 1:
+            raise ValueError(f"{where}: at least one seed, got {value!r}")
+        seeds = tuple(range(count))
+    if not seeds:
+        raise ValueError(f"{where}: no seed in {value!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{where}: duplicate seeds in {list(seeds)}")
+    return seeds
+
+
+def parse_names(
+    value: Any, where: str, choices: Sequence[str], *, allow_all: bool
+) -> tuple[str, ...]:
+    if isinstance(value, str):
+        items = [p.strip() for p in value.split(",")]
+    elif isinstance(value, (list, tuple)):
+        items = [str(p).strip() for p in value]
+    else:
+        raise ValueError(f"{where}: expected names, got {value!r}")
+    names: list[str] = []
+    for item in items:
+        if not item:
+            continue
+        if allow_all and item == "all":
+            names += [name for name in choices if name not in names]
+            continue
+        if item not in choices:
+            raise ValueError(f"{where}: unknown name {item!r}; choose from {', '.join(choices)}")
+        if item not in names:
+            names.append(item)
+    if not names:
+        raise ValueError(f"{where}: none given")
+    return tuple(names)

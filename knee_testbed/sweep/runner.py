@@ -1,0 +1,272 @@
+"""The parent side of a sweep: the sweep folder (checked, locked, recovered after a kill) and the resumable loop over an executor."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime
+import json
+import os
+import shutil
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from knee_testbed.params import KneeParams
+from knee_testbed.sweep.results import (
+    FAILED,
+    RESULTS_FILE,
+    SPEC_FILE,
+    STATUSES,
+    ResultsFile,
+    atomic_write,
+    columns_for,
+    fsync_dir,
+    make_row,
+    one_line,
+)
+from knee_testbed.sweep.runs import RUNS_DIR, RunSpec
+from knee_testbed.sweep.spec import SweepSpec
+from knee_testbed.sweep.worker import ERRORS_DIR, execute_run, run_payload
+
+LOCK_FILE = ".sweep.lock"
+
+
+@dataclasses.dataclass
+class SweepSummary:
+    """What a ``run_sweep`` call did."""
+
+    folder: Path
+    total: int
+    already_done: int
+    recovered: int
+    ran: int
+    counts: dict[str, int]
+    wall_time: float
+    repaired_lines: int = 0
+
+    def line(self) -> str:
+        counts = ", ".join(f"{self.counts.get(s, 0)} {s}" for s in STATUSES)
+        done = self.already_done + self.recovered + self.ran
+        return (
+            f"{done} of {self.total} runs done ({counts}); ran {self.ran} now"
+            f" in {self.wall_time:.1f} s"
+        )
+
+
+def describe_spec_difference(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
+    keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+    return ", ".join(keys) or "?"
+
+
+def check_folder(out: Path, spec: SweepSpec) -> bool:
+    """Whether ``out`` holds this sweep already (resume); ValueError if it holds anything
+    else (another sweep, or files that are not a sweep)."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {str(out)!r} exists and is not a folder")
+    spec_file = out / SPEC_FILE
+    if spec_file.is_file():
+        try:
+            stored = json.loads(spec_file.read_text())["spec"]
+        except (OSError, ValueError, KeyError):
+            raise ValueError(f"--out: {spec_file} is unreadable; choose another --out") from None
+        if stored != spec.to_dict():
+            differ = describe_spec_difference(stored, spec.to_dict())
+            raise ValueError(
+                f"--out: {str(out)!r} holds a different sweep (differs in: {differ}); choose another --out"
+            )
+        return True
+    # Hidden files: the lock, or a sweep.json being written when a first start was killed.
+    if out.is_dir() and any(not p.name.startswith(".") for p in out.iterdir()):
+        raise ValueError(f"--out: {str(out)!r} is not empty and holds no {SPEC_FILE}")
+    return False
+
+
+@contextlib.contextmanager
+def _locked(folder: Path):
+    import fcntl
+
+    handle = open(folder / LOCK_FILE, "a")  # noqa: SIM115 - held for the block
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"--out: another sweep is running in {str(folder)!r}") from None
+        yield
+    finally:
+        handle.close()
+
+
+def _clean_staging(folder: Path) -> None:
+    """Removes what a kill left half-written: run folders being staged by a worker, and
+    temporary files of an atomic rewrite."""
+    runs_dir = folder / RUNS_DIR
+    if runs_dir.is_dir():
+        for path in runs_dir.iterdir():
+            if path.name.startswith(".") and path.name.endswith((".partial", ".old")):
+                shutil.rmtree(path, ignore_errors=True)
+    for path in [*folder.glob(".*.tmp"), *folder.glob(f"{ERRORS_DIR}/.*.tmp")]:
+        with contextlib.suppress(OSError):
+            path.unlink()
+
+
+def _recover(folder: Path, run: RunSpec) -> dict[str, Any] | None:
+    """The outcome of a run whose folder is complete but whose row is missing."""
+    run_dir = folder / run.folder
+    try:
+        config = json.loads((run_dir / "config.json").read_text())
+        metrics = json.loads((run_dir / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return None
+    expected = {
+        "controller": run.controller,
+        "task": run.task,
+        "fidelity": run.fidelity,
+        "duration": run.duration,
+        "seed": run.seed,
+        "params": dataclasses.asdict(KneeParams().replace(**run.params)),
+        "task_kwargs": dict(run.task_kwargs),
+    }
+    if any(config.get(key) != value for key, value in expected.items()):
+        return None
+    if any(config.get("gains", {}).get(k) != v for k, v in run.gains.items()):
+        return None
+    status = "diverged" if metrics.get("diverged") else "ok"
+    error = ""
+    if status == "diverged":
+        error = f"diverged at t = {metrics.get('diverged_at')} s: {metrics.get('divergence', '')}"
+    return {"status": status, "error": error, "metrics": metrics, "elapsed": None}
+
+
+def _write_shipped(folder: Path, run: RunSpec, files: Mapping[str, bytes]) -> None:
+    from knee_testbed.output import staged_folder
+
+    with staged_folder(folder / run.folder) as staging:
+        for name, data in files.items():
+            path = staging / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+
+
+def prepare(spec: SweepSpec, out: str | Path) -> tuple[Path, list[RunSpec], list[str], bool]:
+    """Validates everything that can be checked without running: (folder, runs, columns,
+    resuming). Nothing is written."""
+    if str(out).strip() == "":
+        raise ValueError("--out: the path is empty")
+    runs = spec.expand()
+    folder = Path(out).expanduser().absolute()
+    resuming = check_folder(folder, spec)
+    return folder, runs, columns_for(spec), resuming
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path,
+    executor: Any,
+    *,
+    retry_failed: bool = False,
+    progress: bool = False,
+    command: str = "",
+    on_row: Callable[[dict[str, str]], None] | None = None,
+    prepared: tuple[Path, list[RunSpec], list[str], bool] | None = None,
+) -> SweepSummary:
+    """Runs the sweep's remaining runs on ``executor`` (``knee_testbed.executors``) into
+    ``out``, appending results.csv as each finishes; returns what was done."""
+    from tqdm import tqdm
+
+    from knee_testbed.experiment import package_versions, source_revision
+    from knee_testbed.output import write_json
+
+    start = time.perf_counter()
+    folder, runs, columns, resuming = prepared or prepare(spec, out)
+    folder.mkdir(parents=True, exist_ok=True)
+    with _locked(folder):
+        by_id = {run.run_id: run for run in runs}
+        if not resuming:
+            meta = {
+                "kind": "sweep",
+                "format": 1,
+                "spec": spec.to_dict(),
+                "n_runs": len(runs),
+                "run_ids": list(by_id),
+                "columns": columns,
+                "command": command,
+                "created": datetime.datetime.now(datetime.timezone.utc).isoformat(
+                    timespec="seconds"
+                ),
+                "versions": package_versions(),
+                "source": source_revision(),
+            }
+            tmp = folder / f".{SPEC_FILE}.tmp"
+            write_json(tmp, meta)
+            os.replace(tmp, folder / SPEC_FILE)
+            fsync_dir(folder)
+        (folder / RUNS_DIR).mkdir(exist_ok=True)
+        _clean_staging(folder)
+        results = ResultsFile(folder / RESULTS_FILE, columns)
+        results.load(by_id)
+        retry: set[str] = set()
+        if retry_failed:
+            retry = {rid for rid, row in results.rows.items() if row["status"] in FAILED}
+            results.remove(retry)
+        already = len(results.rows)
+        recovered = 0
+        try:
+            for run in runs:
+                if run.run_id in results.rows or run.run_id in retry:
+                    continue
+                outcome = _recover(folder, run)
+                if outcome is not None:
+                    row = make_row(run, outcome, columns)
+                    results.append(row)
+                    recovered += 1
+                    if on_row:
+                        on_row(row)
+            todo = [run for run in runs if run.run_id not in results.rows]
+            bar = tqdm(total=len(todo), unit="run", desc="sweep", disable=not progress)
+            counts = {s: 0 for s in STATUSES}
+            for row in results.rows.values():
+                counts[row["status"]] += 1
+            try:
+                payloads = [(run.run_id, run_payload(run, folder, spec.video)) for run in todo]
+                for run_id, outcome in executor.map_unordered(execute_run, payloads):
+                    run = by_id[run_id]
+                    if isinstance(outcome, BaseException):
+                        outcome = {
+                            "status": "error",
+                            "error": one_line(f"{type(outcome).__name__}: {outcome}"),
+                            "metrics": {},
+                        }
+                    if outcome.get("files"):
+                        _write_shipped(folder, run, outcome["files"])
+                    if outcome.get("traceback"):
+                        errors = folder / ERRORS_DIR
+                        errors.mkdir(exist_ok=True)
+                        atomic_write(errors / f"{run_id}.txt", outcome["traceback"])
+                    row = make_row(run, outcome, columns)
+                    results.append(row)
+                    counts[row["status"]] += 1
+                    if on_row:
+                        on_row(row)
+                    bar.set_postfix_str(
+                        f"{counts['diverged']} diverged, {counts['error']} error", refresh=False
+                    )
+                    bar.update()
+            finally:
+                bar.close()
+        finally:
+            results.close()
+        final = {s: 0 for s in STATUSES}
+        for row in results.rows.values():
+            final[row["status"]] += 1
+        return SweepSummary(
+            folder=folder,
+            total=len(runs),
+            already_done=already,
+            recovered=recovered,
+            ran=len(todo),
+            counts=final,
+            wall_time=time.perf_counter() - start,
+            repaired_lines=results.repaired,
+        )

@@ -1,0 +1,235 @@
+"""A sweep (``SweepSpec``): what to cross with what, validated, and its canonical form as sweep.json stores it."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from knee_testbed.params import FIDELITIES, KneeParams, field_info
+from knee_testbed.sweep.axes import (
+    Axis,
+    clean_float,
+    parse_axis,
+    parse_names,
+    parse_number,
+    parse_seeds,
+    resolve_name,
+)
+from knee_testbed.sweep.expand import expand, gain_names, task_arguments
+from knee_testbed.sweep.runs import RunSpec, short_hash
+
+CONTROLLER_PARAMS: tuple[str, ...] = ("nominal", "plant")
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A sweep: what to cross with what. ``expand()`` gives the runs, in a fixed order."""
+
+    controllers: tuple[str, ...] = ("pid",)
+    tasks: tuple[str, ...] = ("track_sine",)
+    fidelities: tuple[str, ...] = ("full",)
+    duration: float | None = None
+    seeds: tuple[int, ...] = (0,)
+    params: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    gains: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    task_kwargs: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    axes: tuple[Axis, ...] = ()
+    sample: int | None = None
+    sample_seed: int = 0
+    controller_params: str = "nominal"
+    video: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        """The canonical spec, as sweep.json stores it (and compares it)."""
+        return {
+            "controllers": list(self.controllers),
+            "tasks": list(self.tasks),
+            "fidelities": list(self.fidelities),
+            "duration": self.duration,
+            "seeds": list(self.seeds),
+            "set": dict(self.params),
+            "gains": dict(self.gains),
+            "task_kwargs": dict(self.task_kwargs),
+            "axes": [axis.to_dict() for axis in self.axes],
+            "sample": self.sample,
+            "sample_seed": self.sample_seed,
+            "controller_params": self.controller_params,
+            "video": self.video,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SweepSpec:
+        """Back from ``to_dict`` (sweep.json), validated."""
+        sample = data.get("sample")
+        axes = []
+        for item in data.get("axes", []):
+            if "values" in item:
+                value: Any = list(item["values"])
+            else:
+                value = {"start": item["low"], "stop": item["high"], "log": item.get("log", False)}
+            axes.append(parse_axis(item["name"], value, sample=sample is not None))
+        return build_spec(
+            controllers=data.get("controllers", ["pid"]),
+            tasks=data.get("tasks", ["track_sine"]),
+            fidelities=data.get("fidelities", ["full"]),
+            duration=data.get("duration"),
+            seeds=data.get("seeds", [0]),
+            params=data.get("set", {}),
+            gains=data.get("gains", {}),
+            task_kwargs=data.get("task_kwargs", {}),
+            axes=axes,
+            sample=sample,
+            sample_seed=data.get("sample_seed", 0),
+            controller_params=data.get("controller_params", "nominal"),
+            video=data.get("video", False),
+        )
+
+    @property
+    def spec_hash(self) -> str:
+        return short_hash(self.to_dict(), 8)
+
+    def expand(self) -> list[RunSpec]:
+        """Every run, in order: controller, task, fidelity, point (last axis fastest), seed."""
+        return expand(self)
+
+
+def _check_param_value(name: str, value: float, where: str) -> None:
+    info = field_info(name)
+    below = value < info.low if info.low_inclusive else value <= info.low
+    if below or value > info.high:
+        bracket = "[" if info.low_inclusive else "("
+        raise ValueError(
+            f"{where}: {value:g} {info.unit} is outside {name}'s valid values {bracket}{info.low:g}, {info.high:g}]"
+        )
+
+
+def build_spec(
+    *,
+    controllers: Any = ("pid",),
+    tasks: Any = ("track_sine",),
+    fidelities: Any = ("full",),
+    duration: Any = None,
+    seeds: Any = (0,),
+    params: Mapping[str, Any] | None = None,
+    gains: Mapping[str, Any] | None = None,
+    task_kwargs: Mapping[str, Any] | None = None,
+    axes: Sequence[Axis] = (),
+    sample: Any = None,
+    sample_seed: Any = 0,
+    controller_params: str = "nominal",
+    video: Any = False,
+) -> SweepSpec:
+    """A validated SweepSpec: names, ranges, counts; every run is checked by ``expand``."""
+    import controllers as registry
+    from controllers.base import validate_gains
+    from knee_testbed.experiment import resolve_duration
+    from knee_testbed.tasks import TASKS
+
+    names = parse_names(controllers, "--controller", tuple(registry.REGISTRY), allow_all=True)
+    task_names = parse_names(tasks, "--task", TASKS, allow_all=True)
+    fidelity_names = parse_names(fidelities, "--fidelity", FIDELITIES, allow_all=True)
+    if duration is not None:
+        duration = resolve_duration(task_names[0], parse_number(duration, "--duration"))
+    seed_list = parse_seeds(seeds)
+    if sample is not None:
+        count = parse_number(sample, "--sample")
+        if count != int(count) or count < 1:
+            raise ValueError(f"--sample: expected a positive number of points, got {sample!r}")
+        sample = int(count)
+    seed_value = parse_number(sample_seed, "--sample-seed")
+    if seed_value != int(seed_value) or seed_value < 0:
+        raise ValueError(f"--sample-seed: expected a non-negative integer, got {sample_seed!r}")
+    if controller_params not in CONTROLLER_PARAMS:
+        raise ValueError(
+            f"--controller-params: expected one of {', '.join(CONTROLLER_PARAMS)}, got {controller_params!r}"
+        )
+    if not isinstance(video, bool):
+        raise ValueError(f"video: expected true or false, got {video!r}")
+
+    fixed_params: dict[str, float] = {}
+    for name, value in (params or {}).items():
+        kind, key, _ = resolve_name(name, "--set")
+        if kind != "param":
+            raise ValueError(f"--set {name}: not a model parameter (gains go to --gain)")
+        fixed_params[key] = clean_float(parse_number(value, f"--set {name}"))
+        _check_param_value(key, fixed_params[key], f"--set {name}")
+    KneeParams().replace(**fixed_params)
+
+    fixed_gains: dict[str, float] = {}
+    for name, value in (gains or {}).items():
+        name = name.removeprefix("gain.")
+        owner, dot, gain = name.rpartition(".")
+        where = f"--gain {name}"
+        if dot and owner not in names:
+            raise ValueError(f"{where}: {owner!r} is not among the swept controllers")
+        takers = [owner] if dot else [c for c in names if gain in gain_names(c)]
+        if not takers or gain not in gain_names(takers[0]):
+            raise ValueError(f"{where}: no swept controller has a gain {gain!r}")
+        fixed_gains[name] = clean_float(parse_number(value, where))
+
+    fixed_task: dict[str, float] = {}
+    for name, value in (task_kwargs or {}).items():
+        key = name.removeprefix("task.")
+        where = f"--task-arg {key}"
+        if not any(key in task_arguments(t) for t in task_names):
+            raise ValueError(f"{where}: no swept task takes an argument {key!r}")
+        fixed_task[key] = clean_float(parse_number(value, where))
+
+    seen: dict[tuple[str, str, str | None], str] = {}
+    for axis in axes:
+        if axis.values is None and sample is None:
+            raise ValueError(f"--grid {axis.name}: a range without a count needs --sample")
+        ident = (axis.kind, axis.key, axis.owner)
+        if ident in seen:
+            raise ValueError(f"--grid {axis.name}: given twice")
+        seen[ident] = axis.name
+        where = f"--grid {axis.name}"
+        if axis.kind == "param":
+            if axis.key in fixed_params:
+                raise ValueError(f"{where}: also fixed with --set")
+            for value in axis.bounds() if axis.values is None else axis.values:
+                _check_param_value(axis.key, value, where)
+        elif axis.kind == "gain":
+            if axis.owner is not None and axis.owner not in names:
+                raise ValueError(f"{where}: {axis.owner!r} is not among the swept controllers")
+            owners = [axis.owner] if axis.owner else names
+            if not any(axis.key in gain_names(c) for c in owners):
+                raise ValueError(f"{where}: no swept controller has a gain {axis.key!r}")
+            if axis.key in fixed_gains or f"{axis.owner}.{axis.key}" in fixed_gains:
+                raise ValueError(f"{where}: also fixed with --gain")
+            for controller in owners:
+                spec = registry.REGISTRY[controller].GAINS
+                if axis.key not in spec:
+                    continue
+                for value in axis.values if axis.values is not None else axis.bounds():
+                    try:
+                        validate_gains(controller, spec, {axis.key: value})
+                    except ValueError as error:
+                        raise ValueError(f"{where} ({controller}): {error}") from None
+        else:
+            if not any(axis.key in task_arguments(t) for t in task_names):
+                raise ValueError(f"{where}: no swept task takes an argument {axis.key!r}")
+            if axis.key in fixed_task:
+                raise ValueError(f"{where}: also fixed with --task-arg")
+    gain_axes = [a for a in axes if a.kind == "gain"]
+    for controller in names:
+        mine = [a.key for a in gain_axes if a.owner in (None, controller)]
+        mine = [k for k in mine if k in gain_names(controller)]
+        if len(mine) != len(set(mine)):
+            raise ValueError(f"--grid-gain: a gain of {controller!r} is swept twice")
+    return SweepSpec(
+        controllers=names,
+        tasks=task_names,
+        fidelities=fidelity_names,
+        duration=duration,
+        seeds=seed_list,
+        params=fixed_params,
+        gains=fixed_gains,
+        task_kwargs=fixed_task,
+        axes=tuple(axes),
+        sample=sample,
+        sample_seed=int(seed_value),
+        controller_params=controller_params,
+        video=video,
+    )
