@@ -68,7 +68,7 @@ def _init_worker(parent: int) -> None:
     with contextlib.suppress(Exception):  # warm up: the first run then costs what the others do
         import controllers  # noqa: F401
         import knee_testbed.experiment  # noqa: F401
-        import knee_testbed.report  # noqa: F401
+        import knee_testbed.reports.run_plots  # noqa: F401
 
 
 class Executor(abc.ABC):

@@ -526,7 +526,7 @@ def _step_spec(task: Any) -> tuple[float, float] | None:
 
 
 def _write_folder(result: Result, folder: Path) -> None:
-    from knee_testbed.report import plot_run
+    from knee_testbed.reports.run_plots import plot_run
 
     write_json(folder / CONFIG_FILE, result.config)
     write_json(folder / "metrics.json", result.metrics)

@@ -1,4 +1,4 @@
-"""A run's metrics (DESIGN.md's metrics.json keys) from its timeseries, plain numpy.
+"""A run's metrics (metrics.json's keys, units and sense in ``METRICS``) from its timeseries, plain numpy.
 
 The timeseries is sampled once per control step: row k holds the state at t_k, the
 command u_k computed from the observation at t_k and applied over [t_k, t_k + h), and
@@ -22,11 +22,14 @@ Undefined values (never rising, never settling) are ``None``, which is ``null`` 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+
+from knee_testbed.step_metrics import step_metrics
 
 COLUMNS: tuple[str, ...] = (
     "t",
@@ -39,25 +42,48 @@ COLUMNS: tuple[str, ...] = (
     "motor_velocity",
     "contact",
 )
-"""timeseries.csv's columns, in order (DESIGN.md)."""
+"""timeseries.csv's columns, in order: time (s), reference, knee, motor and play angles (rad),
+command u (V), knee and motor velocities (rad/s), contact (-1, 0, +1)."""
 
-TRACKING_KEYS: tuple[str, ...] = (
-    "rms_error",
-    "max_abs_error",
-    "mean_abs_u",
-    "saturation_fraction",
-    "gap_fraction",
-    "gap_crossings",
-    "max_impact_speed",
+
+@dataclasses.dataclass(frozen=True)
+class Metric:
+    """One metrics.json key: its unit, whether it is an angle (reports show it in degrees)
+    and whether a lower value is better (reports mark the best run)."""
+
+    key: str
+    unit: str
+    is_angle: bool = False
+    lower_is_better: bool = False
+
+
+_TRACKING = (
+    Metric("rms_error", "rad", is_angle=True, lower_is_better=True),
+    Metric("max_abs_error", "rad", is_angle=True, lower_is_better=True),
+    Metric("mean_abs_u", "V", lower_is_better=True),
+    Metric("saturation_fraction", "", lower_is_better=True),
+    Metric("gap_fraction", ""),
+    Metric("gap_crossings", "", lower_is_better=True),
+    Metric("max_impact_speed", "rad/s", lower_is_better=True),
 )
-TIMING_KEYS: tuple[str, ...] = ("sim_time", "wall_time", "realtime_factor")
-STEP_KEYS: tuple[str, ...] = (
-    "overshoot_pct",
-    "rise_time",
-    "settling_time",
-    "steady_state_error",
-    "limit_cycle_amplitude",
+_TIMING = (Metric("sim_time", "s"), Metric("wall_time", "s"), Metric("realtime_factor", ""))
+_STEP = (
+    Metric("overshoot_pct", "%", lower_is_better=True),
+    Metric("rise_time", "s", lower_is_better=True),
+    Metric("settling_time", "s", lower_is_better=True),
+    Metric("steady_state_error", "rad", is_angle=True),
+    Metric("limit_cycle_amplitude", "rad", is_angle=True, lower_is_better=True),
 )
+
+METRICS: dict[str, Metric] = {m.key: m for m in (*_TRACKING, *_TIMING, *_STEP)}
+"""Every metrics.json key of a run, in order: tracking, timing, then the step-task keys."""
+
+TRACKING_KEYS: tuple[str, ...] = tuple(m.key for m in _TRACKING)
+TIMING_KEYS: tuple[str, ...] = tuple(m.key for m in _TIMING)
+STEP_KEYS: tuple[str, ...] = tuple(m.key for m in _STEP)
+ANGLE_METRICS: frozenset[str] = frozenset(k for k, m in METRICS.items() if m.is_angle)
+"""Metrics in radians (reports show them in degrees too)."""
+LOWER_IS_BETTER: frozenset[str] = frozenset(k for k, m in METRICS.items() if m.lower_is_better)
 
 SATURATION_TOLERANCE = 1e-6
 """|u| within this of the command limit counts as saturated (V)."""
@@ -117,32 +143,6 @@ def tracking_metrics(
     }
 
 
-def _fallback_step_metrics(t, y, target, *, step_time):
-    """Used only if knee_testbed.step_metrics is missing (it is the reference implementation)."""
-    keep = t >= step_time
-    t, y = t[keep], y[keep]
-    y0, span = float(y[0]), float(target) - float(y[0])
-    quarter = y[(3 * y.size) // 4 :]
-    progress = (y - y0) / span if span else np.zeros_like(y)
-    overshoot = max(0.0, float(progress.max()) - 1.0) * 100.0
-    reached = [np.flatnonzero(progress >= level) for level in (0.1, 0.9)]
-    rise = float(t[reached[1][0]] - t[reached[0][0]]) if reached[1].size else math.nan
-    outside = np.flatnonzero(np.abs(progress - 1.0) > 0.02)
-    if outside.size == 0:
-        settling = 0.0
-    elif outside[-1] == y.size - 1:
-        settling = math.nan
-    else:
-        settling = float(t[outside[-1] + 1]) - step_time
-    return {
-        "overshoot_pct": overshoot,
-        "rise_time": rise,
-        "settling_time": settling,
-        "steady_state_error": float(target) - float(np.mean(quarter)),
-        "limit_cycle_amplitude": float(np.ptp(quarter)),
-    }
-
-
 def step_response_metrics(
     series: Mapping[str, np.ndarray], target: float, step_time: float
 ) -> dict[str, Any]:
@@ -156,13 +156,9 @@ def step_response_metrics(
     initial = float(y[np.flatnonzero(after)[0]])
     if initial == target:
         return dict.fromkeys(STEP_KEYS)
-    try:
-        from knee_testbed.step_metrics import step_metrics
-    except ImportError:  # pragma: no cover - the module ships with the package
-        values = _fallback_step_metrics(t, y, target, step_time=step_time)
-    else:
-        values = step_metrics(t, y, target, initial=initial, step_time=step_time)
-    # DESIGN.md: the steady state and the limit cycle are over the last quarter of the *run*.
+    values = step_metrics(t, y, target, initial=initial, step_time=step_time)
+    # The steady state and the limit cycle are over the last quarter of the *run*, not of
+    # the time since the step.
     quarter = y[(3 * y.size) // 4 :]
     values["steady_state_error"] = float(target) - float(np.mean(quarter))
     values["limit_cycle_amplitude"] = float(np.ptp(quarter))

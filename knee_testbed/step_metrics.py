@@ -1,6 +1,6 @@
 """Step-response metrics, plain numpy: (t, y, target) -> dict (SI units, radians).
 
-The keys are DESIGN.md's step-task metrics:
+The keys are metrics.json's step-task keys (their units in ``knee_testbed.metrics.METRICS``):
 
 - ``overshoot_pct``: largest excursion beyond the target in the step's direction, in %
   of the step size (0 if the response never passes the target);

@@ -18,27 +18,9 @@ from knee_testbed.experiment import (
     rerun,
     run_experiment,
 )
-from knee_testbed.metrics import COLUMNS
+from knee_testbed.metrics import COLUMNS, STEP_KEYS, TIMING_KEYS, TRACKING_KEYS
 
-DESIGN_METRICS = (
-    "rms_error",
-    "max_abs_error",
-    "mean_abs_u",
-    "saturation_fraction",
-    "gap_fraction",
-    "gap_crossings",
-    "max_impact_speed",
-    "sim_time",
-    "wall_time",
-    "realtime_factor",
-)
-STEP_METRICS = (
-    "overshoot_pct",
-    "rise_time",
-    "settling_time",
-    "steady_state_error",
-    "limit_cycle_amplitude",
-)
+RUN_METRICS = (*TRACKING_KEYS, *TIMING_KEYS)
 
 UNSTABLE = {  # stiff springs at a 10 ms step: the integration blows up within a few steps
     "contact_stiffness": 1e8,
@@ -75,7 +57,7 @@ def test_timeseries_has_the_design_columns_once_per_control_step(pid_run):
 
 def test_metrics_agree_with_the_timeseries(pid_run):
     m, s = pid_run.metrics, pid_run.timeseries
-    assert set(DESIGN_METRICS) <= set(m)
+    assert set(RUN_METRICS) <= set(m)
     assert m["diverged"] is False and m["diverged_at"] is None
     error = s["reference"] - s["knee_angle"]
     assert m["rms_error"] == pytest.approx(math.sqrt(np.mean(error**2)))
@@ -85,7 +67,7 @@ def test_metrics_agree_with_the_timeseries(pid_run):
     assert 0 <= m["saturation_fraction"] <= 1
     assert m["sim_time"] == pytest.approx(2.0)
     assert m["realtime_factor"] == pytest.approx(m["sim_time"] / m["wall_time"])
-    assert not set(STEP_METRICS) & set(m)  # tracking task: no step metrics
+    assert not set(STEP_KEYS) & set(m)  # tracking task: no step metrics
 
 
 def test_gap_crossings_and_impacts_from_a_made_up_contact_record():
@@ -98,7 +80,7 @@ def test_gap_crossings_and_impacts_from_a_made_up_contact_record():
 
 def test_step_task_adds_the_step_metrics():
     result = run_experiment("pid", task="step", duration=3.0, seed=0)
-    assert set(STEP_METRICS) <= set(result.metrics)
+    assert set(STEP_KEYS) <= set(result.metrics)
     s = result.timeseries
     quarter = s["knee_angle"][(3 * len(s["t"])) // 4 :]
     assert result.metrics["limit_cycle_amplitude"] == pytest.approx(np.ptp(quarter))

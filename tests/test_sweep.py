@@ -490,7 +490,8 @@ def test_sweep_report_table_plots_and_page(tmp_path, capsys):
 
 
 def test_sweep_report_of_a_sample_and_of_an_unfinished_sweep(tmp_path):
-    from knee_testbed.sweep_report import SweepData, write_sweep_report
+    from knee_testbed.reports.sweep_page import write_sweep_report
+    from knee_testbed.reports.sweep_table import SweepData
 
     out = tmp_path / "sample"
     spec = cli_spec(

@@ -134,7 +134,7 @@ def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Any
 
 def write_summary(path: Path, results: Sequence[Any]) -> None:
     """summary.csv: one row per controller, every metric (empty where undefined)."""
-    from knee_testbed.report import metric_keys
+    from knee_testbed.reports.compare_page import metric_keys
 
     keys = ["diverged", "diverged_at", *metric_keys(results)]
     with path.open("w", newline="") as handle:
@@ -188,7 +188,8 @@ def run(args: argparse.Namespace) -> int:
     )
     from knee_testbed.output import check_out, staged_folder, write_json
     from knee_testbed.params import validate_fidelity
-    from knee_testbed.report import plot_comparison, write_report
+    from knee_testbed.reports.compare_page import write_report
+    from knee_testbed.reports.run_plots import plot_comparison
     from knee_testbed.tasks import validate_task
     from knee_testbed.video.grid import compose_grid
 

@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from knee_testbed.experiment import format_path
-    from knee_testbed.sweep_report import write_sweep_report
+    from knee_testbed.reports.sweep_page import write_sweep_report
 
     metrics = [m.strip() for m in args.metric.split(",") if m.strip()]
     if not metrics:

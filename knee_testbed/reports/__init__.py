@@ -1,0 +1,7 @@
+"""Everything the testbed draws and every page it writes, in one style (``style``).
+
+``run_plots`` (a run's plot.png, comparison.png), ``compare_page`` (a comparison's
+report.html), ``sweep_table`` (a sweep read back, its robustness table), ``sweep_plots``
+(a sweep's figures), ``sweep_page`` (a sweep's report folder and report.html). Units and
+the sense of each metric come from ``knee_testbed.metrics.METRICS``.
+"""

@@ -1,0 +1,139 @@
+"""report.html of a comparison, one file that opens offline: the metrics table, the plots
+embedded as base64 data URIs, the videos referenced relatively (H.264 mp4 beside the page),
+the configuration and the versions."""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from knee_testbed.metrics import ANGLE_METRICS, LOWER_IS_BETTER
+from knee_testbed.reports.style import PAGE_CSS, data_uri
+
+
+def format_metric(key: str, value: Any) -> str:
+    """A metric for the table: radians with degrees, percentages, None as a dash."""
+    if value is None:
+        return "&ndash;"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if key in ANGLE_METRICS:
+            return f"{value:.4g} <small>({math.degrees(value):.3g}&deg;)</small>"
+        return f"{value:.4g}"
+    return html.escape(str(value))
+
+
+def _table(results: Sequence[Any], keys: Sequence[str]) -> str:
+    best: dict[str, float] = {}
+    for key in keys:
+        values = [r.metrics.get(key) for r in results if not r.diverged]
+        numbers = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if len(numbers) > 1 and key in LOWER_IS_BETTER:
+            best[key] = min(numbers, key=abs if key == "steady_state_error" else float)
+    head = "".join(f"<th>{html.escape(key)}</th>" for key in keys)
+    rows = []
+    for result in results:
+        cells = []
+        for key in keys:
+            value = result.metrics.get(key)
+            mark = ' class="best"' if key in best and value == best[key] else ""
+            cells.append(f"<td{mark}>{format_metric(key, value)}</td>")
+        status = f"diverged at {result.metrics['diverged_at']:.3f} s" if result.diverged else "ok"
+        row_class = ' class="diverged"' if result.diverged else ""
+        rows.append(
+            f"<tr{row_class}><td>{html.escape(result.controller)}</td><td>{status}</td>{''.join(cells)}</tr>"
+        )
+    return (
+        f"<table><thead><tr><th>controller</th><th>status</th>{head}</tr></thead>"
+        f"<tbody>{''.join(rows)}</tbody></table>"
+    )
+
+
+def _video_tag(src: str, label: str) -> str:
+    return (
+        f'<video controls muted loop playsinline preload="metadata" src="{html.escape(src)}"'
+        f' title="{html.escape(label)}"></video>'
+    )
+
+
+def metric_keys(results: Sequence[Any]) -> list[str]:
+    """Metric names in the order of the first run, then any others (no status keys)."""
+    skip = {"diverged", "diverged_at", "divergence"}
+    keys: list[str] = []
+    for result in results:
+        for key in result.metrics:
+            if key not in skip and key not in keys:
+                keys.append(key)
+    return keys
+
+
+def write_report(
+    folder: str | Path,
+    results: Sequence[Any],
+    config: Mapping[str, Any],
+    *,
+    title: str = "knee-testbed comparison",
+    comparison_png: str | None = "comparison.png",
+    comparison_video: str | None = "comparison.mp4",
+) -> Path:
+    """report.html in ``folder``: paths of images and videos are relative to it."""
+    folder = Path(folder)
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{html.escape(title)}</title><style>{PAGE_CSS}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+        f'<p class="meta">task <b>{html.escape(str(config.get("task")))}</b>, '
+        f"{config.get('duration'):g} s, fidelity <b>{html.escape(str(config.get('fidelity')))}</b>, "
+        f"seed {config.get('seed')}; created {html.escape(str(config.get('created', '')))}</p>",
+    ]
+    if comparison_video and (folder / comparison_video).is_file():
+        parts += ["<h2>Videos side by side</h2>", _video_tag(comparison_video, "comparison")]
+    parts += ["<h2>Metrics</h2>", _table(results, metric_keys(results))]
+    parts.append(
+        '<p class="meta">Angles in radians (degrees in brackets), times in seconds, command in volts; '
+        "best value in each column in bold. wall_time is the simulation's own time "
+        "(controller and physics), realtime_factor = sim_time / wall_time.</p>"
+    )
+    if comparison_png and (folder / comparison_png).is_file():
+        parts += [
+            "<h2>Tracking errors and metrics</h2>",
+            f'<img alt="comparison plot" src="{data_uri(folder / comparison_png, "image/png")}">',
+        ]
+    parts.append('<h2>Runs</h2><div class="runs">')
+    for result in results:
+        run_dir = Path(result.path) if result.path is not None else None
+        rel = Path(os.path.relpath(run_dir, folder)) if run_dir is not None else None
+        parts.append(f'<div class="run"><h3>{html.escape(result.controller)}</h3>')
+        if rel is not None and (run_dir / "video.mp4").is_file():
+            parts.append(_video_tag((rel / "video.mp4").as_posix(), result.controller))
+        if run_dir is not None and (run_dir / "plot.png").is_file():
+            uri = data_uri(run_dir / "plot.png", "image/png")
+            parts.append(f'<img alt="{html.escape(result.controller)} plot" src="{uri}">')
+        if rel is not None:
+            parts.append(
+                f'<p class="meta">folder <code>{html.escape(rel.as_posix())}</code>; rerun: '
+                f"<code>{html.escape(result.config.get('command', ''))}</code></p>"
+            )
+        gains = json.dumps(result.config.get("gains", {}), indent=1)
+        parts.append(
+            f"<details><summary>gains</summary><pre>{html.escape(gains)}</pre></details></div>"
+        )
+    parts.append("</div>")
+    parts += [
+        "<h2>Configuration</h2>",
+        f"<details open><summary>config.json</summary><pre>{html.escape(json.dumps(config, indent=2))}</pre></details>",
+        "</body></html>",
+    ]
+    path = folder / "report.html"
+    path.write_text("\n".join(parts), encoding="utf-8")
+    return path

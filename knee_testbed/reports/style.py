@@ -1,0 +1,60 @@
+"""The one plotting and number style of every figure, table and page the testbed writes.
+
+Matplotlib through its object API on the Agg canvas (a ``Figure``, never pyplot: no
+global state, no GUI, safe in worker processes).
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from pathlib import Path
+from typing import Any
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+
+def new_figure(figsize: tuple[float, float], **kwargs: Any) -> Figure:
+    """A figure on its own Agg canvas."""
+    figure = Figure(figsize=figsize, **kwargs)
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def save_figure(figure: Figure, path: str | Path, dpi: int = 100) -> None:
+    """Write a figure as PNG (on an Agg canvas, whichever way it was made)."""
+    FigureCanvasAgg(figure)
+    figure.savefig(Path(path), dpi=dpi)
+
+
+def data_uri(path: Path, mime: str = "image/png") -> str:
+    """A file as a base64 data URI, for pages that open offline."""
+    return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
+
+
+def format_number(value: Any, digits: int = 3, missing: str = "n/a") -> str:
+    """``digits`` significant digits; None and non-finite floats as ``missing``."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return missing
+    if isinstance(value, (int, float)):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+PAGE_CSS = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1300px; padding: 0 1em;
+       color: #1d1f23; background: #fafafa; }
+h1 { margin-bottom: 0.2em; } h2 { margin-top: 1.6em; border-bottom: 1px solid #ccc; }
+table { border-collapse: collapse; font-size: 0.9em; overflow-x: auto; display: block; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: right; white-space: nowrap; }
+th { background: #eceef2; position: sticky; top: 0; } td:first-child, th:first-child { text-align: left; }
+td.best { font-weight: bold; background: #e3f4e3; } tr.diverged td { background: #fbe3e3; }
+img, video { max-width: 100%; height: auto; background: #000; }
+img { background: #fff; border: 1px solid #ddd; }
+.runs { display: grid; grid-template-columns: repeat(auto-fill, minmax(560px, 1fr)); gap: 1.2em; }
+.run { background: #fff; border: 1px solid #ddd; padding: 0.8em; }
+pre { background: #f0f1f4; padding: 0.8em; overflow-x: auto; font-size: 0.8em; }
+code { background: #f0f1f4; padding: 0 0.2em; } .meta { color: #555; }
+"""
+"""The stylesheet of every report.html (compare and sweep)."""
