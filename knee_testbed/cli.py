@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import os
 import sys
 from collections.abc import Sequence
@@ -52,22 +51,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # argparse's own errors: one line, exit 2
         raise UsageError(message)
-
-
-def positive_number(kind: type, name: str, at_least: float = 0.0):
-    """An argparse ``type``: a finite positive ``kind`` (int or float), at least ``at_least``."""
-
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0 and value >= at_least):
-            bound = f"at least {at_least:g}" if at_least > 0 else "a positive number"
-            raise argparse.ArgumentTypeError(f"{name}: must be {bound}, got {text!r}")
-        return value
-
-    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:

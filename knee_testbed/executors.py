@@ -1,4 +1,7 @@
-"""Where a sweep's runs execute: a local process pool, or a Dask distributed cluster.
+"""Where runs execute: here, a local process pool, or a Dask distributed cluster.
+
+The one process pool of the testbed: sweeps use an ``Executor``; compare and the thesis
+chapters use ``map_ordered`` (results in input order, over ``LocalPool``).
 
 Both give ``map_unordered(fn, items)``: ``items`` are ``(key, payload)`` pairs, and it
 yields ``(key, fn(payload))`` as each finishes (or ``(key, exception)`` when the
@@ -389,3 +392,29 @@ __all__ = [
     "default_workers",
     "make_executor",
 ]
+
+
+def map_ordered(
+    fn: Callable[[Any], Any],
+    payloads: Sequence[Any],
+    workers: int,
+    *,
+    context: str = "spawn",
+    done: Callable[[int, Any], None] | None = None,
+) -> list[Any]:
+    """``fn`` over ``payloads``, here (``workers`` <= 1) or on a ``LocalPool``; the results
+    in input order, the first failure raised; ``done(index, result)`` as each finishes."""
+    items = [(str(index), payload) for index, payload in enumerate(payloads)]
+    if workers <= 1 or len(items) <= 1:
+        executor: Executor = InlineExecutor()
+    else:
+        executor = LocalPool(min(workers, len(items)), context=context)
+    results: list[Any] = [None] * len(items)
+    with executor:
+        for key, result in executor.map_unordered(fn, items):
+            if isinstance(result, BaseException):
+                raise result
+            results[int(key)] = result
+            if done is not None:
+                done(int(key), result)
+    return results

@@ -24,12 +24,9 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import importlib.metadata
 import json
 import math
-import platform
 import shlex
-import subprocess
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -40,7 +37,7 @@ import numpy as np
 
 from knee_testbed import metrics as metrics_module
 from knee_testbed.metrics import COLUMNS
-from knee_testbed.output import CONFIG_FILE, check_out, staged_folder, write_json
+from knee_testbed.output import CONFIG_FILE, check_out, provenance, staged_folder, write_json
 from knee_testbed.params import KneeParams, validate_fidelity
 from knee_testbed.video.settings import VideoSettings
 
@@ -49,20 +46,6 @@ ABSURD_ANGLE = math.pi
 
 ABSURD_SPEED = 1.0e3
 """|knee or motor velocity| beyond this (rad/s) is a diverged simulation."""
-
-PACKAGES: tuple[str, ...] = (
-    "knee-testbed",
-    "mujoco",
-    "dm-control",
-    "numpy",
-    "scipy",
-    "matplotlib",
-    "mediapy",
-    "imageio-ffmpeg",
-    "pillow",
-    "tqdm",
-)
-"""Distributions whose versions go into config.json."""
 
 
 @dataclasses.dataclass
@@ -100,44 +83,6 @@ class Result:
 
 # ---------------------------------------------------------------------------
 # Configuration capture.
-
-
-def package_versions() -> dict[str, str | None]:
-    """Python, platform and the installed versions of the packages a run depends on."""
-    versions: dict[str, str | None] = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = None
-    versions["mujoco_library"] = mujoco.mj_versionString()
-    versions["platform"] = platform.platform()
-    return versions
-
-
-def source_revision() -> dict[str, Any] | None:
-    """The git commit of the source tree this package runs from, and whether it is modified."""
-    root = Path(__file__).resolve().parent.parent
-    if not (root / ".git").exists():
-        return None
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout.strip()
-        status = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return {"commit": commit, "modified": bool(status.strip())}
 
 
 def command_line(config: Mapping[str, Any]) -> str:
@@ -368,11 +313,7 @@ def run_experiment(
         "video": settings.to_dict() if settings else None,
     }
     config["command"] = command_line(config)
-    config.update(
-        versions=package_versions(),
-        source=source_revision(),
-        created=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-    )
+    config.update(provenance("run"))
     if out is None:
         return _simulate(env, policy, name, duration, config, None, None, progress, on_progress)
     with staged_folder(out) as staging:

@@ -18,19 +18,24 @@ whose writer died (killed mid-run) are removed by the next write to the same tar
 from __future__ import annotations
 
 import contextlib
+import datetime
 import fcntl
 import hashlib
+import importlib.metadata
 import json
 import math
 import os
+import platform
 import re
 import shutil
+import subprocess
 import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 
 CONFIG_FILE = "config.json"
@@ -278,3 +283,67 @@ def _remove_created(created: list[Path]) -> None:
     for folder in reversed(created):
         with contextlib.suppress(OSError):
             folder.rmdir()
+
+
+PACKAGES: tuple[str, ...] = (
+    "knee-testbed",
+    "mujoco",
+    "dm-control",
+    "numpy",
+    "scipy",
+    "matplotlib",
+    "mediapy",
+    "imageio-ffmpeg",
+    "pillow",
+    "tqdm",
+)
+"""Distributions whose versions go into config.json."""
+
+
+def package_versions() -> dict[str, str | None]:
+    """Python, platform and the installed versions of the packages a run depends on."""
+    versions: dict[str, str | None] = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    versions["mujoco_library"] = mujoco.mj_versionString()
+    versions["platform"] = platform.platform()
+    return versions
+
+
+def source_revision() -> dict[str, Any] | None:
+    """The git commit of the source tree this package runs from, and whether it is modified."""
+    root = Path(__file__).resolve().parent.parent
+    if not (root / ".git").exists():
+        return None
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": commit, "modified": bool(status.strip())}
+
+
+def provenance(kind: str) -> dict[str, Any]:
+    """What every config.json and sweep.json records of where it came from: the output's
+    kind, the package versions, the source revision and the creation time (UTC)."""
+    return {
+        "kind": kind,
+        "versions": package_versions(),
+        "source": source_revision(),
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }

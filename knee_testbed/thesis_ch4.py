@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from knee_testbed.cli import positive_number
+from knee_testbed.commands.arguments import positive_number
 from knee_testbed.output import check_out, staged_folder, write_json
 
 DEFAULT_OUT = Path("renders") / "thesis_ch4"

@@ -16,10 +16,14 @@ import scipy.optimize
 
 import controllers
 from controllers.df_compensator import DFCompensator, DFCompensatorLaw, continuous_law
-from knee_testbed import thesis_ch3
 from knee_testbed.camera_pan import CameraPanParams
 from knee_testbed.cli import main
+from knee_testbed.describing_function import df_intersections, negative_inverse_df
 from knee_testbed.step_metrics import step_metrics
+from knee_testbed.thesis.ch3.cases import CASES, run_case
+from knee_testbed.thesis.ch3.loops import describing_function_analysis
+from knee_testbed.thesis.ch3.study import OUTCOMES, classify, run_study
+from knee_testbed.thesis.ch3.study_figure import plot_study
 
 PLANT = CameraPanParams()
 MOTOR = {"motor_gain": PLANT.motor_gain, "motor_time_constant": PLANT.motor_time_constant}
@@ -156,8 +160,8 @@ def test_policy_on_the_knee_is_registered_and_bounded():
 @pytest.fixture(scope="module")
 def short_cases():
     out = {}
-    for name in thesis_ch3.CASES:
-        out[name] = thesis_ch3.run_case(name, duration=1.2, control_rate=50_000.0, step=1.0)
+    for name in CASES:
+        out[name] = run_case(name, duration=1.2, control_rate=50_000.0, step=1.0)
     return out
 
 
@@ -174,7 +178,7 @@ def test_backlash_cases_oscillate_as_the_describing_function_predicts(short_case
     pid = short_cases["pid_backlash"][1]
     comp = short_cases["compensated_backlash"][1]
     assert pid["limit_cycle_amplitude"] > 0.3 and comp["limit_cycle_amplitude"] > 1.0
-    analysis = thesis_ch3.describing_function_analysis(PLANT, 50_000.0)
+    analysis = describing_function_analysis(PLANT, 50_000.0)
     for key, measured in (("pid", pid), ("compensated", comp)):
         cycles = analysis["continuous"][key]["limit_cycles"]
         fastest = max(cycles, key=lambda cy: cy["output_peak_to_peak"])
@@ -191,14 +195,14 @@ def test_df_intersections_on_a_known_loop():
     # satisfy L(jw) = -1/N(A), checked by evaluating both sides independently.
     w = np.logspace(-2, 2, 20000)
     loop = 4.0 / (1j * w * (1j * w + 1) ** 2)
-    cycles = thesis_ch3.df_intersections(loop, w, 0.1)
+    cycles = df_intersections(loop, w, 0.1)
     assert cycles
     for cycle in cycles:
-        point = thesis_ch3.negative_inverse_df(np.array([cycle["amplitude"]]), 0.1)[0]
+        point = negative_inverse_df(np.array([cycle["amplitude"]]), 0.1)[0]
         at = 4.0 / (1j * cycle["omega"] * (1j * cycle["omega"] + 1) ** 2)
         assert abs(point - at) < 2e-3 * abs(at)
     # A loop that stays inside the unit circle never meets -1/N (|1/N| >= 1/m).
-    assert thesis_ch3.df_intersections(0.5 * loop / np.abs(loop), w, 0.1) == []
+    assert df_intersections(0.5 * loop / np.abs(loop), w, 0.1) == []
 
 
 def test_tiny_study_and_its_plot(tmp_path):
@@ -209,13 +213,13 @@ def test_tiny_study_and_its_plot(tmp_path):
         "voltage_limit": (math.inf,),
     }
     refine = {**grid, "comp_kp": (10.0,), "voltage_limit": (100.0,)}
-    study = thesis_ch3.run_study(grid, refinement=refine, duration=0.3, jobs=1)
+    study = run_study(grid, refinement=refine, duration=0.3, jobs=1)
     assert study["n_points"] == 2 and study["refinement"]["n_points"] == 1
     for point in study["points"]:
         assert {"overshoot_pct", "rise_time", "outcome", "linear_stable"} <= set(point)
-        assert point["outcome"] in thesis_ch3.OUTCOMES
+        assert point["outcome"] in OUTCOMES
     assert sum(study["outcomes"].values()) == 2
-    thesis_ch3.plot_study(tmp_path / "study.png", study)
+    plot_study(tmp_path / "study.png", study)
     assert (tmp_path / "study.png").stat().st_size > 1000
 
 
@@ -226,19 +230,13 @@ def test_classify_needs_the_target_not_just_the_two_numbers():
         "limit_cycle_amplitude": 0.01,
         "steady_state_error": 0.0,
     }
-    assert thesis_ch3.classify(good, False, 1.0) == "meets_spec"
-    assert (
-        thesis_ch3.classify({**good, "steady_state_error": 0.5}, False, 1.0)
-        == "overshoot_and_rise_only"
-    )
-    assert (
-        thesis_ch3.classify({**good, "limit_cycle_amplitude": 0.5}, False, 1.0)
-        == "overshoot_and_rise_only"
-    )
-    assert thesis_ch3.classify({**good, "overshoot_pct": 25.0}, False, 1.0) == "settles_misses_spec"
+    assert classify(good, False, 1.0) == "meets_spec"
+    assert classify({**good, "steady_state_error": 0.5}, False, 1.0) == "overshoot_and_rise_only"
+    assert classify({**good, "limit_cycle_amplitude": 0.5}, False, 1.0) == "overshoot_and_rise_only"
+    assert classify({**good, "overshoot_pct": 25.0}, False, 1.0) == "settles_misses_spec"
     bad = {**good, "overshoot_pct": 80.0, "limit_cycle_amplitude": 0.5}
-    assert thesis_ch3.classify(bad, False, 1.0) == "oscillates"
-    assert thesis_ch3.classify(good, True, 1.0) == "diverged"
+    assert classify(bad, False, 1.0) == "oscillates"
+    assert classify(good, True, 1.0) == "diverged"
 
 
 # ---------------------------------------------------------------------------- CLI
@@ -255,7 +253,7 @@ def test_cli_writes_the_figures_and_metrics(tmp_path):
         "nyquist.png",
     } <= names
     metrics = json.loads((out / "metrics.json").read_text())
-    for case in thesis_ch3.CASES:
+    for case in CASES:
         assert set(metrics[case]) >= {
             "overshoot_pct",
             "rise_time",

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import datetime
 import math
 import multiprocessing
 import os
@@ -23,7 +22,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from knee_testbed.commands.run import add_common_arguments, parse_assignments, video_settings
+from knee_testbed.commands.arguments import add_common_arguments, parse_assignments, video_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -180,13 +179,11 @@ def run(args: argparse.Namespace) -> int:
     from knee_testbed.experiment import (
         default_out,
         format_path,
-        package_versions,
         resolve_duration,
         resolve_params,
-        source_revision,
         validate_seed,
     )
-    from knee_testbed.output import check_out, staged_folder, write_json
+    from knee_testbed.output import check_out, provenance, staged_folder, write_json
     from knee_testbed.params import validate_fidelity
     from knee_testbed.reports.compare_page import write_report
     from knee_testbed.reports.run_plots import plot_comparison
@@ -241,7 +238,7 @@ def run(args: argparse.Namespace) -> int:
                 n_frames=max(int(r.metrics.get("video_frames") or 0) for r in results),
             )
         config = {
-            "kind": "compare",
+            **provenance("compare"),
             "controllers": names,
             "task": args.task,
             "duration": duration,
@@ -252,9 +249,6 @@ def run(args: argparse.Namespace) -> int:
             "video": video.to_dict() if video else None,
             "runs": {result.controller: f"runs/{result.controller}" for result in results},
             "command": compare_command(args, names),
-            "versions": package_versions(),
-            "source": source_revision(),
-            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         }
         write_json(staging / "config.json", config)
         write_report(

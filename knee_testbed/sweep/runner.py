@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import datetime
 import json
 import os
 import shutil
@@ -175,8 +174,7 @@ def run_sweep(
     ``out``, appending results.csv as each finishes; returns what was done."""
     from tqdm import tqdm
 
-    from knee_testbed.experiment import package_versions, source_revision
-    from knee_testbed.output import write_json
+    from knee_testbed.output import provenance, write_json
 
     start = time.perf_counter()
     folder, runs, columns, resuming = prepared or prepare(spec, out)
@@ -185,18 +183,13 @@ def run_sweep(
         by_id = {run.run_id: run for run in runs}
         if not resuming:
             meta = {
-                "kind": "sweep",
+                **provenance("sweep"),
                 "format": 1,
                 "spec": spec.to_dict(),
                 "n_runs": len(runs),
                 "run_ids": list(by_id),
                 "columns": columns,
                 "command": command,
-                "created": datetime.datetime.now(datetime.timezone.utc).isoformat(
-                    timespec="seconds"
-                ),
-                "versions": package_versions(),
-                "source": source_revision(),
             }
             tmp = folder / f".{SPEC_FILE}.tmp"
             write_json(tmp, meta)

@@ -1,0 +1,107 @@
+"""Argument helpers every sub-command shares: number types, ``name=value`` lists, the
+run options of ``run`` and ``compare``, and the video options."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from knee_testbed.params import FIDELITIES
+from knee_testbed.tasks import TASKS
+
+
+def positive_number(kind: type, name: str, at_least: float = 0.0):
+    """An argparse ``type``: a finite positive ``kind`` (int or float), at least ``at_least``."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0 and value >= at_least):
+            bound = f"at least {at_least:g}" if at_least > 0 else "a positive number"
+            raise argparse.ArgumentTypeError(f"{name}: must be {bound}, got {text!r}")
+        return value
+
+    return parse
+
+
+def parse_assignments(items: Sequence[str] | None, option: str) -> dict[str, float]:
+    """``["name=value", ...]`` -> {name: float(value)}; ValueError naming the option if malformed."""
+    values: dict[str, float] = {}
+    for item in items or ():
+        name, sep, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not sep or not name or not text:
+            raise ValueError(f"{option}: expected name=value, got {item!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            raise ValueError(f"{option} {name}: expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise ValueError(f"{option} {name}: must be finite, got {text!r}")
+        values[name] = value
+    return values
+
+
+def video_settings(args: argparse.Namespace) -> Any:
+    """VideoSettings from --fps / --video-size / --msaa / --shadows, or False for --no-video."""
+    from knee_testbed.video.settings import VideoSettings, parse_size
+
+    if args.no_video:
+        return False
+    width, height = parse_size(args.video_size) if args.video_size else (640, 480)
+    return VideoSettings(
+        fps=args.fps, width=width, height=height, multisample=args.msaa, shadows=args.shadows
+    )
+
+
+def add_common_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``run`` and ``compare``."""
+    parser.add_argument(
+        "--task", default="track_sine", help=f"one of {', '.join(TASKS)} (default track_sine)"
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="simulated seconds (default: the task's, see `list`)",
+    )
+    parser.add_argument(
+        "--fidelity", default="full", help=f"one of {', '.join(FIDELITIES)} (default full)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        metavar="PARAM=VALUE",
+        help="change a model parameter (repeatable; names and units: `knee-testbed list`)",
+    )
+    parser.add_argument(
+        "--gain",
+        action="append",
+        metavar="NAME=VALUE",
+        help="change a controller gain (repeatable)",
+    )
+    parser.add_argument(
+        "--out", default=None, metavar="DIR", help="output folder (default renders/<name>-<time>)"
+    )
+    parser.add_argument("--no-video", action="store_true", help="skip video.mp4 (much faster)")
+    parser.add_argument("--fps", type=float, default=25.0, help="video frame rate (default 25)")
+    parser.add_argument(
+        "--video-size", default=None, metavar="WxH", help="video frame size (default 640x480)"
+    )
+    parser.add_argument(
+        "--msaa",
+        type=int,
+        default=0,
+        help="multisampling samples: 0, 2, 4, 8 (default 0; 4 is about 3x slower)",
+    )
+    parser.add_argument(
+        "--shadows", action="store_true", help="render shadows (5-7x slower in software GL)"
+    )
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress bars; print only the folder"
+    )
