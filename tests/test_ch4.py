@@ -17,9 +17,19 @@ import numpy as np
 import pytest
 
 import controllers
-from knee_testbed import thesis_ch4
 from knee_testbed.cli import main
 from knee_testbed.output import staged_folder
+from knee_testbed.thesis.ch4.execute import run_all
+from knee_testbed.thesis.ch4.findings import anomalies, build_findings
+from knee_testbed.thesis.ch4.runs import (
+    GAP_RATIOS,
+    ThesisRun,
+    coupling_friction,
+    optimal_key,
+    run_list,
+)
+from knee_testbed.thesis.ch4.signals import FAST_FACTOR, signal_stats
+from knee_testbed.thesis.ch4.table import TABLE_COLUMNS, table_csv, table_rows
 
 DURATION = "3"
 
@@ -57,13 +67,13 @@ def test_the_folder_holds_table_figures_metrics_findings(chapter):
 def test_table_has_every_registered_law_at_every_fidelity(chapter):
     with (chapter / "table.csv").open() as handle:
         reader = csv.DictReader(handle)
-        assert tuple(reader.fieldnames) == thesis_ch4.TABLE_COLUMNS
+        assert tuple(reader.fieldnames) == TABLE_COLUMNS
         rows = list(reader)
     pairs = [(r["controller"], r["fidelity"]) for r in rows]
     assert pairs == [(c, f) for c in controllers.REGISTRY for f in ("ideal", "sandwiched", "full")]
     for row in rows:
         assert row["diverged"] in ("true", "false")
-        for key in thesis_ch4.TABLE_COLUMNS[2:-1]:
+        for key in TABLE_COLUMNS[2:-1]:
             if row["diverged"] == "false":
                 value = float(row[key])
                 assert math.isfinite(value) and value >= 0, (row, key)
@@ -75,7 +85,7 @@ def test_table_has_every_registered_law_at_every_fidelity(chapter):
 def test_metrics_json_holds_every_run_and_its_statistics(chapter):
     metrics = json.loads((chapter / "metrics.json").read_text())
     runs = metrics["runs"]
-    expected = {s.key for s in thesis_ch4.run_list(3.0)}
+    expected = {s.key for s in run_list(3.0)}
     assert set(runs) == expected
     assert "optimal/sandwiched/gap_estimate_ratio=1.1" in runs
     assert "pid/full/mount_friction=0" in runs
@@ -83,7 +93,7 @@ def test_metrics_json_holds_every_run_and_its_statistics(chapter):
         assert run["error"] is None, key
         assert run["metrics"]["sim_time"] == pytest.approx(3.0) or run["metrics"]["diverged"]
         assert {"du_rms", "du_sign_change_fraction", "u_fast_share"} <= set(run["signals"])
-    table = {(r["controller"], r["fidelity"]): r for r in thesis_ch4.table_rows(runs)}
+    table = {(r["controller"], r["fidelity"]): r for r in table_rows(runs)}
     assert table[("pid", "full")]["rms_error"] == runs["pid/full"]["metrics"]["rms_error"]
 
 
@@ -145,10 +155,10 @@ def _outcome(key: str, rms_deg: float = 1.0, **extra) -> dict:
 
 def _findings(outcomes: list[dict]) -> dict[str, dict]:
     keyed = {o["key"]: o for o in outcomes}
-    return {f["id"]: f for f in thesis_ch4.build_findings(keyed)}
+    return {f["id"]: f for f in build_findings(keyed)}
 
 
-FRICTION = round(thesis_ch4.coupling_friction(), 2)
+FRICTION = round(coupling_friction(), 2)
 
 
 def _pid(key: str, rms_deg: float, knee_osc: float) -> dict:
@@ -240,22 +250,19 @@ def test_optimal_sensitivity_verdict_follows_the_criterion(at_1, at_105, at_11, 
     for kw in kwargs:
         if "max_deg" in kw:
             kw["late_max_deg"] = 2 * kw.get("rms_deg", 1.0)
-    runs = [
-        _outcome(thesis_ch4.optimal_key(r), **kw)
-        for r, kw in zip(thesis_ch4.GAP_RATIOS, kwargs, strict=True)
-    ]
+    runs = [_outcome(optimal_key(r), **kw) for r, kw in zip(GAP_RATIOS, kwargs, strict=True)]
     assert _findings(runs)["optimal_sensitivity"]["verdict"] == verdict
 
 
 def test_a_diverged_run_is_reported_as_diverged_in_the_table():
     outcomes = {"pid/full": _outcome("pid/full", diverged=True)}
-    rows = {(r["controller"], r["fidelity"]): r for r in thesis_ch4.table_rows(outcomes)}
+    rows = {(r["controller"], r["fidelity"]): r for r in table_rows(outcomes)}
     assert rows[("pid", "full")]["diverged"] is True
     assert rows[("pid", "full")]["rms_error"] is None
     assert rows[("pid", "ideal")]["error"] == "not run"
-    line = thesis_ch4.table_csv([rows[("pid", "full")]]).splitlines()[1]
+    line = table_csv([rows[("pid", "full")]]).splitlines()[1]
     assert line == "pid,full,,,,,,true"
-    assert any("diverged at t = 12.50 s" in n for n in thesis_ch4.anomalies(outcomes))
+    assert any("diverged at t = 12.50 s" in n for n in anomalies(outcomes))
 
 
 def test_a_real_divergence_is_detected_and_reported(allow_unstable_timestep):
@@ -266,15 +273,15 @@ def test_a_real_divergence_is_detected_and_reported(allow_unstable_timestep):
         ("contact_stiffness", 1e8),
         ("contact_damping", 0.0),
     )
-    spec = thesis_ch4.RunSpec("pid", "sandwiched", 2.0, params=unstable)
-    outcome = thesis_ch4.run_all([spec], workers=1)[spec.key]
+    spec = ThesisRun("pid", "sandwiched", 2.0, params=unstable)
+    outcome = run_all([spec], workers=1)[spec.key]
     assert outcome["error"] is None
     assert outcome["metrics"]["diverged"] is True and outcome["metrics"]["rms_error"] is None
     outcomes = {"pid/sandwiched": {**outcome, "key": "pid/sandwiched"}}
-    rows = {(r["controller"], r["fidelity"]): r for r in thesis_ch4.table_rows(outcomes)}
+    rows = {(r["controller"], r["fidelity"]): r for r in table_rows(outcomes)}
     assert rows[("pid", "sandwiched")]["diverged"] is True
-    assert "diverged" in thesis_ch4.anomalies(outcomes)[0]
-    findings = {f["id"]: f for f in thesis_ch4.build_findings(outcomes)}
+    assert "diverged" in anomalies(outcomes)[0]
+    findings = {f["id"]: f for f in build_findings(outcomes)}
     assert "diverged at t =" in findings["pid_friction"]["measured"]
 
 
@@ -296,7 +303,7 @@ def _series(u: np.ndarray, fs: float = 1000.0) -> dict[str, np.ndarray]:
 def test_signal_statistics_of_known_signals():
     fs = 1000.0
     t = np.arange(20000) / fs
-    smooth = thesis_ch4.signal_stats(_series(0.5 * np.sin(2 * np.pi * 0.1 * t)), fs)
+    smooth = signal_stats(_series(0.5 * np.sin(2 * np.pi * 0.1 * t)), fs)
     assert smooth["du_sign_change_fraction"] < 0.01
     assert smooth["u_fast_share"] < 1e-3
     assert smooth["du_rms"] == pytest.approx(0.5 * 2 * np.pi * 0.1 / fs / math.sqrt(2), rel=1e-2)
@@ -308,22 +315,22 @@ def test_signal_statistics_of_known_signals():
     # A command that oscillates only while negative, for half the run.
     slow = 0.5 * np.sin(2 * np.pi * t / 20.0)
     half = slow + 0.1 * np.sin(2 * np.pi * 5.0 * t) * (slow < -0.1)
-    stats = thesis_ch4.signal_stats(_series(half), fs)
+    stats = signal_stats(_series(half), fs)
     assert stats["u_osc_negative_share"] > 0.95
     assert stats["u_osc_time_share"] == pytest.approx(np.mean(slow < -0.1), abs=0.05)
-    noise = thesis_ch4.signal_stats(_series(np.random.default_rng(0).normal(size=t.size)), fs)
+    noise = signal_stats(_series(np.random.default_rng(0).normal(size=t.size)), fs)
     assert noise["du_sign_change_fraction"] == pytest.approx(2 / 3, abs=0.02)
-    fast_band = 1.0 - thesis_ch4.FAST_FACTOR / (2 * math.pi * 0.2) / (fs / 2)
+    fast_band = 1.0 - FAST_FACTOR / (2 * math.pi * 0.2) / (fs / 2)
     assert noise["u_fast_share"] == pytest.approx(fast_band, abs=0.03)
     assert noise["u_osc_time_share"] == 1.0
-    tone = thesis_ch4.signal_stats(_series(0.2 * np.sin(2 * np.pi * 7.0 * t)), fs)
+    tone = signal_stats(_series(0.2 * np.sin(2 * np.pi * 7.0 * t)), fs)
     assert tone["u_peak_hz"] == pytest.approx(7.0, abs=0.2)
     # A square wave: isolated changes, no reversals; chatter: nothing but reversals.
     held = np.where(np.sin(2 * np.pi * 0.5 * t) > 0, 1.0, -1.0)
-    assert thesis_ch4.signal_stats(_series(held), fs)["du_sign_change_fraction"] == 0.0
+    assert signal_stats(_series(held), fs)["du_sign_change_fraction"] == 0.0
     chatter = np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)  # a reversal every sample
-    assert thesis_ch4.signal_stats(_series(chatter), fs)["du_sign_change_fraction"] == 1.0
-    assert thesis_ch4.signal_stats(_series(np.ones_like(t)), fs)["du_sign_change_fraction"] == 0.0
+    assert signal_stats(_series(chatter), fs)["du_sign_change_fraction"] == 1.0
+    assert signal_stats(_series(np.ones_like(t)), fs)["du_sign_change_fraction"] == 0.0
 
 
 # ---------------------------------------------------------------------------- bad input

@@ -10,7 +10,10 @@ CHAPTERS: dict[str, tuple[str, str]] = {
         "knee_testbed.commands.thesis_ch3",
         "the describing-function position controller (Figs. 3.8-3.12)",
     ),
-    "ch4": ("knee_testbed.thesis_ch4", "the controllers on the knee (Table 4.4, Figs. 4.9-4.16)"),
+    "ch4": (
+        "knee_testbed.commands.thesis_ch4",
+        "the controllers on the knee (Table 4.4, Figs. 4.9-4.16)",
+    ),
 }
 """Chapter -> (module exposing ``add_arguments(parser)`` and ``run(args)``, one-line help)."""
 

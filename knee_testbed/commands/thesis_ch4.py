@@ -1,0 +1,35 @@
+"""``knee-testbed thesis ch4``: thesis chapter 4's controller evaluation, in simulation
+(``knee_testbed.thesis.ch4.chapter``); exit status 1 if a run raised."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from knee_testbed.commands.arguments import positive_number
+from knee_testbed.thesis.ch4.chapter import reproduce
+from knee_testbed.thesis.ch4.runs import DEFAULT_DURATION, DEFAULT_OUT
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--out", default=str(DEFAULT_OUT), help=f"output folder (default {DEFAULT_OUT})"
+    )
+    parser.add_argument(
+        "--duration",
+        type=positive_number(float, "--duration", at_least=0.1),
+        default=DEFAULT_DURATION,
+        help=f"seconds of track_sine per run (default {DEFAULT_DURATION:g}, as the thesis)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=positive_number(int, "--workers"),
+        default=min(2, os.cpu_count() or 1),
+        help="simulation processes (default 2)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def run(args: argparse.Namespace) -> int:
+    _, failed = reproduce(args.out, duration=args.duration, workers=args.workers, quiet=args.quiet)
+    return 1 if failed else 0

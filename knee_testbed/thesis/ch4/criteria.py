@@ -1,0 +1,156 @@
+"""The findings' numeric criteria, and a read-only view of the outcomes they are checked on
+(NaN for what a diverged or failed run does not have)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from knee_testbed.reports.style import format_number as _fmt
+from knee_testbed.thesis.ch4.signals import OSCILLATION_CUTOFF_HZ
+from knee_testbed.thesis.ch4.table import format_count
+
+# Criteria of the findings (stated in findings.md).
+ACCEPTABLE_RMS_DEG = 3.0
+"""A law "works" (the output is acceptable) below this RMS error: 10 % of the 30 deg amplitude."""
+
+
+SEVERE_OSCILLATION_DEG = 1.0
+"""... and with no severe oscillation: the knee angle's RMS above OSCILLATION_CUTOFF_HZ below this."""
+
+
+FRICTION_EFFECT = 1.25
+"""Friction "helps" if removing it raises the RMS error by at least this factor."""
+
+
+JITTER_MOTOR_DEG = 1.0
+"""The motor "jitters" if its angle's RMS above OSCILLATION_CUTOFF_HZ is at least this ..."""
+
+
+JITTER_RATIO = 3.0
+"""... and at least this many times the knee's (the shank does not follow)."""
+
+
+TRACKING_FAILURE = 1.5
+"""The neural law "fails" if its RMS error is this much above PID's (or above ACCEPTABLE_RMS_DEG)."""
+
+
+SPIKE_RATIO = 2.0
+"""Fig. 4.10: a "big spike" is a max |error| after START_S at C/c = 1.05 this much above C/c = 1's."""
+
+
+INSTABILITY_RATIO = 5.0
+"""Fig. 4.11: "unstable" is divergence, or RMS error or gap crossings this much above C/c = 1's."""
+
+
+VAGUE_OSCILLATION_DEG = 0.1
+"""An oscillation (RMS of the high-passed knee angle near zero) counts as present above this."""
+
+
+class OutcomeView:
+    """Read access to the outcomes: NaN for what a diverged or failed run does not have."""
+
+    def __init__(self, outcomes: dict[str, dict[str, Any]]) -> None:
+        self.outcomes = outcomes
+
+    def has(self, key: str | None) -> bool:
+        o = self.outcomes.get(key) if key else None
+        return o is not None and not o["error"]
+
+    def diverged(self, key: str | None) -> bool:
+        o = self.outcomes.get(key) if key else None
+        return bool(o and (o.get("metrics") or {}).get("diverged"))
+
+    def metric(self, key: str | None, name: str) -> float:
+        o = self.outcomes.get(key) if key else None
+        value = ((o or {}).get("metrics") or {}).get(name)
+        return float(value) if isinstance(value, (int, float)) else math.nan
+
+    def signal(self, key: str | None, name: str) -> float:
+        o = self.outcomes.get(key) if key else None
+        value = ((o or {}).get("signals") or {}).get(name)
+        return float(value) if isinstance(value, (int, float)) else math.nan
+
+    def rms_deg(self, key: str | None) -> float:
+        """RMS error in degrees; +inf for a diverged run (worse than anything)."""
+        if self.diverged(key):
+            return math.inf
+        return math.degrees(self.metric(key, "rms_error"))
+
+    def max_deg(self, key: str | None, after_start: bool = False) -> float:
+        """Max |error| in degrees (from START_S on if ``after_start``); +inf if diverged."""
+        if self.diverged(key):
+            return math.inf
+        if after_start:
+            return math.degrees(self.signal(key, "max_abs_error_after_start"))
+        return math.degrees(self.metric(key, "max_abs_error"))
+
+    def works(self, key: str | None) -> bool:
+        """The thesis's "works" (sec. 4.3.1): no severe oscillation, an acceptable output."""
+        return (
+            self.has(key)
+            and not self.diverged(key)
+            and self.rms_deg(key) < ACCEPTABLE_RMS_DEG
+            and self.signal(key, "knee_osc_rms_deg") < SEVERE_OSCILLATION_DEG
+        )
+
+    def summary(self, key: str | None) -> str:
+        if not self.has(key):
+            o = self.outcomes.get(key) if key else None
+            return f"`{key}`: " + (f"failed ({o['error']})" if o else "not run")
+        if self.diverged(key):
+            return f"`{key}`: diverged at t = {self.metric(key, 'diverged_at'):.2f} s"
+        return (
+            f"`{key}`: rms {self.rms_deg(key):.2f} deg, max {self.max_deg(key):.1f} deg, "
+            f"knee oscillation {_fmt(self.signal(key, 'knee_osc_rms_deg'))} deg, "
+            f"mean |u| {self.metric(key, 'mean_abs_u'):.3f} V, saturated "
+            f"{100 * self.metric(key, 'saturation_fraction'):.1f} %, "
+            f"{format_count(self.metric(key, 'gap_crossings'))} gap crossings"
+        )
+
+
+def verdict_of(score: int, total: int) -> str:
+    if score >= total:
+        return "reproduced"
+    return "partly reproduced" if score > 0 else "not reproduced"
+
+
+def format_or_diverged(x: float, digits: int = 3) -> str:
+    if math.isinf(x):
+        return "inf (diverged)"
+    return _fmt(x, digits)
+
+
+WORKS = (
+    f"not diverged, rms error < {ACCEPTABLE_RMS_DEG:g} deg (10 % of the amplitude) and no severe "
+    f"oscillation (RMS of the knee angle above {OSCILLATION_CUTOFF_HZ:g} Hz < "
+    f"{SEVERE_OSCILLATION_DEG:g} deg)"
+)
+"""The "works" criterion in words."""
+
+
+def jitters(v: OutcomeView, key: str) -> bool:
+    motor, knee = v.signal(key, "motor_osc_rms_deg"), v.signal(key, "knee_osc_rms_deg")
+    return motor >= JITTER_MOTOR_DEG and motor >= JITTER_RATIO * knee
+
+
+def nominal_params():
+    from knee_testbed.params import KneeParams
+
+    return KneeParams()
+
+
+def gravity_torque(p) -> float:
+    return p.shank_mass * p.gravity * p.leg_length
+
+
+def default_gain(law: str, *names: str) -> float | None:
+    import controllers
+
+    cls = controllers.REGISTRY.get(law)
+    if cls is None:
+        return None
+    for name in names:
+        if name in cls.GAINS:
+            return float(cls.GAINS[name].default)
+    return None
