@@ -115,15 +115,12 @@ class InlineExecutor(Executor):
 class LocalPool(Executor):
     """A pool of ``workers`` spawned processes on this machine."""
 
-    def __init__(self, workers: int | None = None, *, context: str = "spawn") -> None:
+    def __init__(self, workers: int | None = None) -> None:
         if workers is None:
             workers = default_workers()
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"--workers: expected a positive integer, got {workers!r}")
-        if context not in ("spawn", "forkserver"):
-            raise ValueError(f"context: expected spawn or forkserver, got {context!r}")
         self.workers = workers
-        self.context = context
         self.description = f"a local pool of {workers} worker{'s' if workers > 1 else ''}"
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
 
@@ -131,7 +128,7 @@ class LocalPool(Executor):
         _headless_environment()
         return concurrent.futures.ProcessPoolExecutor(
             max_workers=self.workers,
-            mp_context=multiprocessing.get_context(self.context),
+            mp_context=multiprocessing.get_context("spawn"),
             initializer=_init_worker,
             initargs=(os.getpid(),),
         )
@@ -399,7 +396,6 @@ def map_ordered(
     payloads: Sequence[Any],
     workers: int,
     *,
-    context: str = "spawn",
     done: Callable[[int, Any], None] | None = None,
 ) -> list[Any]:
     """``fn`` over ``payloads``, here (``workers`` <= 1) or on a ``LocalPool``; the results
@@ -408,7 +404,7 @@ def map_ordered(
     if workers <= 1 or len(items) <= 1:
         executor: Executor = InlineExecutor()
     else:
-        executor = LocalPool(min(workers, len(items)), context=context)
+        executor = LocalPool(min(workers, len(items)))
     results: list[Any] = [None] * len(items)
     with executor:
         for key, result in executor.map_unordered(fn, items):

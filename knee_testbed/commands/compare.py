@@ -13,12 +13,10 @@ import argparse
 import csv
 import dataclasses
 import math
-import multiprocessing
 import os
 import shlex
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -92,8 +90,7 @@ def split_gains(gains: Mapping[str, float], names: Sequence[str]) -> dict[str, d
 
 
 def _run_one(kwargs: dict[str, Any]) -> Any:
-    """A pool worker: one run (its own process, its own GL context)."""
-    import knee_testbed  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+    """One run of the comparison (in a pool worker: its own process, its own GL context)."""
     from knee_testbed.experiment import run_experiment
 
     return run_experiment(**kwargs)
@@ -104,31 +101,18 @@ def default_jobs(n_runs: int) -> int:
 
 
 def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Any]:
-    """Runs the experiments (in a spawned pool when n_jobs > 1), results in input order."""
+    """Runs the experiments (on the testbed's process pool when n_jobs > 1), in input order."""
     from tqdm import tqdm
 
-    results: list[Any] = [None] * len(jobs)
-    bar = tqdm(total=len(jobs), desc="runs", unit="run", disable=not progress)
-    try:
-        if n_jobs <= 1:
-            from knee_testbed.experiment import run_experiment
+    from knee_testbed.executors import map_ordered
 
-            for index, kwargs in enumerate(jobs):
-                bar.set_postfix_str(kwargs["controller"])
-                results[index] = run_experiment(**kwargs)
-                bar.update()
-            return results
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=context) as pool:
-            futures = {pool.submit(_run_one, kwargs): index for index, kwargs in enumerate(jobs)}
-            for future in as_completed(futures):
-                index = futures[future]
-                results[index] = future.result()
-                bar.set_postfix_str(jobs[index]["controller"])
-                bar.update()
-        return results
-    finally:
-        bar.close()
+    with tqdm(total=len(jobs), desc="runs", unit="run", disable=not progress) as bar:
+
+        def done(index: int, _: Any) -> None:
+            bar.set_postfix_str(jobs[index]["controller"])
+            bar.update()
+
+        return map_ordered(_run_one, jobs, n_jobs, done=done)
 
 
 def write_summary(path: Path, results: Sequence[Any]) -> None:
