@@ -1,7 +1,7 @@
 """One experiment: a controller on a task, recorded, measured, and written as a run folder.
 
 ``run_experiment`` steps a ``knee_testbed.load`` environment with a controller for a
-duration, records DESIGN.md's timeseries once per control step, renders the video
+duration, records the timeseries (``knee_testbed.metrics.COLUMNS``) once per control step, renders the video
 while it runs (one frame per video frame), computes the metrics and, given ``out``,
 writes the run folder:
 
@@ -18,15 +18,14 @@ A run that diverges (dm_control's ``PhysicsError`` on a MuJoCo warning, a non-fi
 command, a non-finite or absurd state such as |knee| > pi) stops there and is still
 written, with ``"diverged": true``, the time and the reason in its metrics, and no
 tracking numbers.
-"""
+
+Its inputs are resolved and validated in ``knee_testbed.run_inputs``."""
 
 from __future__ import annotations
 
 import dataclasses
-import datetime
 import json
 import math
-import shlex
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -39,10 +38,20 @@ from knee_testbed import metrics as metrics_module
 from knee_testbed.metrics import COLUMNS
 from knee_testbed.output import CONFIG_FILE, check_out, provenance, staged_folder, write_json
 from knee_testbed.params import KneeParams, validate_fidelity
+from knee_testbed.run_inputs import (
+    command_line,
+    make_controller,
+    param_overrides,
+    resolve_duration,
+    resolve_params,
+    validate_seed,
+    video_settings,
+)
 from knee_testbed.video.settings import VideoSettings
 
 ABSURD_ANGLE = math.pi
 """|knee angle| beyond this (rad) is a diverged simulation, not a knee."""
+
 
 ABSURD_SPEED = 1.0e3
 """|knee or motor velocity| beyond this (rad/s) is a diverged simulation."""
@@ -81,122 +90,6 @@ class Result:
         return "\n".join(lines)
 
 
-# ---------------------------------------------------------------------------
-# Configuration capture.
-
-
-def command_line(config: Mapping[str, Any]) -> str:
-    """The ``knee-testbed run`` command that repeats a run's config."""
-    words = [
-        "knee-testbed",
-        "run",
-        "--controller",
-        config["controller"],
-        "--task",
-        config["task"],
-        "--duration",
-        repr(config["duration"]),
-        "--fidelity",
-        config["fidelity"],
-        "--seed",
-        str(config["seed"]),
-    ]
-    defaults = dataclasses.asdict(KneeParams())
-    for key, value in config["params"].items():
-        if defaults.get(key) != value:
-            words += ["--set", f"{key}={value!r}"]
-    for key, value in config.get("gain_overrides", {}).items():
-        words += ["--gain", f"{key}={value!r}"]
-    if config.get("controller_params") is not None:
-        design = {**defaults, **config["controller_params"]}
-        for key, value in design.items():
-            if config["params"].get(key) != value:
-                words += ["--controller-set", f"{key}={value!r}"]
-    video = config.get("video")
-    if video is None:
-        words.append("--no-video")
-    else:
-        default = VideoSettings()
-        if video["fps"] != default.fps:
-            words += ["--fps", repr(video["fps"])]
-        if (video["width"], video["height"]) != (default.width, default.height):
-            words += ["--video-size", f"{video['width']}x{video['height']}"]
-    return shlex.join(words)
-
-
-# ---------------------------------------------------------------------------
-# Inputs.
-
-
-def resolve_params(params: KneeParams | Mapping[str, Any] | None) -> KneeParams:
-    """KneeParams from None (the defaults), a KneeParams, or a mapping of overrides."""
-    if params is None:
-        return KneeParams()
-    if isinstance(params, KneeParams):
-        return params
-    if isinstance(params, Mapping):
-        return KneeParams().replace(**dict(params))
-    raise ValueError(f"params: expected KneeParams or a mapping, got {type(params).__name__}")
-
-
-def resolve_duration(task: str, duration: float | None) -> float:
-    from knee_testbed.tasks import default_duration
-
-    if duration is None:
-        return float(default_duration(task))
-    if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating)):
-        raise ValueError(f"duration: expected seconds, got {duration!r}")
-    duration = float(duration)
-    if not math.isfinite(duration) or duration <= 0:
-        raise ValueError(f"duration: must be a positive number of seconds, got {duration:g}")
-    if duration > 1.0e5:
-        raise ValueError(f"duration: at most 100000 s, got {duration:g}")
-    return duration
-
-
-def make_controller(
-    controller: Any, params: KneeParams, gains: Mapping[str, Any] | None
-) -> tuple[Any, str, dict[str, float], dict[str, float]]:
-    """(policy, name, all gains, overridden gains) from a registry name or a policy object."""
-    import controllers
-
-    gains = dict(gains or {})
-    if isinstance(controller, str):
-        policy = controllers.make(controller, params, **gains)
-        return policy, controller, dict(policy.gains), gains
-    if not callable(controller):
-        raise ValueError(f"controller: expected a registry name or a policy, got {controller!r}")
-    if gains:
-        raise ValueError("gains: give gains to the controller object itself, not to run_experiment")
-    name = getattr(controller, "name", "") or type(controller).__name__
-    return controller, str(name), dict(getattr(controller, "gains", {}) or {}), {}
-
-
-def validate_seed(seed: Any) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
-    return int(seed)
-
-
-# ---------------------------------------------------------------------------
-# Output folders: complete or absent.
-
-
-def default_out(*parts: str) -> Path:
-    """``renders/<parts joined by ->-<date>-<time to the millisecond>`` under the current
-    folder, with a counter appended while that name (or a folder being written under it)
-    exists: two runs started together never share a default folder."""
-    now = datetime.datetime.now()
-    stem = "-".join([*parts, now.strftime("%Y%m%d-%H%M%S-") + f"{now.microsecond // 1000:03d}"])
-    renders = Path("renders")
-    taken = {p.name for p in renders.iterdir()} if renders.is_dir() else set()
-    name, counter = stem, 1
-    while name in taken or any(t.startswith(f".{name}.") for t in taken):
-        counter += 1
-        name = f"{stem}-{counter}"
-    return renders / name
-
-
 def write_timeseries(path: Path, series: Mapping[str, np.ndarray]) -> None:
     """timeseries.csv: DESIGN.md's columns, floats with 10 significant digits."""
     table = np.column_stack([np.asarray(series[name], dtype=float) for name in COLUMNS])
@@ -208,10 +101,6 @@ def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
     """A timeseries.csv back as a dict of arrays."""
     table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     return {name: table[:, i] for i, name in enumerate(COLUMNS)}
-
-
-# ---------------------------------------------------------------------------
-# The run.
 
 
 class _DivergenceError(Exception):
@@ -230,23 +119,6 @@ def _check_state(physics: Any, time_now: float) -> None:
         raise _DivergenceError(time_now, f"|knee angle| {abs(knee):.3g} rad > pi")
     if max(abs(s) for s in speeds) > ABSURD_SPEED:
         raise _DivergenceError(time_now, f"speed above {ABSURD_SPEED:g} rad/s")
-
-
-def _overrides(params: KneeParams) -> dict[str, float]:
-    defaults = dataclasses.asdict(KneeParams())
-    return {
-        key: value for key, value in dataclasses.asdict(params).items() if defaults[key] != value
-    }
-
-
-def _video_settings(video: bool | VideoSettings | None) -> VideoSettings | None:
-    if video is None or video is False:
-        return None
-    if video is True:
-        return VideoSettings()
-    if isinstance(video, VideoSettings):
-        return video
-    raise ValueError(f"video: expected True, False or VideoSettings, got {video!r}")
 
 
 def run_experiment(
@@ -285,7 +157,7 @@ def run_experiment(
     seed = validate_seed(seed)
     design = plant if controller_params is None else resolve_params(controller_params)
     policy, name, all_gains, gain_overrides = make_controller(controller, design, gains)
-    settings = _video_settings(video) if out is not None else None
+    settings = video_settings(video) if out is not None else None
     try:
         env = load(
             task,
@@ -308,8 +180,8 @@ def run_experiment(
         "fidelity": fidelity,
         "seed": seed,
         "params": dataclasses.asdict(plant),
-        "param_overrides": _overrides(plant),
-        "controller_params": None if controller_params is None else _overrides(design),
+        "param_overrides": param_overrides(plant),
+        "controller_params": None if controller_params is None else param_overrides(design),
         "video": settings.to_dict() if settings else None,
     }
     config["command"] = command_line(config)

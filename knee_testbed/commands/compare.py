@@ -160,17 +160,12 @@ def compare_command(args: argparse.Namespace, names: Sequence[str]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     import controllers
-    from knee_testbed.experiment import (
-        default_out,
-        format_path,
-        resolve_duration,
-        resolve_params,
-        validate_seed,
-    )
+    from knee_testbed.experiment import format_path
     from knee_testbed.output import check_out, provenance, staged_folder, write_json
     from knee_testbed.params import validate_fidelity
     from knee_testbed.reports.compare_page import write_report
     from knee_testbed.reports.run_plots import plot_comparison
+    from knee_testbed.run_inputs import default_out, resolve_duration, resolve_params, validate_seed
     from knee_testbed.tasks import validate_task
     from knee_testbed.video.grid import compose_grid
 

@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import controllers
-    from knee_testbed.experiment import default_out, format_path, run_experiment
+    from knee_testbed.experiment import format_path, run_experiment
+    from knee_testbed.run_inputs import default_out
 
     if args.controller not in controllers.REGISTRY:
         raise ValueError(

@@ -123,7 +123,7 @@ def build_spec(
     """A validated SweepSpec: names, ranges, counts; every run is checked by ``expand``."""
     import controllers as registry
     from controllers.base import validate_gains
-    from knee_testbed.experiment import resolve_duration
+    from knee_testbed.run_inputs import resolve_duration
     from knee_testbed.tasks import TASKS
 
     names = parse_names(controllers, "--controller", tuple(registry.REGISTRY), allow_all=True)

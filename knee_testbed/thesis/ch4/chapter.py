@@ -63,7 +63,7 @@ def reproduce(
 ) -> tuple[Path, list[str]]:
     """The chapter into the folder ``out`` (written whole or not at all): its path and the
     keys of the runs that raised (the command's exit status is 1 if there are any)."""
-    from knee_testbed.experiment import resolve_duration
+    from knee_testbed.run_inputs import resolve_duration
 
     duration = resolve_duration(TASK, duration)
     specs = run_list(duration)

@@ -1,0 +1,139 @@
+"""A run's inputs resolved and validated before anything runs: parameters, duration,
+controller, seed, video settings, the default output folder, and the command line
+that repeats a run's config."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import math
+import shlex
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from knee_testbed.params import KneeParams
+from knee_testbed.video.settings import VideoSettings
+
+
+def command_line(config: Mapping[str, Any]) -> str:
+    """The ``knee-testbed run`` command that repeats a run's config."""
+    words = [
+        "knee-testbed",
+        "run",
+        "--controller",
+        config["controller"],
+        "--task",
+        config["task"],
+        "--duration",
+        repr(config["duration"]),
+        "--fidelity",
+        config["fidelity"],
+        "--seed",
+        str(config["seed"]),
+    ]
+    defaults = dataclasses.asdict(KneeParams())
+    for key, value in config["params"].items():
+        if defaults.get(key) != value:
+            words += ["--set", f"{key}={value!r}"]
+    for key, value in config.get("gain_overrides", {}).items():
+        words += ["--gain", f"{key}={value!r}"]
+    if config.get("controller_params") is not None:
+        design = {**defaults, **config["controller_params"]}
+        for key, value in design.items():
+            if config["params"].get(key) != value:
+                words += ["--controller-set", f"{key}={value!r}"]
+    video = config.get("video")
+    if video is None:
+        words.append("--no-video")
+    else:
+        default = VideoSettings()
+        if video["fps"] != default.fps:
+            words += ["--fps", repr(video["fps"])]
+        if (video["width"], video["height"]) != (default.width, default.height):
+            words += ["--video-size", f"{video['width']}x{video['height']}"]
+    return shlex.join(words)
+
+
+def resolve_params(params: KneeParams | Mapping[str, Any] | None) -> KneeParams:
+    """KneeParams from None (the defaults), a KneeParams, or a mapping of overrides."""
+    if params is None:
+        return KneeParams()
+    if isinstance(params, KneeParams):
+        return params
+    if isinstance(params, Mapping):
+        return KneeParams().replace(**dict(params))
+    raise ValueError(f"params: expected KneeParams or a mapping, got {type(params).__name__}")
+
+
+def resolve_duration(task: str, duration: float | None) -> float:
+    from knee_testbed.tasks import default_duration
+
+    if duration is None:
+        return float(default_duration(task))
+    if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating)):
+        raise ValueError(f"duration: expected seconds, got {duration!r}")
+    duration = float(duration)
+    if not math.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration: must be a positive number of seconds, got {duration:g}")
+    if duration > 1.0e5:
+        raise ValueError(f"duration: at most 100000 s, got {duration:g}")
+    return duration
+
+
+def make_controller(
+    controller: Any, params: KneeParams, gains: Mapping[str, Any] | None
+) -> tuple[Any, str, dict[str, float], dict[str, float]]:
+    """(policy, name, all gains, overridden gains) from a registry name or a policy object."""
+    import controllers
+
+    gains = dict(gains or {})
+    if isinstance(controller, str):
+        policy = controllers.make(controller, params, **gains)
+        return policy, controller, dict(policy.gains), gains
+    if not callable(controller):
+        raise ValueError(f"controller: expected a registry name or a policy, got {controller!r}")
+    if gains:
+        raise ValueError("gains: give gains to the controller object itself, not to run_experiment")
+    name = getattr(controller, "name", "") or type(controller).__name__
+    return controller, str(name), dict(getattr(controller, "gains", {}) or {}), {}
+
+
+def validate_seed(seed: Any) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
+def default_out(*parts: str) -> Path:
+    """``renders/<parts joined by ->-<date>-<time to the millisecond>`` under the current
+    folder, with a counter appended while that name (or a folder being written under it)
+    exists: two runs started together never share a default folder."""
+    now = datetime.datetime.now()
+    stem = "-".join([*parts, now.strftime("%Y%m%d-%H%M%S-") + f"{now.microsecond // 1000:03d}"])
+    renders = Path("renders")
+    taken = {p.name for p in renders.iterdir()} if renders.is_dir() else set()
+    name, counter = stem, 1
+    while name in taken or any(t.startswith(f".{name}.") for t in taken):
+        counter += 1
+        name = f"{stem}-{counter}"
+    return renders / name
+
+
+def param_overrides(params: KneeParams) -> dict[str, float]:
+    defaults = dataclasses.asdict(KneeParams())
+    return {
+        key: value for key, value in dataclasses.asdict(params).items() if defaults[key] != value
+    }
+
+
+def video_settings(video: bool | VideoSettings | None) -> VideoSettings | None:
+    if video is None or video is False:
+        return None
+    if video is True:
+        return VideoSettings()
+    if isinstance(video, VideoSettings):
+        return video
+    raise ValueError(f"video: expected True, False or VideoSettings, got {video!r}")
