@@ -13,7 +13,7 @@ this law on the nominal plant behind it; the controller itself does not use it).
 Plant [T] (eq. 4.6, n = 2): x'' + a'Y(x) = b w(v) = b c v + b d1, with Y and a of the
 nominal eq. 4.1 (``controllers.plant``: Y = [x2, sin x1], a = [1/T, m g l / I]).
 
-Controller [R] (the form of CONTROLLERS.md; Su et al.'s adaptive sliding-mode design):
+Controller [R] (a reconstruction, controllers/README.md; Su et al.'s adaptive sliding-mode design):
 e = x1 - x_d, S = e' + lambda e, S_eps = S - eps sat(S/eps), phi = 1/(b c),
 theta = phi a, u_n = -x_d'' + lambda e',
 
@@ -46,7 +46,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from controllers.base import Controller, Gain, non_negative, positive, scalar
+from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import PLANT_GAINS, NominalPlant, sat
 from controllers.projection import check_box, projected_step
 
@@ -66,7 +66,7 @@ class SuAdaptive(Controller):
         "c_max": positive(1.2, "highest hysteresis slope c, -"),
         "box_margin": non_negative(0.0, "relative widening of theta's projection box, -"),
         **PLANT_GAINS,
-        "output_limit": positive(1.0, "command limit, V"),
+        "output_limit": positive(COMMAND_LIMIT, "command limit, V"),
     }
 
     def check_gains(self) -> None:

@@ -63,6 +63,11 @@ def validate_gains(
     return gains
 
 
+COMMAND_LIMIT = 1.0
+"""The knee motor's command range, +-1 V (thesis sec. 4.2.2; the model's ``ctrlrange``):
+every policy's action is clipped to it, and every law's ``output_limit`` defaults to it."""
+
+
 class Controller:
     """Base class: validated gains, the control period, and the observation helpers.
 
@@ -93,7 +98,7 @@ class Controller:
     def __call__(self, time_step) -> np.ndarray:
         command = float(self.control(time_step.observation))
         # Python's max/min keep a NaN in first place: a law that blew up stays visible.
-        return np.array([min(max(command, -1.0), 1.0)])
+        return np.array([min(max(command, -COMMAND_LIMIT), COMMAND_LIMIT)])
 
 
 def scalar(observation: Mapping[str, np.ndarray], key: str) -> float:

@@ -48,7 +48,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from controllers.base import Controller, Gain, non_negative, positive, scalar
+from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 
 THESIS_CH3 = {
     "kp": 5.5,
@@ -221,7 +221,7 @@ class DFCompensator(Controller):
         "comp_kp": non_negative(THESIS_CH3["comp_kp"], "P proportional gain, rad/rad (eq. 3.6)"),
         "comp_ki": non_negative(THESIS_CH3["comp_ki"], "P integral gain, 1/s"),
         "filter_tau": positive(THESIS_CH3["filter_tau"], "Q filter time constant, s"),
-        "output_limit": positive(1.0, "command limit, V"),
+        "output_limit": positive(COMMAND_LIMIT, "command limit, V"),
     }
 
     def reset(self) -> None:

@@ -59,7 +59,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from controllers.base import Controller, Gain, non_negative, positive, scalar
+from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import NominalPlant, sat
 from controllers.projection import check_box, projected_step
 
@@ -91,7 +91,7 @@ class BacklashInverse(Controller):
         "m_min": positive(0.5, "lowest slope estimate, -"),
         "m_max": positive(1.5, "highest slope estimate, -"),
         "gap_max_scale": positive(2.0, "largest half gap estimate over the nominal, -"),
-        "output_limit": positive(1.0, "command limit, V"),
+        "output_limit": positive(COMMAND_LIMIT, "command limit, V"),
     }
 
     def check_gains(self) -> None:

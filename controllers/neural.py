@@ -74,7 +74,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.special import expit
 
-from controllers.base import Controller, Gain, non_negative, positive, scalar
+from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import NominalPlant
 
 N_INPUTS = 8
@@ -154,7 +154,9 @@ class NeuralBacklash(Controller):
         ),
         "init_scale": non_negative(1.0, "V(0) uniform in [-init_scale, init_scale] [R]"),
         "seed": Gain(0.0, "seed of V(0)", low=0.0, high=2.0**32 - 1),
-        "output_limit": Gain(1.0, "command limit, V", low=0.0, high=1.0, low_inclusive=False),
+        "output_limit": Gain(
+            COMMAND_LIMIT, "command limit, V", low=0.0, high=COMMAND_LIMIT, low_inclusive=False
+        ),
     }
 
     def __init__(self, params=None, **gains) -> None:

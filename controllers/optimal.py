@@ -64,7 +64,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from controllers.base import Controller, Gain, positive, scalar
+from controllers.base import COMMAND_LIMIT, Controller, Gain, positive, scalar
 from controllers.plant import NominalPlant
 
 _T_MIN = 1.0e-3
@@ -158,8 +158,8 @@ class GapTraversal:
     Pontryagin: l1' = 0, l2' = -l1 + alpha l2, so u* = -beta l2 / (2 rho) = P + Q e^{alpha t}.
     For a given t_f the two terminal conditions are linear in (P, Q); t_f minimises
     J(t_f) (equivalently H = 0, checked by the tests). For w0 = u0 = 0 the command runs
-    from +1/sqrt(rho) to -1/sqrt(rho) (CONTROLLERS.md's u* = +-1/sqrt(rho) for an
-    integrator-like motor). The unconstrained optimum is returned; a caller at a voltage
+    from +1/sqrt(rho) to -1/sqrt(rho) (the bang-bang u* = +-1/sqrt(rho) of an
+    integrator-like motor, with t_f = sqrt(rho) |dv| / k_m). The unconstrained optimum is returned; a caller at a voltage
     limit clips it (the constrained optimum, sat(P + Q e^{alpha t}) with other P, Q, is not
     solved here [R]); at the default rho = 2 a crossing from rest stays within +-0.71 V plus u0.
     """
@@ -234,7 +234,9 @@ class OptimalGapTraversal(Controller):
         "reversal_hysteresis": Gain(
             0.01, "tau* must reverse by this much to start a traversal, V [R]", low=0.0
         ),
-        "output_limit": Gain(1.0, "command limit, V", low=0.0, high=1.0, low_inclusive=False),
+        "output_limit": Gain(
+            COMMAND_LIMIT, "command limit, V", low=0.0, high=COMMAND_LIMIT, low_inclusive=False
+        ),
     }
 
     def reset(self) -> None:

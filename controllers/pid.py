@@ -22,7 +22,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from controllers.base import Controller, Gain, non_negative, positive, scalar
+from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 
 
 class PIDLaw:
@@ -81,7 +81,7 @@ class PID(Controller):
         "ki": non_negative(10.0, "integral gain, V/(rad s)"),
         "kd": non_negative(5.0, "derivative gain, V s/rad"),
         "derivative_tau": positive(0.005, "derivative filter time constant, s"),
-        "output_limit": positive(1.0, "command limit, V"),
+        "output_limit": positive(COMMAND_LIMIT, "command limit, V"),
     }
 
     def reset(self) -> None:

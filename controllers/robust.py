@@ -14,7 +14,7 @@ dS/de = [lambda, 1]:  w(X) = dS/de h(X) = lambda x2 + f(x),  r(X) = dS/de g(X) =
 delta(X) = dS/de (Delta h + d - X_d') = Delta f - lambda x_d' - x_d'', so that
 S' = w + r u_b + delta.
 
-Control [P + R] (the form of CONTROLLERS.md; "the other parts left intact"):
+Control [P + R] (the reconstruction of controllers/README.md; "the other parts left intact"):
 |delta| <= rho_delta(X) = (leg-length bound of ``NominalPlant.uncertainty_bound``,
 including the input-gain mismatch at |u| <= 1 V) + lambda |x_d'| + |x_d''| [R: the
 thesis gives no rho_delta; the reference terms are bounded by their observed size];
@@ -56,7 +56,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from controllers.base import Controller, Gain, non_negative, positive, scalar
+from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import PLANT_GAINS, NominalPlant, sat
 
 
@@ -75,7 +75,7 @@ class RobustVSC(Controller):
         "epsilon": positive(0.37, "reaching margin epsilon in K = |w| + rho + epsilon, rad/s^2"),
         "boundary_layer": positive(0.05, "boundary-layer width phi in units of S, rad/s [R]"),
         **PLANT_GAINS,
-        "output_limit": positive(1.0, "command limit, V"),
+        "output_limit": positive(COMMAND_LIMIT, "command limit, V"),
     }
 
     def check_gains(self) -> None:

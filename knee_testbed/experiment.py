@@ -59,7 +59,7 @@ ABSURD_SPEED = 1.0e3
 
 @dataclasses.dataclass
 class Result:
-    """A run: its metrics, its timeseries (DESIGN.md's columns), its config and folder."""
+    """A run: its metrics, its timeseries (``knee_testbed.metrics.COLUMNS``), its config and folder."""
 
     metrics: dict[str, Any]
     timeseries: dict[str, np.ndarray]
@@ -91,7 +91,7 @@ class Result:
 
 
 def write_timeseries(path: Path, series: Mapping[str, np.ndarray]) -> None:
-    """timeseries.csv: DESIGN.md's columns, floats with 10 significant digits."""
+    """timeseries.csv: the columns of ``knee_testbed.metrics.COLUMNS``, floats with 10 significant digits."""
     table = np.column_stack([np.asarray(series[name], dtype=float) for name in COLUMNS])
     formats = ["%.10g"] * (len(COLUMNS) - 1) + ["%d"]
     np.savetxt(path, table, fmt=formats, delimiter=",", header=",".join(COLUMNS), comments="")

@@ -114,7 +114,7 @@ def impact_speeds(contact: np.ndarray, play_velocity: np.ndarray) -> np.ndarray:
 def tracking_metrics(
     series: Mapping[str, np.ndarray],
     *,
-    command_limit: float = 1.0,
+    command_limit: float,
     play_velocity: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The tracking, effort and gap metrics of a timeseries (see the module docstring)."""
@@ -171,7 +171,7 @@ def compute_metrics(
     sim_time: float,
     wall_time: float,
     step: tuple[float, float] | None = None,
-    command_limit: float = 1.0,
+    command_limit: float,
     play_velocity: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """All metrics.json keys of a completed run; ``step`` = (target, step_time) for step tasks."""

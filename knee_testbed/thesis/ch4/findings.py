@@ -96,7 +96,7 @@ def findings_markdown(
         "Figs. 4.9-4.11 and 4.15-4.16), `full` (three gaps, dry friction, shank compliance, "
         "quantised encoders, mesh-gap drift). The optimal law's gap estimate is swept on "
         f"`{OPTIMAL_FIDELITY}`, where the true half gap is c = {half_gap:.2f} deg (the total of the "
-        "three stages). Thresholds and criteria are fixed in `knee_testbed/thesis_ch4.py`; "
+        "three stages). Thresholds and criteria are fixed in `knee_testbed/thesis/ch4/criteria.py`; "
         "the verdicts follow from them.",
         "",
         "## Findings",

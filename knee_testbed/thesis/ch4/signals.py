@@ -67,7 +67,7 @@ SIGNAL_KEYS: tuple[str, ...] = (
 
 
 def signal_stats(series: Mapping[str, np.ndarray], fs: float) -> dict[str, float | None]:
-    """What the findings need beyond DESIGN.md's metrics, from one run's timeseries.
+    """What the findings need beyond a run's metrics.json, from one run's timeseries.
 
     - ``du_rms``: RMS of the command's sample-to-sample change, V;
     - ``du_sign_change_fraction``: among consecutive pairs of non-zero changes (above
