@@ -28,14 +28,31 @@ def positive_number(kind: type, name: str, at_least: float = 0.0):
     return parse
 
 
+def split_assignment(item: str, option: str, shape: str) -> tuple[str, str]:
+    """``"name=value"`` -> (name, value text), stripped; ValueError naming the option if malformed."""
+    name, sep, text = item.partition("=")
+    name, text = name.strip(), text.strip()
+    if not sep or not name or not text:
+        raise ValueError(f"{option}: expected {shape}, got {item!r}")
+    return name, text
+
+
+def text_assignments(items: Sequence[str] | None, option: str) -> dict[str, str]:
+    """``["NAME=VALUE", ...]`` -> {name: value text}, each name once (the sweep's options)."""
+    values: dict[str, str] = {}
+    for item in items or ():
+        name, text = split_assignment(item, option, "NAME=VALUE")
+        if name in values:
+            raise ValueError(f"{option} {name}: given twice")
+        values[name] = text
+    return values
+
+
 def parse_assignments(items: Sequence[str] | None, option: str) -> dict[str, float]:
     """``["name=value", ...]`` -> {name: float(value)}; ValueError naming the option if malformed."""
     values: dict[str, float] = {}
     for item in items or ():
-        name, sep, text = item.partition("=")
-        name, text = name.strip(), text.strip()
-        if not sep or not name or not text:
-            raise ValueError(f"{option}: expected name=value, got {item!r}")
+        name, text = split_assignment(item, option, "name=value")
         try:
             value = float(text)
         except ValueError:

@@ -19,6 +19,7 @@ import shlex
 import sys
 from typing import Any
 
+from knee_testbed.commands.arguments import text_assignments
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
 
@@ -134,19 +135,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _assignments(items: list[str] | None, option: str) -> dict[str, str]:
-    values: dict[str, str] = {}
-    for item in items or ():
-        name, sep, text = item.partition("=")
-        name, text = name.strip(), text.strip()
-        if not sep or not name or not text:
-            raise ValueError(f"{option}: expected NAME=VALUE, got {item!r}")
-        if name in values:
-            raise ValueError(f"{option} {name}: given twice")
-        values[name] = text
-    return values
-
-
 def spec_from_args(args: argparse.Namespace) -> Any:
     """The SweepSpec of the TOML file (if any) overridden by the command-line options."""
     from knee_testbed.sweep.toml_file import read_toml, spec_from_options
@@ -167,13 +155,13 @@ def spec_from_args(args: argparse.Namespace) -> Any:
         ("gains", "--gain", "gain"),
         ("task_kwargs", "--task-arg", "task_arg"),
     ):
-        given = _assignments(getattr(args, attr), option)
+        given = text_assignments(getattr(args, attr), option)
         if given:
             options[key] = {**options.get(key, {}), **given}
     grid = dict(options.get("grid", {}))
-    for name, value in _assignments(args.grid, "--grid").items():
+    for name, value in text_assignments(args.grid, "--grid").items():
         grid[name] = value
-    for name, value in _assignments(args.grid_gain, "--grid-gain").items():
+    for name, value in text_assignments(args.grid_gain, "--grid-gain").items():
         grid[name if "." in name else f"gain.{name}"] = value
     options["grid"] = grid
     return spec_from_options(options, grid)

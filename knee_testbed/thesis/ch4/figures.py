@@ -80,16 +80,26 @@ def plot_optimal(path: Path, title: str, outcome: dict[str, Any] | None) -> None
     _save(figure, path)
 
 
-def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> None:
-    """Figs. 4.12-4.14 style: (a) reference and knee, (b) motor and knee, degrees."""
+def _series_figure(path: Path, title: str, outcome: dict[str, Any] | None):
+    """Two panels of a run's timeseries, titled, the reference drawn in the first; None
+    (and a no-data figure at ``path``) when the run kept no timeseries."""
     if outcome is None or outcome.get("series") is None:
         _no_data(path, title, outcome)
-        return
+        return None
     s = outcome["series"]
-    t, deg = s["t"], np.degrees
     figure, axes = _figure(2)
     figure.suptitle(f"{title}\n{_caption(outcome)}", fontsize=11)
-    axes[0].plot(t, deg(s["reference"]), "--", color="k", lw=1.0, label="reference")
+    axes[0].plot(s["t"], np.degrees(s["reference"]), "--", color="k", lw=1.0, label="reference")
+    return figure, axes, s
+
+
+def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> None:
+    """Figs. 4.12-4.14 style: (a) reference and knee, (b) motor and knee, degrees."""
+    drawn = _series_figure(path, title, outcome)
+    if drawn is None:
+        return
+    figure, axes, s = drawn
+    t, deg = s["t"], np.degrees
     axes[0].plot(t, deg(s["knee_angle"]), "-", color="C0", lw=1.0, label="leg (knee)")
     axes[0].set_title("(a) reference and leg", fontsize=10, loc="left")
     axes[1].plot(t, deg(s["motor_angle"]), "-.", color="C1", lw=1.0, label="motor output")
@@ -104,14 +114,11 @@ def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> Non
 
 def plot_simulation(path: Path, title: str, outcome: dict[str, Any] | None) -> None:
     """Figs. 4.15-4.16: (a) motor, system output and reference, degrees; (b) the command."""
-    if outcome is None or outcome.get("series") is None:
-        _no_data(path, title, outcome)
+    drawn = _series_figure(path, title, outcome)
+    if drawn is None:
         return
-    s = outcome["series"]
+    figure, axes, s = drawn
     t, deg = s["t"], np.degrees
-    figure, axes = _figure(2)
-    figure.suptitle(f"{title}\n{_caption(outcome)}", fontsize=11)
-    axes[0].plot(t, deg(s["reference"]), "--", color="k", lw=1.0, label="reference")
     axes[0].plot(t, deg(s["motor_angle"]), "-.", color="C1", lw=1.0, label="motor")
     axes[0].plot(t, deg(s["knee_angle"]), "-", color="C0", lw=1.0, label="system output (knee)")
     axes[0].axhline(0.0, color="0.5", lw=0.6)
