@@ -8,7 +8,6 @@ import os
 
 from knee_testbed.commands.arguments import positive_number
 from knee_testbed.thesis.ch3.cases import DEFAULT_OUT
-from knee_testbed.thesis.ch3.chapter import reproduce
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here: the parser is built without matplotlib (it writes to $HOME on import).
+    from knee_testbed.thesis.ch3.chapter import reproduce
+
     reproduce(
         args.out,
         duration=args.duration,

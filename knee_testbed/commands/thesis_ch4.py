@@ -7,7 +7,6 @@ import argparse
 import os
 
 from knee_testbed.commands.arguments import positive_number
-from knee_testbed.thesis.ch4.chapter import reproduce
 from knee_testbed.thesis.ch4.runs import DEFAULT_DURATION, DEFAULT_OUT
 
 
@@ -31,5 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here: the parser is built without matplotlib (it writes to $HOME on import).
+    from knee_testbed.thesis.ch4.chapter import reproduce
+
     _, failed = reproduce(args.out, duration=args.duration, workers=args.workers, quiet=args.quiet)
     return 1 if failed else 0
