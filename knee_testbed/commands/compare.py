@@ -12,18 +12,15 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import datetime
 import math
-import multiprocessing
 import os
 import shlex
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from knee_testbed.commands.run import add_common_arguments, parse_assignments, video_settings
+from knee_testbed.commands.arguments import add_common_arguments, parse_assignments, video_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -93,8 +90,7 @@ def split_gains(gains: Mapping[str, float], names: Sequence[str]) -> dict[str, d
 
 
 def _run_one(kwargs: dict[str, Any]) -> Any:
-    """A pool worker: one run (its own process, its own GL context)."""
-    import knee_testbed  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+    """One run of the comparison (in a pool worker: its own process, its own GL context)."""
     from knee_testbed.experiment import run_experiment
 
     return run_experiment(**kwargs)
@@ -105,36 +101,23 @@ def default_jobs(n_runs: int) -> int:
 
 
 def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Any]:
-    """Runs the experiments (in a spawned pool when n_jobs > 1), results in input order."""
+    """Runs the experiments (on the testbed's process pool when n_jobs > 1), in input order."""
     from tqdm import tqdm
 
-    results: list[Any] = [None] * len(jobs)
-    bar = tqdm(total=len(jobs), desc="runs", unit="run", disable=not progress)
-    try:
-        if n_jobs <= 1:
-            from knee_testbed.experiment import run_experiment
+    from knee_testbed.executors import map_ordered
 
-            for index, kwargs in enumerate(jobs):
-                bar.set_postfix_str(kwargs["controller"])
-                results[index] = run_experiment(**kwargs)
-                bar.update()
-            return results
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=context) as pool:
-            futures = {pool.submit(_run_one, kwargs): index for index, kwargs in enumerate(jobs)}
-            for future in as_completed(futures):
-                index = futures[future]
-                results[index] = future.result()
-                bar.set_postfix_str(jobs[index]["controller"])
-                bar.update()
-        return results
-    finally:
-        bar.close()
+    with tqdm(total=len(jobs), desc="runs", unit="run", disable=not progress) as bar:
+
+        def done(index: int, _: Any) -> None:
+            bar.set_postfix_str(jobs[index]["controller"])
+            bar.update()
+
+        return map_ordered(_run_one, jobs, n_jobs, done=done)
 
 
 def write_summary(path: Path, results: Sequence[Any]) -> None:
     """summary.csv: one row per controller, every metric (empty where undefined)."""
-    from knee_testbed.report import metric_keys
+    from knee_testbed.reports.compare_page import metric_keys
 
     keys = ["diverged", "diverged_at", *metric_keys(results)]
     with path.open("w", newline="") as handle:
@@ -177,20 +160,14 @@ def compare_command(args: argparse.Namespace, names: Sequence[str]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     import controllers
-    from knee_testbed.experiment import (
-        default_out,
-        format_path,
-        package_versions,
-        resolve_duration,
-        resolve_params,
-        source_revision,
-        validate_seed,
-    )
-    from knee_testbed.output import check_out, staged_folder, write_json
+    from knee_testbed.experiment import format_path
+    from knee_testbed.output import check_out, provenance, staged_folder, write_json
     from knee_testbed.params import validate_fidelity
-    from knee_testbed.render import compose_grid
-    from knee_testbed.report import plot_comparison, write_report
+    from knee_testbed.reports.compare_page import write_report
+    from knee_testbed.reports.run_plots import plot_comparison
+    from knee_testbed.run_inputs import default_out, resolve_duration, resolve_params, validate_seed
     from knee_testbed.tasks import validate_task
+    from knee_testbed.video.grid import compose_grid
 
     # Every input is checked here, before any process is spawned or any file written.
     names = resolve_controllers(args.controllers)
@@ -240,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
                 n_frames=max(int(r.metrics.get("video_frames") or 0) for r in results),
             )
         config = {
-            "kind": "compare",
+            **provenance("compare"),
             "controllers": names,
             "task": args.task,
             "duration": duration,
@@ -251,9 +228,6 @@ def run(args: argparse.Namespace) -> int:
             "video": video.to_dict() if video else None,
             "runs": {result.controller: f"runs/{result.controller}" for result in results},
             "command": compare_command(args, names),
-            "versions": package_versions(),
-            "source": source_revision(),
-            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         }
         write_json(staging / "config.json", config)
         write_report(
