@@ -14,8 +14,7 @@ import os
 import sys
 import time
 
-from knee_testbed.cli import positive_number
-from knee_testbed.commands.run import parse_assignments
+from knee_testbed.commands.arguments import parse_assignments, positive_number
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
 
@@ -49,7 +48,7 @@ def has_display() -> bool:
 
 def run(args: argparse.Namespace) -> int:
     import controllers
-    from knee_testbed.experiment import resolve_duration, resolve_params, validate_seed
+    from knee_testbed.run_inputs import resolve_duration, resolve_params, validate_seed
     from knee_testbed.tasks import load
 
     # Every input is checked before a window opens.
