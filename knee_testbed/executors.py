@@ -243,8 +243,7 @@ class DaskExecutor(Executor):
         self._quiet = _QuietLogs()
         _headless_environment()
         if scheduler is not None:
-            if "://" not in scheduler:
-                scheduler = f"tcp://{scheduler}"
+            scheduler = scheduler_address(scheduler)
             try:
                 self.client = distributed.Client(
                     scheduler, timeout=f"{timeout}s", set_as_default=False
@@ -351,6 +350,28 @@ class _QuietLogs:
     def restore(self) -> None:
         for name, level in self._levels.items():
             logging.getLogger(name).setLevel(level)
+
+
+def scheduler_address(text: str) -> str:
+    """``tcp://HOST:PORT`` from ``HOST:PORT`` or a full address; ValueError on anything else
+    (before any connection is tried: a malformed address would wait out the timeout)."""
+    from urllib.parse import urlsplit
+
+    address = text.strip() if "://" in text else f"tcp://{text.strip()}"
+    try:
+        parts = urlsplit(address)
+        port = parts.port
+    except ValueError:
+        port = None
+        parts = None
+    if (
+        parts is None
+        or parts.scheme not in ("tcp", "tls", "ws", "wss")
+        or not parts.hostname
+        or port is None
+    ):
+        raise ValueError(f"--scheduler: expected tcp://HOST:PORT, got {text!r}")
+    return address
 
 
 def make_executor(

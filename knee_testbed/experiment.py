@@ -152,8 +152,8 @@ def run_experiment(
 
     validate_task(task)
     validate_fidelity(fidelity)
-    duration = resolve_duration(task, duration)
     plant = resolve_params(params)
+    duration = resolve_duration(task, duration, plant.control_period)
     seed = validate_seed(seed)
     design = plant if controller_params is None else resolve_params(controller_params)
     policy, name, all_gains, gain_overrides = make_controller(controller, design, gains)

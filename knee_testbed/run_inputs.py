@@ -68,7 +68,9 @@ def resolve_params(params: KneeParams | Mapping[str, Any] | None) -> KneeParams:
     raise ValueError(f"params: expected KneeParams or a mapping, got {type(params).__name__}")
 
 
-def resolve_duration(task: str, duration: float | None) -> float:
+def resolve_duration(task: str, duration: float | None, control_period: float = 0.0) -> float:
+    """The run's duration, s: the task's default, or ``duration`` checked (positive, at
+    least one ``control_period``, at most 100000 s)."""
     from knee_testbed.tasks import default_duration
 
     if duration is None:
@@ -80,6 +82,10 @@ def resolve_duration(task: str, duration: float | None) -> float:
         raise ValueError(f"duration: must be a positive number of seconds, got {duration:g}")
     if duration > 1.0e5:
         raise ValueError(f"duration: at most 100000 s, got {duration:g}")
+    if duration < control_period:
+        raise ValueError(
+            f"duration: {duration:g} s is shorter than one control period ({control_period:g} s)"
+        )
     return duration
 
 
@@ -101,9 +107,17 @@ def make_controller(
     return controller, str(name), dict(getattr(controller, "gains", {}) or {}), {}
 
 
-def validate_seed(seed: Any) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+MAX_SEED = 2**32 - 1
+"""The largest seed numpy's RandomState (dm_control's task random state) accepts."""
+
+
+def validate_seed(seed: Any, name: str = "seed") -> int:
+    if (
+        isinstance(seed, bool)
+        or not isinstance(seed, (int, np.integer))
+        or not 0 <= seed <= MAX_SEED
+    ):
+        raise ValueError(f"{name}: expected an integer in [0, {MAX_SEED}], got {seed!r}")
     return int(seed)
 
 

@@ -213,7 +213,7 @@ def test_compare_in_parallel_matches_serial_and_quiet_prints_only_the_report(tmp
     ("args", "needle"),
     [
         (["--controllers", "pid,bang_bang"], "bang_bang"),
-        (["--controllers", ","], "no controller"),
+        (["--controllers", ","], "an empty name"),
         (["--gain", "zeta=1"], "zeta"),
         (["--gain", "robust_x.kp=1"], "robust_x"),
         (["--jobs", "0"], "jobs"),

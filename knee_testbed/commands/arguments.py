@@ -28,6 +28,20 @@ def positive_number(kind: type, name: str, at_least: float = 0.0):
     return parse
 
 
+def seed_number(text: str) -> int:
+    """An argparse ``type`` for ``--seed``: an integer numpy's RandomState accepts."""
+    from knee_testbed.run_inputs import validate_seed
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    try:
+        return validate_seed(value, "--seed")
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("--seed: ")) from None
+
+
 def split_assignment(item: str, option: str, shape: str) -> tuple[str, str]:
     """``"name=value"`` -> (name, value text), stripped; ValueError naming the option if malformed."""
     name, sep, text = item.partition("=")
@@ -63,16 +77,30 @@ def parse_assignments(items: Sequence[str] | None, option: str) -> dict[str, flo
     return values
 
 
+VIDEO_OPTIONS = {
+    "fps": "--fps",
+    "width": "--video-size",
+    "height": "--video-size",
+    "multisample": "--msaa",
+}
+"""VideoSettings field -> the command-line option that sets it."""
+
+
 def video_settings(args: argparse.Namespace) -> Any:
-    """VideoSettings from --fps / --video-size / --msaa / --shadows, or False for --no-video."""
+    """VideoSettings from --fps / --video-size / --msaa / --shadows, or False for --no-video.
+
+    The options are checked with or without --no-video: a bad value is never ignored."""
     from knee_testbed.video.settings import VideoSettings, parse_size
 
-    if args.no_video:
-        return False
     width, height = parse_size(args.video_size) if args.video_size else (640, 480)
-    return VideoSettings(
-        fps=args.fps, width=width, height=height, multisample=args.msaa, shadows=args.shadows
-    )
+    try:
+        settings = VideoSettings(
+            fps=args.fps, width=width, height=height, multisample=args.msaa, shadows=args.shadows
+        )
+    except ValueError as error:
+        field, _, message = str(error).partition(": ")
+        raise ValueError(f"{VIDEO_OPTIONS.get(field, field)}: {message}") from None
+    return False if args.no_video else settings
 
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
@@ -89,7 +117,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--fidelity", default="full", help=f"one of {', '.join(FIDELITIES)} (default full)"
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=seed_number, default=0, help="random seed (default 0)")
     parser.add_argument(
         "--set",
         action="append",

@@ -47,12 +47,12 @@ def resolve_controllers(text: str | None) -> list[str]:
     """Registry names from ``a,b,c`` or ``all``; ValueError on unknown or empty lists."""
     import controllers
 
-    if text is None or text.strip() in ("", "all"):
+    if text is None or text.strip() == "all":
         return list(controllers.REGISTRY)
     names: list[str] = []
     for name in (part.strip() for part in text.split(",")):
         if not name:
-            continue
+            raise ValueError(f"--controllers: an empty name in {text!r}")
         if name == "all":
             names += [n for n in controllers.REGISTRY if n not in names]
             continue
@@ -60,10 +60,9 @@ def resolve_controllers(text: str | None) -> list[str]:
             raise ValueError(
                 f"--controllers: unknown controller {name!r}; choose from {', '.join(controllers.REGISTRY)}"
             )
-        if name not in names:
-            names.append(name)
-    if not names:
-        raise ValueError("--controllers: no controller given")
+        if name in names:
+            raise ValueError(f"--controllers: {name!r} is given twice")
+        names.append(name)
     return names
 
 
@@ -173,8 +172,8 @@ def run(args: argparse.Namespace) -> int:
     names = resolve_controllers(args.controllers)
     validate_task(args.task)
     validate_fidelity(args.fidelity)
-    duration = resolve_duration(args.task, args.duration)
     params = resolve_params(parse_assignments(args.set, "--set"))
+    duration = resolve_duration(args.task, args.duration, params.control_period)
     seed = validate_seed(args.seed)
     gains = split_gains(parse_assignments(args.gain, "--gain"), names)
     for name in names:

@@ -19,7 +19,7 @@ import shlex
 import sys
 from typing import Any
 
-from knee_testbed.commands.arguments import text_assignments
+from knee_testbed.commands.arguments import positive_number, text_assignments
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
 
@@ -132,6 +132,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     where.add_argument(
         "--dry-run", action="store_true", help="check the spec and list the runs; run nothing"
     )
+    where.add_argument(
+        "--max-runs",
+        type=positive_number(int, "--max-runs"),
+        default=10_000,
+        metavar="N",
+        help="refuse a sweep of more runs than this (default 10000)",
+    )
     where.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -192,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.connect_timeout > 0:
         raise ValueError(f"--connect-timeout: must be positive, got {args.connect_timeout}")
     out = args.out if args.out is not None else Path("renders") / f"sweep-{spec.spec_hash}"
-    prepared = prepare(spec, out)
+    prepared = prepare(spec, out, args.max_runs)
     folder, runs, _, resuming = prepared
     if args.dry_run:
         print(f"{len(runs)} runs into {format_path(folder)}{' (resuming)' if resuming else ''}")

@@ -14,7 +14,7 @@ import os
 import sys
 import time
 
-from knee_testbed.commands.arguments import parse_assignments, positive_number
+from knee_testbed.commands.arguments import parse_assignments, positive_number, seed_number
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
 
@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="simulated seconds (default: the task's)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=seed_number, default=0, help="random seed (default 0)")
     parser.add_argument("--set", action="append", metavar="PARAM=VALUE", help="model parameter")
     parser.add_argument("--gain", action="append", metavar="NAME=VALUE", help="controller gain")
     parser.add_argument(
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     # Every input is checked before a window opens.
     params = resolve_params(parse_assignments(args.set, "--set"))
     policy = controllers.make(args.controller, params, **parse_assignments(args.gain, "--gain"))
-    duration = resolve_duration(args.task, args.duration)
+    duration = resolve_duration(args.task, args.duration, params.control_period)
     env = load(args.task, fidelity=args.fidelity, params=params, seed=validate_seed(args.seed))
     if not has_display():
         raise ValueError(

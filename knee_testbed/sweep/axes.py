@@ -10,9 +10,15 @@ from typing import Any
 import numpy as np
 
 from knee_testbed.params import field_names
+from knee_testbed.run_inputs import MAX_SEED
 
 _FLOAT_DIGITS = 12
 """Grid values are rounded to this many significant digits (0.39999999999999997 -> 0.4)."""
+
+
+MAX_AXIS_POINTS = 1_000_000
+"""Points on one grid axis, and seeds in one list, at most: beyond it the axis alone would
+take gigabytes before the run count (``--max-runs``) could be checked."""
 
 
 def clean_float(value: float) -> float:
@@ -160,6 +166,11 @@ def _range_axis(
     if count_value != int(count_value) or count_value < 1:
         raise ValueError(f"{where}: count must be a positive integer, got {parts[2]!r}")
     count = int(count_value)
+    if count > MAX_AXIS_POINTS:
+        raise ValueError(
+            f"{where}: {count} points on one axis; at most {MAX_AXIS_POINTS}, and a sweep runs"
+            " at most --max-runs runs (default 10000)"
+        )
     if count == 1 and start != stop:
         raise ValueError(f"{where}: a count of 1 needs start == stop (or give one value)")
     if count > 1 and start == stop:
@@ -176,8 +187,8 @@ def parse_seeds(value: Any, where: str = "--seeds") -> tuple[int, ...]:
 
     def seed(item: Any) -> int:
         number = parse_number(item, where)
-        if number != int(number) or number < 0:
-            raise ValueError(f"{where}: seeds are non-negative integers, got {item!r}")
+        if number != int(number) or not 0 <= number <= MAX_SEED:
+            raise ValueError(f"{where}: seeds are integers in [0, {MAX_SEED}], got {item!r}")
         return int(number)
 
     if isinstance(value, (list, tuple)):
@@ -187,19 +198,32 @@ def parse_seeds(value: Any, where: str = "--seeds") -> tuple[int, ...]:
         if len(parts) != 2:
             raise ValueError(f"{where}: expected FIRST:STOP, got {value!r}")
         first, stop = seed(parts[0]), seed(parts[1])
+        _check_seed_count(stop - first, where)
         seeds = tuple(range(first, stop))
     elif isinstance(value, str) and "," in value:
-        seeds = tuple(seed(item) for item in value.split(",") if item.strip())
+        items = value.split(",")
+        if not all(item.strip() for item in items):
+            raise ValueError(f"{where}: an empty seed in {value!r}")
+        seeds = tuple(seed(item) for item in items)
     else:
         count = seed(value)
         if count < 1:
             raise ValueError(f"{where}: at least one seed, got {value!r}")
+        _check_seed_count(count, where)
         seeds = tuple(range(count))
     if not seeds:
         raise ValueError(f"{where}: no seed in {value!r}")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"{where}: duplicate seeds in {list(seeds)}")
     return seeds
+
+
+def _check_seed_count(count: int, where: str) -> None:
+    if count > MAX_AXIS_POINTS:
+        raise ValueError(
+            f"{where}: {count} seeds; at most {MAX_AXIS_POINTS}, and a sweep runs at most"
+            " --max-runs runs (default 10000)"
+        )
 
 
 def parse_names(

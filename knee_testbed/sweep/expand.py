@@ -85,11 +85,47 @@ def _gain_points(spec: SweepSpec, controller: str, n_points: int) -> list[dict[s
     return [{a.key: _draw(a, rng) for a in axes} for _ in range(n_points)]
 
 
-def expand(spec: SweepSpec) -> list[RunSpec]:
+DEFAULT_MAX_RUNS = 10_000
+"""Runs in one sweep at most unless ``--max-runs`` says otherwise (about a day of 100 s
+full-fidelity runs on two cores)."""
+
+
+def count_runs(spec: SweepSpec) -> int:
+    """How many runs ``expand`` gives at most, computed without expanding (a sample's
+    repeats, run once, are counted as drawn)."""
+    total = 0
+    for controller in spec.controllers:
+        gain_axes = [
+            a
+            for a in spec.axes
+            if a.kind == "gain"
+            and a.owner in (None, controller)
+            and a.key in gain_names(controller)
+        ]
+        for task in spec.tasks:
+            if spec.sample is not None:
+                points = spec.sample
+            else:
+                arguments = task_arguments(task)
+                shared = [a for a in spec.axes if a.kind != "gain" and _applies(a, arguments)]
+                points = math.prod(len(a.values or ()) for a in [*shared, *gain_axes])
+            total += points * len(spec.fidelities) * len(spec.seeds)
+    return total
+
+
+def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
     """The runs of ``spec`` in a fixed order, each validated (parameters, gains, task
-    arguments); ValueError naming the run and the bad value otherwise."""
+    arguments); ValueError naming the run and the bad value, or a sweep of more than
+    ``max_runs`` runs, before any is built."""
     import controllers
     from knee_testbed.tasks import default_duration
+
+    planned = count_runs(spec)
+    if planned > max_runs:
+        raise ValueError(
+            f"sweep: {planned} runs, more than --max-runs {max_runs}; raise --max-runs to run"
+            " them all, or sweep fewer points"
+        )
 
     sampled = _points(spec) if spec.sample is not None else []
     runs: list[RunSpec] = []

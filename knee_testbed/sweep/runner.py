@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from knee_testbed.params import KneeParams
+from knee_testbed.sweep.expand import DEFAULT_MAX_RUNS
 from knee_testbed.sweep.results import (
     FAILED,
     RESULTS_FILE,
@@ -148,12 +149,14 @@ def _write_shipped(folder: Path, run: RunSpec, files: Mapping[str, bytes]) -> No
             path.write_bytes(data)
 
 
-def prepare(spec: SweepSpec, out: str | Path) -> tuple[Path, list[RunSpec], list[str], bool]:
+def prepare(
+    spec: SweepSpec, out: str | Path, max_runs: int = DEFAULT_MAX_RUNS
+) -> tuple[Path, list[RunSpec], list[str], bool]:
     """Validates everything that can be checked without running: (folder, runs, columns,
     resuming). Nothing is written."""
     if str(out).strip() == "":
         raise ValueError("--out: the path is empty")
-    runs = spec.expand()
+    runs = spec.expand(max_runs)
     folder = Path(out).expanduser().absolute()
     resuming = check_folder(folder, spec)
     return folder, runs, columns_for(spec), resuming
@@ -178,7 +181,12 @@ def run_sweep(
 
     start = time.perf_counter()
     folder, runs, columns, resuming = prepared or prepare(spec, out)
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(
+            f"--out: cannot write {str(folder)!r}: {error.strerror or error}"
+        ) from None
     with _locked(folder):
         by_id = {run.run_id: run for run in runs}
         if not resuming:

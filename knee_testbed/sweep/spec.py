@@ -16,7 +16,7 @@ from knee_testbed.sweep.axes import (
     parse_seeds,
     resolve_name,
 )
-from knee_testbed.sweep.expand import expand, gain_names, task_arguments
+from knee_testbed.sweep.expand import DEFAULT_MAX_RUNS, expand, gain_names, task_arguments
 from knee_testbed.sweep.runs import RunSpec, short_hash
 
 CONTROLLER_PARAMS: tuple[str, ...] = ("nominal", "plant")
@@ -89,9 +89,10 @@ class SweepSpec:
     def spec_hash(self) -> str:
         return short_hash(self.to_dict(), 8)
 
-    def expand(self) -> list[RunSpec]:
-        """Every run, in order: controller, task, fidelity, point (last axis fastest), seed."""
-        return expand(self)
+    def expand(self, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
+        """Every run, in order: controller, task, fidelity, point (last axis fastest), seed;
+        ValueError if there are more than ``max_runs``."""
+        return expand(self, max_runs)
 
 
 def _check_param_value(name: str, value: float, where: str) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -59,10 +60,10 @@ class VideoSettings:
 
 def parse_size(text: str) -> tuple[int, int]:
     """``"640x480"`` -> (640, 480); raises ValueError on anything else."""
-    parts = text.lower().split("x")
-    if len(parts) != 2 or not all(part.strip().isdigit() for part in parts):
+    match = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", text)
+    if match is None:  # [0-9], not \d: int() refuses other scripts' digits, such as "²"
         raise ValueError(f"--video-size: expected WIDTHxHEIGHT such as 640x480, got {text!r}")
-    return int(parts[0]), int(parts[1])
+    return int(match[1]), int(match[2])
 
 
 def frame_steps(duration: float, control_period: float, fps: float) -> np.ndarray:

@@ -1,0 +1,121 @@
+"""Gymnasium environments of the knee: ``import knee_testbed.gym`` registers them.
+
+========================== ======== =================================================
+id                         task     episode
+========================== ======== =================================================
+``knee_testbed/TrackSine-v0`` track_sine 30 deg, 60 s period sine, 100 s
+``knee_testbed/Step-v0``      step       a step of the knee angle
+``knee_testbed/Hold-v0``      hold       hold an angle against gravity
+========================== ======== =================================================
+
+Keyword arguments of ``gymnasium.make``: ``fidelity`` (``ideal``, ``sandwiched``,
+``full``), ``params`` (a ``KneeParams``), ``seed``, ``render_mode`` (``None`` or
+``"rgb_array"``: frames of the ``side`` camera, ``width`` x ``height``), ``flatten``
+(default True: one float64 vector in ``OBSERVATION_KEYS`` order instead of a Dict), and
+the task's own arguments (e.g. ``amplitude_deg`` for track_sine).
+
+The dm_control environment is wrapped with shimmy's ``DmControlCompatibilityV0``, which
+converts specs to spaces and time steps to gymnasium's 5-tuple (the time limit ends an
+episode as ``truncated``). ``reset(seed=s)`` reseeds the task's own random state, so the
+same seed gives the same episode (initial play positions, gap drift, nothing else is
+random). Requires the ``gym`` extra: ``pip install knee-testbed[gym]``.
+"""
+
+from __future__ import annotations
+
+import collections
+import warnings
+from typing import Any
+
+import gymnasium
+from gymnasium.wrappers import FlattenObservation
+
+with warnings.catch_warnings():
+    # shimmy imports gymnasium's on-screen renderer, whose glfw warns when there is no
+    # display; these environments render offscreen.
+    warnings.simplefilter("ignore")
+    from shimmy.dm_control_compatibility import DmControlCompatibilityV0
+
+from knee_testbed.params import KneeParams
+from knee_testbed.tasks import OBSERVATION_KEYS, load
+
+ENV_IDS: dict[str, str] = {
+    "knee_testbed/TrackSine-v0": "track_sine",
+    "knee_testbed/Step-v0": "step",
+    "knee_testbed/Hold-v0": "hold",
+}
+"""Registered gymnasium id -> testbed task."""
+
+RENDER_MODES = ("rgb_array",)
+
+
+class KneeEnv(DmControlCompatibilityV0):
+    """shimmy's wrapper, with ``reset(seed=...)`` reseeding the task and a true frame rate."""
+
+    def __init__(self, env: Any, render_mode: str | None, render_kwargs: dict[str, Any]) -> None:
+        super().__init__(env, render_mode=render_mode, render_kwargs=render_kwargs)
+        # shimmy's Dict space sorts the keys; keep the observation's own order, so the
+        # flattened vector reads motor_angle, knee_angle, ... as OBSERVATION_KEYS.
+        spaces = self.observation_space.spaces
+        self.observation_space = gymnasium.spaces.Dict(
+            collections.OrderedDict((key, spaces[key]) for key in spaces_order(spaces))
+        )
+        # shimmy writes control_timestep * 1000 into the class-level metadata; frames come
+        # once per control step, so the rate is its inverse.
+        self.metadata = {"render_modes": list(RENDER_MODES), "render_fps": 1.0 / self.dt}
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        if seed is not None:
+            self._env.task.random.seed(seed)
+        return super().reset(seed=seed, options=options)
+
+
+def spaces_order(spaces: dict[str, Any]) -> list[str]:
+    """The observation keys in ``OBSERVATION_KEYS`` order (any others after them)."""
+    return [k for k in OBSERVATION_KEYS if k in spaces] + [
+        k for k in spaces if k not in OBSERVATION_KEYS
+    ]
+
+
+def make_env(
+    task: str = "track_sine",
+    *,
+    fidelity: str = "full",
+    params: KneeParams | None = None,
+    seed: int | None = None,
+    render_mode: str | None = None,
+    width: int = 640,
+    height: int = 480,
+    flatten: bool = True,
+    **task_kwargs: Any,
+) -> gymnasium.Env:
+    """A gymnasium environment of ``task`` on the knee (what ``gymnasium.make`` calls)."""
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(
+            f"render_mode: {render_mode!r} is not supported; use None or 'rgb_array'"
+            " (frames are rendered offscreen)"
+        )
+    try:
+        env = load(task, fidelity=fidelity, params=params, seed=seed, task_kwargs=task_kwargs)
+    except TypeError as error:  # an unknown task keyword
+        raise ValueError(f"task_kwargs: {error}") from None
+    render_kwargs = {"width": int(width), "height": int(height), "camera_id": "side"}
+    wrapped = KneeEnv(env, render_mode=render_mode, render_kwargs=render_kwargs)
+    return FlattenObservation(wrapped) if flatten else wrapped
+
+
+def observation_dict(env: gymnasium.Env, observation: Any) -> dict[str, Any]:
+    """A flattened observation back as the Dict the controllers read."""
+    return gymnasium.spaces.unflatten(env.unwrapped.observation_space, observation)
+
+
+for _env_id, _task in ENV_IDS.items():
+    if _env_id not in gymnasium.registry:
+        gymnasium.register(
+            id=_env_id, entry_point="knee_testbed.gym:make_env", kwargs={"task": _task}
+        )
+
+
+__all__ = ["ENV_IDS", "OBSERVATION_KEYS", "KneeEnv", "make_env", "observation_dict"]

@@ -1,0 +1,62 @@
+"""``compare`` killed with SIGKILL: its worker processes and multiprocessing's resource
+tracker end with it, and the next write to the same folder removes what it left."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def children_of(pid: int) -> set[int]:
+    """Every live descendant of ``pid``, from /proc (no psutil needed)."""
+    parents: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z":
+                parents[int(entry.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_workers_die_with_a_killed_compare_and_the_debris_is_cleaned(tmp_path):
+    out = tmp_path / "cmp"
+    command = [sys.executable, "-m", "knee_testbed", "compare", "--controllers", "pid,robust"]
+    command += ["--jobs", "2", "--no-video", "--quiet", "--out", str(out)]
+    parent = subprocess.Popen([*command, "--duration", "60"], cwd=tmp_path)
+    deadline = time.monotonic() + 60
+    workers: set[int] = set()
+    while time.monotonic() < deadline and len(workers) < 3:  # two workers and the tracker
+        time.sleep(0.5)
+        workers = children_of(parent.pid)
+    assert len(workers) >= 3, workers
+    time.sleep(2)  # the runs are under way
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(alive(pid) for pid in workers):
+        time.sleep(0.2)
+    assert not [pid for pid in workers if alive(pid)], "orphaned worker processes"
+    debris = [p.name for p in tmp_path.iterdir() if p.name.endswith(".partial")]
+    assert len(debris) == 1 and not out.exists()
+    finished = subprocess.run([*command, "--duration", "0.2"], cwd=tmp_path, timeout=300)
+    assert finished.returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp"]
