@@ -1,7 +1,7 @@
 """One experiment: a controller on a task, recorded, measured, and written as a run folder.
 
 ``run_experiment`` steps a ``knee_testbed.load`` environment with a controller for a
-duration, records the timeseries (``knee_testbed.metrics.COLUMNS``) once per control step, renders the video
+duration, records the timeseries (``knee_testbed.timeseries.COLUMNS``) once per control step, renders the video
 while it runs (one frame per video frame), computes the metrics and, given ``out``,
 writes the run folder:
 
@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from knee_testbed import metrics as metrics_module
-from knee_testbed.metrics import COLUMNS
+from knee_testbed import timeseries as timeseries_module
 from knee_testbed.output import CONFIG_FILE, check_out, provenance, staged_folder, write_json
 from knee_testbed.params import KneeParams, validate_fidelity
 from knee_testbed.run_inputs import (
@@ -44,9 +44,11 @@ from knee_testbed.run_inputs import (
     param_overrides,
     resolve_duration,
     resolve_params,
+    resolve_task_kwargs,
     validate_seed,
     video_settings,
 )
+from knee_testbed.timeseries import Recorder
 from knee_testbed.video.settings import VideoSettings
 
 ABSURD_ANGLE = math.pi
@@ -59,7 +61,7 @@ ABSURD_SPEED = 1.0e3
 
 @dataclasses.dataclass
 class Result:
-    """A run: its metrics, its timeseries (``knee_testbed.metrics.COLUMNS``), its config and folder."""
+    """A run: its metrics, its timeseries (``knee_testbed.timeseries.COLUMNS``), its config and folder."""
 
     metrics: dict[str, Any]
     timeseries: dict[str, np.ndarray]
@@ -88,19 +90,6 @@ class Result:
             text = f"{value:.6g}" if isinstance(value, float) else json.dumps(value)
             lines.append(f"  {key:<22} {text}")
         return "\n".join(lines)
-
-
-def write_timeseries(path: Path, series: Mapping[str, np.ndarray]) -> None:
-    """timeseries.csv: the columns of ``knee_testbed.metrics.COLUMNS``, floats with 10 significant digits."""
-    table = np.column_stack([np.asarray(series[name], dtype=float) for name in COLUMNS])
-    formats = ["%.10g"] * (len(COLUMNS) - 1) + ["%d"]
-    np.savetxt(path, table, fmt=formats, delimiter=",", header=",".join(COLUMNS), comments="")
-
-
-def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
-    """A timeseries.csv back as a dict of arrays."""
-    table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: table[:, i] for i, name in enumerate(COLUMNS)}
 
 
 class _DivergenceError(Exception):
@@ -134,6 +123,7 @@ def run_experiment(
     task_kwargs: Mapping[str, Any] | None = None,
     out: str | Path | None = None,
     video: bool | VideoSettings = True,
+    timeseries: str = "csv",
     progress: bool = False,
     on_progress: Callable[[float], None] | None = None,
 ) -> Result:
@@ -145,37 +135,40 @@ def run_experiment(
     (default: the plant's own, ``params``): a robustness study gives the nominal ones
     here and the perturbed plant in ``params``. With
     ``out`` the run folder is written there (with ``video.mp4`` unless ``video`` is
-    False; a ``VideoSettings`` sets fps, size and quality). Bad input raises ValueError
-    before anything is simulated or written.
+    False; a ``VideoSettings`` sets fps, size and quality) and the timeseries as
+    ``timeseries.csv`` or, with ``timeseries="npz"``, ``timeseries.npz``. Bad input raises
+    ValueError before anything is simulated or written.
     """
     from knee_testbed.tasks import load, validate_task
 
     validate_task(task)
     validate_fidelity(fidelity)
+    if timeseries not in timeseries_module.FORMATS:
+        raise ValueError(
+            f"timeseries: choose one of {', '.join(timeseries_module.FORMATS)}, got {timeseries!r}"
+        )
     plant = resolve_params(params)
     duration = resolve_duration(task, duration, plant.control_period)
     seed = validate_seed(seed)
     design = plant if controller_params is None else resolve_params(controller_params)
     policy, name, all_gains, gain_overrides = make_controller(controller, design, gains)
     settings = video_settings(video) if out is not None else None
-    try:
-        env = load(
-            task,
-            fidelity=fidelity,
-            params=plant,
-            seed=seed,
-            environment_kwargs={"time_limit": math.inf},
-            task_kwargs=dict(task_kwargs or {}),
-        )
-    except TypeError as error:  # an unknown task keyword
-        raise ValueError(f"task_kwargs: {error}") from None
+    task_kwargs = resolve_task_kwargs(task, task_kwargs)
+    env = load(
+        task,
+        fidelity=fidelity,
+        params=plant,
+        seed=seed,
+        environment_kwargs={"time_limit": math.inf},
+        task_kwargs=task_kwargs,
+    )
     config: dict[str, Any] = {
         "kind": "run",
         "controller": name,
         "gains": all_gains,
         "gain_overrides": gain_overrides,
         "task": task,
-        "task_kwargs": dict(task_kwargs or {}),
+        "task_kwargs": task_kwargs,
         "duration": duration,
         "fidelity": fidelity,
         "seed": seed,
@@ -183,8 +176,18 @@ def run_experiment(
         "param_overrides": param_overrides(plant),
         "controller_params": None if controller_params is None else param_overrides(design),
         "video": settings.to_dict() if settings else None,
+        "timeseries": timeseries,
     }
-    config["command"] = command_line(config)
+    if isinstance(controller, str):
+        config["command"] = command_line(config)
+    else:  # a Python object: no command line can rebuild it
+        origin = f"{type(controller).__module__}.{type(controller).__qualname__}"
+        config["command"] = None
+        config["python_policy"] = origin
+        config["rerun"] = (
+            f"the run used the Python policy {origin}; repeat it with"
+            " knee_testbed.rerun(folder, controller=<the same policy>)"
+        )
     config.update(provenance("run"))
     if out is None:
         return _simulate(env, policy, name, duration, config, None, None, progress, on_progress)
@@ -192,7 +195,7 @@ def run_experiment(
         result = _simulate(
             env, policy, name, duration, config, staging, settings, progress, on_progress
         )
-        _write_folder(result, staging)
+        _write_folder(result, staging, timeseries)
     result.path = check_out(out)
     return result
 
@@ -218,8 +221,9 @@ def _simulate(
     physics, task = env.physics, env.task
     h = env.control_timestep()
     n = int(round(duration / h))
-    columns = {key: np.zeros(n) for key in COLUMNS}
+    table = Recorder(n, folder)
     play_velocity = np.zeros(n)
+    play_joints = physics.play_joints()
     mount = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_JOINT, "mount_play")
     play_dof = int(physics.model.jnt_dofadr[mount]) if mount >= 0 else -1
     gap = tuple(float(x) for x in physics.gap_ends("mount_play"))
@@ -250,29 +254,35 @@ def _simulate(
                 rows = k
                 break
             u = min(max(u_raw, -limit), limit)
-            reference = float(time_step.observation["reference"][0])
+            seen = time_step.observation
+            reference = float(seen["reference"][0])
             contact = physics.contact_side("mount_play")
-            columns["t"][k] = t
-            columns["reference"][k] = reference
-            columns["knee_angle"][k] = physics.knee_angle()
-            columns["motor_angle"][k] = physics.motor_angle()
-            columns["play_angle"][k] = physics.play_angle("mount_play")
-            columns["u"][k] = u
-            columns["knee_velocity"][k] = physics.knee_velocity()
-            columns["motor_velocity"][k] = physics.motor_velocity()
-            columns["contact"][k] = contact
+            knee_angle = physics.knee_angle()
+            play_angle = physics.play_angle("mount_play")
+            ends = [physics.gap_ends(joint) for joint in play_joints]
+            table.add(
+                (
+                    t,
+                    reference,
+                    knee_angle,
+                    physics.motor_angle(),
+                    play_angle,
+                    u,
+                    physics.knee_velocity(),
+                    physics.motor_velocity(),
+                    contact,
+                    float(seen["motor_angle"][0]),
+                    float(seen["knee_angle"][0]),
+                    float(seen["motor_velocity"][0]),
+                    float(seen["knee_velocity"][0]),
+                    sum(float(end[0]) for end in ends),
+                    sum(float(end[1]) for end in ends),
+                )
+            )
             if play_dof >= 0:
                 play_velocity[k] = physics.data.qvel[play_dof]
             if recorder is not None and recorder.due(k):
-                info = FrameInfo(
-                    t,
-                    reference,
-                    columns["knee_angle"][k],
-                    u,
-                    columns["play_angle"][k],
-                    gap,
-                    contact,
-                )
+                info = FrameInfo(t, reference, knee_angle, u, play_angle, gap, contact)
                 recorder.record(physics, info, k)
             start = time.perf_counter()
             try:
@@ -298,8 +308,8 @@ def _simulate(
         bar.close()
         if recorder is not None:
             recorder.close()
-    series = {key: values[:rows] for key, values in columns.items()}
-    series["contact"] = series["contact"].astype(np.int64)
+    series = table.columns()
+    table.discard_file()
     step = _step_spec(task)
     if divergence is None:
         metrics = metrics_module.compute_metrics(
@@ -338,50 +348,67 @@ def _step_spec(task: Any) -> tuple[float, float] | None:
     return None
 
 
-def _write_folder(result: Result, folder: Path) -> None:
+def _write_folder(result: Result, folder: Path, timeseries: str) -> None:
     from knee_testbed.reports.run_plots import plot_run
 
     write_json(folder / CONFIG_FILE, result.config)
     write_json(folder / "metrics.json", result.metrics)
-    write_timeseries(folder / "timeseries.csv", result.timeseries)
+    timeseries_module.write(folder, result.timeseries, timeseries)
     plot_run(result, folder / "plot.png")
 
 
 def load_result(folder: str | Path) -> Result:
-    """A run folder read back (config, metrics, timeseries)."""
+    """A run folder read back (config, metrics, timeseries: CSV or NPZ)."""
     folder = Path(folder)
-    config = json.loads((folder / CONFIG_FILE).read_text())
-    metrics = json.loads((folder / "metrics.json").read_text())
-    series = read_timeseries(folder / "timeseries.csv")
-    series["contact"] = series["contact"].astype(np.int64)
+    try:
+        config = json.loads((folder / CONFIG_FILE).read_text())
+        metrics = json.loads((folder / "metrics.json").read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{folder}: not a run folder ({error})") from None
+    series = timeseries_module.read(timeseries_module.find(folder))
     return Result(metrics=metrics, timeseries=series, config=config, path=folder)
 
 
 def rerun(
     config: str | Path | Mapping[str, Any],
     *,
+    controller: Any = None,
     out: str | Path | None = None,
     video: bool | VideoSettings | None = None,
     progress: bool = False,
 ) -> Result:
-    """Repeats a run from its config.json (or folder): same parameters, gains, seed."""
+    """Repeats a run from its config.json (or folder): same parameters, gains, seed.
+
+    A run of a Python policy (not a registry name) needs that policy again as ``controller``.
+    """
     if not isinstance(config, Mapping):
         path = Path(config)
-        config = json.loads((path / CONFIG_FILE if path.is_dir() else path).read_text())
+        try:
+            config = json.loads((path / CONFIG_FILE if path.is_dir() else path).read_text())
+        except (OSError, ValueError) as error:
+            raise ValueError(f"{path}: no readable {CONFIG_FILE} ({error})") from None
+    if config.get("kind", "run") != "run":
+        raise ValueError(f"rerun: the folder holds a {config.get('kind')!r}, not a run")
+    if controller is None:
+        if config.get("python_policy"):
+            raise ValueError(f"rerun: {config['rerun']}")
+        controller = config["controller"]
+    gains = config["gains"] if isinstance(controller, str) else None
     if video is None:
         video = VideoSettings(**config["video"]) if config.get("video") else False
     return run_experiment(
-        config["controller"],
+        controller,
         task=config["task"],
         duration=config["duration"],
         fidelity=config["fidelity"],
         params=KneeParams(**config["params"]),
         seed=config["seed"],
-        gains=config["gains"],
+        gains=gains,
         controller_params=config.get("controller_params"),
         task_kwargs=config.get("task_kwargs") or {},
         out=out,
         video=video,
+        timeseries=config.get("timeseries", "csv"),
         progress=progress,
     )
 

@@ -31,20 +31,6 @@ import numpy as np
 
 from knee_testbed.step_metrics import step_metrics
 
-COLUMNS: tuple[str, ...] = (
-    "t",
-    "reference",
-    "knee_angle",
-    "motor_angle",
-    "play_angle",
-    "u",
-    "knee_velocity",
-    "motor_velocity",
-    "contact",
-)
-"""timeseries.csv's columns, in order: time (s), reference, knee, motor and play angles (rad),
-command u (V), knee and motor velocities (rad/s), contact (-1, 0, +1)."""
-
 
 @dataclasses.dataclass(frozen=True)
 class Metric:

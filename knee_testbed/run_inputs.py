@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import inspect
 import math
 import shlex
 from collections.abc import Mapping
@@ -40,6 +41,8 @@ def command_line(config: Mapping[str, Any]) -> str:
             words += ["--set", f"{key}={value!r}"]
     for key, value in config.get("gain_overrides", {}).items():
         words += ["--gain", f"{key}={value!r}"]
+    for key, value in (config.get("task_kwargs") or {}).items():
+        words += ["--task-arg", f"{key}={value!r}"]
     if config.get("controller_params") is not None:
         design = {**defaults, **config["controller_params"]}
         for key, value in design.items():
@@ -54,6 +57,8 @@ def command_line(config: Mapping[str, Any]) -> str:
             words += ["--fps", repr(video["fps"])]
         if (video["width"], video["height"]) != (default.width, default.height):
             words += ["--video-size", f"{video['width']}x{video['height']}"]
+    if config.get("timeseries", "csv") != "csv":
+        words += ["--timeseries", config["timeseries"]]
     return shlex.join(words)
 
 
@@ -87,6 +92,28 @@ def resolve_duration(task: str, duration: float | None, control_period: float = 
             f"duration: {duration:g} s is shorter than one control period ({control_period:g} s)"
         )
     return duration
+
+
+def resolve_task_kwargs(task: str, task_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The task's keyword arguments, checked by building the task once (names and values);
+    ValueError naming the bad one."""
+    from knee_testbed import tasks as tasks_module
+
+    kwargs = dict(task_kwargs or {})
+    task_class = tasks_module._TASK_CLASSES[tasks_module.validate_task(task)]
+    try:
+        task_class(KneeParams(), "ideal", **kwargs)
+    except TypeError:
+        known = sorted(set(inspect.signature(task_class.__init__).parameters) - NOT_TASK_ARGUMENTS)
+        unknown = sorted(set(kwargs) - set(known))
+        raise ValueError(
+            f"task_kwargs: {task} takes {', '.join(known) or 'no arguments'}, not"
+            f" {', '.join(unknown) or kwargs}"
+        ) from None
+    return kwargs
+
+
+NOT_TASK_ARGUMENTS = frozenset({"self", "params", "fidelity", "random"})
 
 
 def make_controller(

@@ -184,6 +184,7 @@ def test_compare_writes_summary_plots_grid_video_and_report(tmp_path, capsys):
         assert (out / name).is_file(), name
     with (out / "summary.csv").open() as handle:
         rows = list(csv.DictReader(handle))
+    names.append("zero")  # the baseline of every comparison
     assert [row["controller"] for row in rows] == names
     for row, name in zip(rows, names, strict=True):
         metrics = json.loads((out / "runs" / name / "metrics.json").read_text())

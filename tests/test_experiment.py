@@ -11,14 +11,10 @@ import pytest
 
 import knee_testbed
 from knee_testbed import metrics as metrics_module
-from knee_testbed.experiment import (
-    CONFIG_FILE,
-    load_result,
-    read_timeseries,
-    rerun,
-    run_experiment,
-)
-from knee_testbed.metrics import COLUMNS, STEP_KEYS, TIMING_KEYS, TRACKING_KEYS
+from knee_testbed.experiment import CONFIG_FILE, load_result, rerun, run_experiment
+from knee_testbed.metrics import STEP_KEYS, TIMING_KEYS, TRACKING_KEYS
+from knee_testbed.timeseries import COLUMNS
+from knee_testbed.timeseries import read as read_timeseries
 
 RUN_METRICS = (*TRACKING_KEYS, *TIMING_KEYS)
 

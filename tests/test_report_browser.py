@@ -205,7 +205,7 @@ def report(tmp_path_factory) -> Path:
         [
             "compare",
             "--controllers",
-            "pid,pid",  # duplicates are dropped: one controller keeps the test short
+            "pid",  # one controller (and the zero baseline) keeps the test short
             "--duration",
             str(DURATION),
             "--fps",
@@ -277,9 +277,9 @@ def test_report_loads_in_chromium_without_errors(
 ) -> None:
     state, problems = inspect_page(chromium, report, tmp_path / "profile")
     assert not problems, problems
-    assert state["tables"] >= 1 and state["rows"] == 1
-    assert len(state["images"]) >= 2  # comparison.png and the run's plot.png
-    assert len(state["videos"]) == 2  # comparison.mp4 and the run's video.mp4
+    assert state["tables"] >= 1 and state["rows"] == 2  # pid and the zero baseline
+    assert len(state["images"]) >= 3  # comparison.png and each run's plot.png
+    assert len(state["videos"]) == 3  # comparison.mp4 and each run's video.mp4
     for video in state["videos"]:
         assert video["width"] > 0 and video["height"] > 0
         assert abs(video["duration"] - DURATION) <= 1.0 / FPS + 1e-6, video

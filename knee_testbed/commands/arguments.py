@@ -131,9 +131,21 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
         help="change a controller gain (repeatable)",
     )
     parser.add_argument(
+        "--task-arg",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a task argument, e.g. amplitude_deg=10 for track_sine (repeatable; see `list`)",
+    )
+    parser.add_argument(
         "--out", default=None, metavar="DIR", help="output folder (default renders/<name>-<time>)"
     )
     parser.add_argument("--no-video", action="store_true", help="skip video.mp4 (much faster)")
+    parser.add_argument(
+        "--timeseries",
+        choices=("csv", "npz"),
+        default="csv",
+        help="timeseries.csv (text, default) or timeseries.npz (exact float64, about 1/3 the size)",
+    )
     parser.add_argument("--fps", type=float, default=25.0, help="video frame rate (default 25)")
     parser.add_argument(
         "--video-size", default=None, metavar="WxH", help="video frame size (default 640x480)"

@@ -43,8 +43,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+BASELINE = "zero"
+"""The law every comparison includes: 0 V, the shank hanging (a law that does no better
+has not controlled the knee)."""
+
+
 def resolve_controllers(text: str | None) -> list[str]:
-    """Registry names from ``a,b,c`` or ``all``; ValueError on unknown or empty lists."""
+    """Registry names from ``a,b,c`` or ``all``, with the zero baseline added last when it
+    is not named; ValueError on unknown, repeated or empty names."""
+    names = _named_controllers(text)
+    return names if BASELINE in names else [*names, BASELINE]
+
+
+def _named_controllers(text: str | None) -> list[str]:
     import controllers
 
     if text is None or text.strip() == "all":
@@ -152,6 +163,10 @@ def compare_command(args: argparse.Namespace, names: Sequence[str]) -> str:
         words += ["--set", item]
     for item in args.gain or ():
         words += ["--gain", item]
+    for item in args.task_arg or ():
+        words += ["--task-arg", item]
+    if args.timeseries != "csv":
+        words += ["--timeseries", args.timeseries]
     if args.no_video:
         words.append("--no-video")
     return shlex.join(words)
@@ -164,13 +179,20 @@ def run(args: argparse.Namespace) -> int:
     from knee_testbed.params import validate_fidelity
     from knee_testbed.reports.compare_page import write_report
     from knee_testbed.reports.run_plots import plot_comparison
-    from knee_testbed.run_inputs import default_out, resolve_duration, resolve_params, validate_seed
+    from knee_testbed.run_inputs import (
+        default_out,
+        resolve_duration,
+        resolve_params,
+        resolve_task_kwargs,
+        validate_seed,
+    )
     from knee_testbed.tasks import validate_task
     from knee_testbed.video.grid import compose_grid
 
     # Every input is checked here, before any process is spawned or any file written.
     names = resolve_controllers(args.controllers)
     validate_task(args.task)
+    task_kwargs = resolve_task_kwargs(args.task, parse_assignments(args.task_arg, "--task-arg"))
     validate_fidelity(args.fidelity)
     params = resolve_params(parse_assignments(args.set, "--set"))
     duration = resolve_duration(args.task, args.duration, params.control_period)
@@ -201,6 +223,8 @@ def run(args: argparse.Namespace) -> int:
                 gains=gains[name],
                 out=runs_dir / name,
                 video=video,
+                timeseries=args.timeseries,
+                task_kwargs=task_kwargs,
             )
             for name in names
         ]

@@ -52,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
         controller_params=design,
         out=out,
         video=video,
+        timeseries=args.timeseries,
+        task_kwargs=parse_assignments(args.task_arg, "--task-arg"),
         progress=not args.quiet,
     )
     if not args.quiet:

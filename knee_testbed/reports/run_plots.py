@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from knee_testbed.reports.style import save_figure
+from knee_testbed.reports.style import envelope, save_figure
 
 BAR_METRICS: tuple[tuple[str, str, float], ...] = (
     ("rms_error", "RMS error (deg)", math.degrees(1.0)),
@@ -39,27 +39,34 @@ def plot_run(result: Any, path: str | Path) -> None:
         title += f": RMS error {math.degrees(metrics['rms_error']):.2f} deg"
     figure.suptitle(title)
 
-    axes[0].plot(t, deg(series["reference"]), color="tab:green", lw=1.2, label="reference")
-    axes[0].plot(t, deg(series["knee_angle"]), color="tab:blue", lw=1.0, label="knee")
+    axes[0].plot(
+        *envelope(t, deg(series["reference"])), color="tab:green", lw=1.2, label="reference"
+    )
+    axes[0].plot(*envelope(t, deg(series["knee_angle"])), color="tab:blue", lw=1.0, label="knee")
     axes[0].set_ylabel("angle (deg)")
     axes[0].set_title("reference and knee", fontsize=10, loc="left")
 
     axes[1].plot(
-        t, deg(series["motor_angle"]), color="tab:orange", lw=1.0, label="motor (gearhead output)"
+        *envelope(t, deg(series["motor_angle"])),
+        color="tab:orange",
+        lw=1.0,
+        label="motor (gearhead output)",
     )
-    axes[1].plot(t, deg(series["knee_angle"]), color="tab:blue", lw=1.0, label="knee")
+    axes[1].plot(*envelope(t, deg(series["knee_angle"])), color="tab:blue", lw=1.0, label="knee")
     axes[1].set_ylabel("angle (deg)")
     axes[1].set_title("motor and knee", fontsize=10, loc="left")
 
     limit = 1.0
-    axes[2].plot(t, series["u"], color="tab:purple", lw=0.8, label="command u")
+    axes[2].plot(*envelope(t, series["u"]), color="tab:purple", lw=0.8, label="command u")
     for sign in (-1, 1):
         axes[2].axhline(sign * limit, color="0.5", ls="--", lw=0.8)
     axes[2].set_ylabel("command (V)")
     axes[2].set_title("command", fontsize=10, loc="left")
 
     low, high = result.gap_ends
-    axes[3].plot(t, deg(series["play_angle"]), color="tab:brown", lw=1.0, label="mount play angle")
+    axes[3].plot(
+        *envelope(t, deg(series["play_angle"])), color="tab:brown", lw=1.0, label="mount play angle"
+    )
     for value, name in ((low, "lower gap end"), (high, "upper gap end")):
         axes[3].axhline(deg(value), color="tab:red", ls="--", lw=1.0, label=name)
     axes[3].set_ylabel("angle (deg)")
@@ -86,8 +93,7 @@ def plot_comparison(results: Sequence[Any], path: str | Path) -> None:
         series = result.timeseries
         label = result.controller + (" (diverged)" if result.diverged else "")
         errors.plot(
-            series["t"],
-            np.degrees(series["reference"] - series["knee_angle"]),
+            *envelope(series["t"], np.degrees(series["reference"] - series["knee_angle"])),
             lw=0.9,
             color=colour,
             label=label,

@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -26,6 +27,29 @@ def save_figure(figure: Figure, path: str | Path, dpi: int = 100) -> None:
     """Write a figure as PNG (on an Agg canvas, whichever way it was made)."""
     FigureCanvasAgg(figure)
     figure.savefig(Path(path), dpi=dpi)
+
+
+PLOT_POINTS = 4000
+"""Buckets a long line is reduced to for plotting: each keeps its minimum and maximum, so
+the drawn line has every peak of the original (a 100 s run at 1 kHz has 100000 samples
+for about 1000 pixel columns)."""
+
+
+def envelope(t: np.ndarray, *values: np.ndarray, buckets: int = PLOT_POINTS) -> list[np.ndarray]:
+    """``t`` and each of ``values`` at the samples where the first of ``values`` has its
+    minimum and maximum in each of ``buckets`` equal runs of samples, in time order;
+    unchanged when there are no more than two samples a bucket."""
+    n = len(t)
+    if n <= 2 * buckets:
+        return [t, *values]
+    size = n // buckets
+    head = values[0][: size * buckets].reshape(buckets, size)
+    base = np.arange(buckets) * size
+    keep = np.concatenate(
+        [base + head.argmin(axis=1), base + head.argmax(axis=1), np.arange(size * buckets, n)]
+    )
+    keep = np.unique(keep)
+    return [np.asarray(t)[keep], *(np.asarray(v)[keep] for v in values)]
 
 
 def data_uri(path: Path, mime: str = "image/png") -> str:

@@ -1,0 +1,182 @@
+"""A run's timeseries: its columns (name, unit, meaning), recorded one row per control step,
+written as ``timeseries.csv`` or ``timeseries.npz`` and read back.
+
+A run that writes a folder records into a file-backed table in its staging folder and
+releases the pages it has written every ``FLUSH_ROWS`` rows, so the memory a run holds does
+not grow with its duration; the CSV is written in blocks of rows. A run without a folder
+keeps its table in memory, up to ``MAX_IN_MEMORY_BYTES``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import mmap
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Column:
+    """One timeseries column: its name, unit and meaning."""
+
+    name: str
+    unit: str
+    doc: str
+
+
+COLUMN_TABLE: tuple[Column, ...] = (
+    Column("t", "s", "time of the control step"),
+    Column("reference", "rad", "reference knee angle"),
+    Column("knee_angle", "rad", "knee angle, exact (the simulator's)"),
+    Column("motor_angle", "rad", "gearhead output angle, exact"),
+    Column("play_angle", "rad", "mount play hinge angle, exact (0: the middle of its gap)"),
+    Column("u", "V", "motor command after the +-1 V limit"),
+    Column("knee_velocity", "rad/s", "knee velocity, exact"),
+    Column("motor_velocity", "rad/s", "gearhead output velocity, exact"),
+    Column("contact", "1", "mount play: -1 at the lower gap end, 0 inside, +1 at the upper"),
+    Column("motor_encoder", "rad", "motor angle as the controller saw it (quantised on full)"),
+    Column("knee_encoder", "rad", "knee angle as the controller saw it (quantised on full)"),
+    Column("motor_encoder_velocity", "rad/s", "filtered motor velocity the controller saw"),
+    Column("knee_encoder_velocity", "rad/s", "filtered knee velocity the controller saw"),
+    Column(
+        "gap_low",
+        "rad",
+        "lower end of the whole dead zone in force: the sum of the play"
+        " hinges' lower ends (the mesh play drifts on full)",
+    ),
+    Column("gap_high", "rad", "upper end of the whole dead zone in force (sum of upper ends)"),
+)
+"""Every column of timeseries.csv, in order (``knee-testbed list --columns``)."""
+
+COLUMNS: tuple[str, ...] = tuple(column.name for column in COLUMN_TABLE)
+INTEGER_COLUMNS: frozenset[str] = frozenset({"contact"})
+
+FORMATS: tuple[str, ...] = ("csv", "npz")
+"""File formats of a run's timeseries: ``timeseries.csv`` (text, 10 significant digits) or
+``timeseries.npz`` (numpy's zip of float64 arrays, exact, about a third of the size)."""
+
+FLUSH_ROWS = 1 << 16
+"""Rows recorded between two releases of a file-backed table's written pages."""
+
+MAX_IN_MEMORY_BYTES = 2 << 30
+"""The largest table a run without a folder keeps in memory (2 GiB: about 4 hours at 1 kHz)."""
+
+_CSV_BLOCK_ROWS = 1 << 15
+
+
+class Recorder:
+    """The table of one run, ``len(COLUMNS)`` x ``n_rows`` float64, filled row by row."""
+
+    def __init__(self, n_rows: int, folder: Path | None = None) -> None:
+        shape = (len(COLUMNS), max(int(n_rows), 1))
+        size = shape[0] * shape[1] * 8
+        self.path: Path | None = None
+        if folder is None:
+            if size > MAX_IN_MEMORY_BYTES:
+                raise ValueError(
+                    f"duration: {shape[1]} control steps make a {size / 2**30:.1f} GiB timeseries;"
+                    " give an output folder (it is streamed to disk there) or a shorter duration"
+                )
+            self.table = np.zeros(shape)
+        else:
+            self.path = folder / ".timeseries.f64"
+            self.table = np.lib.format.open_memmap(self.path, mode="w+", dtype=float, shape=shape)
+        self.rows = 0
+        self._released = 0
+
+    def add(self, values: tuple[float, ...]) -> None:
+        """Records the next row (values in ``COLUMNS`` order)."""
+        self.table[:, self.rows] = values
+        self.rows += 1
+        if self.path is not None and self.rows - self._released >= FLUSH_ROWS:
+            self._release()
+
+    def _release(self) -> None:
+        """Writes the recorded rows back to the file and drops them from this process's memory."""
+        table = self.table
+        table.flush()
+        handle = getattr(table, "_mmap", None)
+        if handle is None or not hasattr(handle, "madvise"):
+            return
+        header = table.offset
+        width = table.shape[1] * 8
+        page = mmap.PAGESIZE
+        for index in range(table.shape[0]):
+            start = header + index * width
+            end = start + self.rows * 8
+            first = -(-start // page) * page
+            length = (end // page) * page - first
+            if length > 0:
+                handle.madvise(mmap.MADV_DONTNEED, first, length)
+        self._released = self.rows
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The recorded rows, a view of each column (``contact`` as integers)."""
+        series = {name: self.table[i, : self.rows] for i, name in enumerate(COLUMNS)}
+        series["contact"] = series["contact"].astype(np.int64)
+        return series
+
+    def discard_file(self) -> None:
+        """Removes the backing file from the folder (the views stay valid until released)."""
+        if self.path is not None:
+            self.table.flush()
+            self.path.unlink(missing_ok=True)
+            self.path = None
+
+
+def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> Path:
+    """``timeseries.csv`` or ``timeseries.npz`` of ``series`` in ``folder``; its path."""
+    if fmt == "npz":
+        path = folder / "timeseries.npz"
+        np.savez(path, **{name: np.asarray(series[name]) for name in COLUMNS})
+        return path
+    if fmt != "csv":
+        raise ValueError(f"--timeseries: choose one of {', '.join(FORMATS)}, got {fmt!r}")
+    path = folder / "timeseries.csv"
+    formats = ["%d" if name in INTEGER_COLUMNS else "%.10g" for name in COLUMNS]
+    n = len(series["t"])
+    with open(path, "w") as handle:
+        handle.write(",".join(COLUMNS) + "\n")
+        for start in range(0, n, _CSV_BLOCK_ROWS):
+            block = np.column_stack(
+                [np.asarray(series[name][start : start + _CSV_BLOCK_ROWS]) for name in COLUMNS]
+            )
+            np.savetxt(handle, block, fmt=formats, delimiter=",")
+    return path
+
+
+def find(folder: str | Path) -> Path:
+    """The timeseries file of a run folder (CSV or NPZ); ValueError if it has none."""
+    folder = Path(folder)
+    for name in ("timeseries.csv", "timeseries.npz"):
+        if (folder / name).is_file():
+            return folder / name
+    raise ValueError(f"{folder}: no timeseries.csv or timeseries.npz (not a run folder?)")
+
+
+def read(path: str | Path) -> dict[str, np.ndarray]:
+    """A timeseries file back as a dict of arrays, by its header: every column it holds
+    (a folder written before a column existed simply lacks it)."""
+    path = Path(path)
+    if path.suffix == ".npz":
+        try:
+            with np.load(path) as data:
+                series = {name: np.array(data[name]) for name in data.files}
+        except (OSError, ValueError, zipfile.BadZipFile) as error:
+            raise ValueError(f"{path}: not a readable .npz file ({error})") from None
+    else:
+        try:
+            with open(path) as handle:
+                header = handle.readline().strip().split(",")
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        except (OSError, ValueError, UnicodeDecodeError) as error:
+            raise ValueError(f"{path}: not a readable timeseries CSV ({error})") from None
+        if table.size and table.shape[1] != len(header):
+            raise ValueError(f"{path}: {table.shape[1]} values per row for {len(header)} columns")
+        series = {name: table[:, i] if table.size else np.zeros(0) for i, name in enumerate(header)}
+    if "contact" in series:
+        series["contact"] = series["contact"].astype(np.int64)
+    return series
