@@ -5,6 +5,9 @@ command u_k computed from the observation at t_k and applied over [t_k, t_k + h)
 the mount play hinge's contact state (-1 lower end, 0 inside the gap, +1 upper end).
 
 - ``rms_error``, ``max_abs_error``: of e = reference - knee angle, rad, over the whole run;
+- ``oscillation_rms``: RMS of e's part above ``OSCILLATION_CUTOFF_HZ`` (zero-phase
+  high-pass) over the second half of the run, rad: a sustained oscillation of the knee
+  about its reference (None for runs shorter than ``MIN_OSCILLATION_WINDOW`` s);
 - ``mean_abs_u`` (V) and ``saturation_fraction`` (share of steps with |u| at the limit);
 - ``gap_fraction``: share of steps with the mount play hinge strictly inside its gap;
 - ``gap_crossings``: traversals of the gap, from one end to the other;
@@ -46,10 +49,13 @@ class Metric:
 _TRACKING = (
     Metric("rms_error", "rad", is_angle=True, lower_is_better=True),
     Metric("max_abs_error", "rad", is_angle=True, lower_is_better=True),
+    Metric("oscillation_rms", "rad", is_angle=True, lower_is_better=True),
     Metric("mean_abs_u", "V", lower_is_better=True),
     Metric("saturation_fraction", "", lower_is_better=True),
     Metric("gap_fraction", ""),
-    Metric("gap_crossings", "", lower_is_better=True),
+    # Not "lower is better": a law that never crosses the gap on a reversing reference
+    # has stopped following it.
+    Metric("gap_crossings", ""),
     Metric("max_impact_speed", "rad/s", lower_is_better=True),
 )
 _TIMING = (Metric("sim_time", "s"), Metric("wall_time", "s"), Metric("realtime_factor", ""))
@@ -71,6 +77,13 @@ ANGLE_METRICS: frozenset[str] = frozenset(k for k, m in METRICS.items() if m.is_
 """Metrics in radians (reports show them in degrees too)."""
 LOWER_IS_BETTER: frozenset[str] = frozenset(k for k, m in METRICS.items() if m.lower_is_better)
 
+OSCILLATION_CUTOFF_HZ = 0.5
+"""Above this the error is oscillation, below it tracking: 30 x the default sine's 1/60 Hz,
+below the knee's 4 Hz limit cycles and the laws' kHz chatter."""
+
+MIN_OSCILLATION_WINDOW = 4.0
+"""The second half of the run must last this long (two periods of the cutoff), s."""
+
 SATURATION_TOLERANCE = 1e-6
 """|u| within this of the command limit counts as saturated (V)."""
 
@@ -89,6 +102,18 @@ def gap_crossings(contact: np.ndarray) -> int:
     if ends.size < 2:
         return 0
     return int(np.count_nonzero(np.diff(ends) != 0))
+
+
+def oscillation_rms(t: np.ndarray, error: np.ndarray) -> float | None:
+    """RMS of ``error`` above ``OSCILLATION_CUTOFF_HZ`` over the second half of the samples."""
+    from scipy.signal import butter, sosfiltfilt
+
+    half = error[error.size // 2 :]
+    if t.size < 2 or (t[-1] - t[0]) / 2 < MIN_OSCILLATION_WINDOW:
+        return None
+    rate = (t.size - 1) / (t[-1] - t[0])
+    highpass = butter(2, OSCILLATION_CUTOFF_HZ, btype="highpass", fs=rate, output="sos")
+    return float(np.sqrt(np.mean(sosfiltfilt(highpass, half) ** 2)))
 
 
 def impact_speeds(contact: np.ndarray, play_velocity: np.ndarray) -> np.ndarray:
@@ -121,6 +146,7 @@ def tracking_metrics(
     return {
         "rms_error": _clean(np.sqrt(np.mean(error**2))),
         "max_abs_error": _clean(np.max(np.abs(error))),
+        "oscillation_rms": _clean(oscillation_rms(t, error)),
         "mean_abs_u": _clean(np.mean(np.abs(u))),
         "saturation_fraction": _clean(np.mean(np.abs(u) >= command_limit - SATURATION_TOLERANCE)),
         "gap_fraction": _clean(np.mean(contact == 0)),

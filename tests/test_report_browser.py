@@ -277,7 +277,7 @@ def test_report_loads_in_chromium_without_errors(
 ) -> None:
     state, problems = inspect_page(chromium, report, tmp_path / "profile")
     assert not problems, problems
-    assert state["tables"] >= 1 and state["rows"] == 2  # pid and the zero baseline
+    assert state["tables"] == 2 and state["rows"] == 4  # pid and zero: metrics, timing
     assert len(state["images"]) >= 3  # comparison.png and each run's plot.png
     assert len(state["videos"]) == 3  # comparison.mp4 and each run's video.mp4
     for video in state["videos"]:

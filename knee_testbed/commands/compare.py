@@ -43,14 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-BASELINE = "zero"
-"""The law every comparison includes: 0 V, the shank hanging (a law that does no better
-has not controlled the knee)."""
-
-
 def resolve_controllers(text: str | None) -> list[str]:
     """Registry names from ``a,b,c`` or ``all``, with the zero baseline added last when it
     is not named; ValueError on unknown, repeated or empty names."""
+    from knee_testbed.verdict import BASELINE
+
     names = _named_controllers(text)
     return names if BASELINE in names else [*names, BASELINE]
 
@@ -125,22 +122,48 @@ def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Any
         return map_ordered(_run_one, jobs, n_jobs, done=done)
 
 
-def write_summary(path: Path, results: Sequence[Any]) -> None:
-    """summary.csv: one row per controller, every metric (empty where undefined)."""
+def write_summary(
+    path: Path, results: Sequence[Any], verdicts: Mapping[str, tuple[str, str]]
+) -> None:
+    """summary.csv: one row per controller, its verdict, every metric (empty where undefined)."""
     from knee_testbed.reports.compare_page import metric_keys
 
     keys = ["diverged", "diverged_at", *metric_keys(results)]
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["controller", *keys])
+        writer.writerow(["controller", "verdict", "verdict_reason", *keys])
         for result in results:
-            row = [result.controller]
+            row = [result.controller, *verdicts[result.controller]]
             for key in keys:
                 value = result.metrics.get(key)
                 row.append(
                     "" if value is None else (repr(value) if isinstance(value, float) else value)
                 )
             writer.writerow(row)
+
+
+TERMINAL_COLUMNS = (
+    ("rms_error", "RMS err (deg)", math.degrees(1.0)),
+    ("max_abs_error", "max err (deg)", math.degrees(1.0)),
+    ("oscillation_rms", "osc (deg)", math.degrees(1.0)),
+    ("mean_abs_u", "mean |u| (V)", 1.0),
+    ("gap_fraction", "in gap (%)", 100.0),
+)
+"""(metric, header, scale) of the table ``compare`` prints: angles in degrees."""
+
+
+def print_table(results: Sequence[Any], verdicts: Mapping[str, tuple[str, str]]) -> None:
+    """The comparison as a person reads it: degrees, units in the headers, the verdicts."""
+    print(
+        f"  {'controller':<17}" + "".join(f"{h:>15}" for _, h, _ in TERMINAL_COLUMNS) + "  verdict"
+    )
+    for result in results:
+        cells = ""
+        for key, _, scale in TERMINAL_COLUMNS:
+            value = result.metrics.get(key)
+            cells += f"{'-' if value is None else f'{value * scale:.3g}':>15}"
+        label, reason = verdicts[result.controller]
+        print(f"  {result.controller:<17}{cells}  {label} ({reason})")
 
 
 def _label(result: Any) -> str:
@@ -187,6 +210,7 @@ def run(args: argparse.Namespace) -> int:
         validate_seed,
     )
     from knee_testbed.tasks import validate_task
+    from knee_testbed.verdict import verdicts
     from knee_testbed.video.grid import compose_grid
 
     # Every input is checked here, before any process is spawned or any file written.
@@ -229,7 +253,8 @@ def run(args: argparse.Namespace) -> int:
             for name in names
         ]
         results = run_all(jobs, min(n_jobs, len(jobs)), progress)
-        write_summary(staging / "summary.csv", results)
+        judged = verdicts(results)
+        write_summary(staging / "summary.csv", results, judged)
         plot_comparison(results, staging / "comparison.png")
         if video:
             compose_grid(
@@ -259,6 +284,7 @@ def run(args: argparse.Namespace) -> int:
             config,
             title=f"knee-testbed: {', '.join(names)} on {args.task}",
             comparison_video="comparison.mp4" if video else None,
+            verdicts=judged,
         )
     for result in results:
         result.path = target / "runs" / result.controller
@@ -266,19 +292,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{len(results)} runs of {duration:g} s on {args.task} in {time.perf_counter() - start:.1f} s"
         )
-        with (target / "summary.csv").open() as handle:
-            rows = list(csv.reader(handle))
-        header = rows[0]
-        wanted = [
-            header.index(k) for k in ("rms_error", "max_abs_error", "mean_abs_u", "gap_fraction")
-        ]
-        print(f"  {'controller':<16}" + "".join(f"{header[i]:>15}" for i in wanted) + "  status")
-        for row, result in zip(rows[1:], results, strict=True):
-            cells = "".join(f"{(f'{float(row[i]):.4g}' if row[i] else '-'):>15}" for i in wanted)
-            status = (
-                f"diverged at {result.metrics['diverged_at']:.3g} s" if result.diverged else "ok"
-            )
-            print(f"  {row[0]:<16}{cells}  {status}")
+        print_table(results, judged)
         print(f"wrote {format_path(target)}")
     print(f"report: {format_path(target / 'report.html')}")
     return 0

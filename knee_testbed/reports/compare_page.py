@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from knee_testbed.metrics import ANGLE_METRICS, LOWER_IS_BETTER
+from knee_testbed.metrics import ANGLE_METRICS, LOWER_IS_BETTER, METRICS, TIMING_KEYS
 from knee_testbed.reports.style import PAGE_CSS, data_uri
 
 
@@ -26,19 +26,29 @@ def format_metric(key: str, value: Any) -> str:
         return str(value)
     if isinstance(value, float):
         if key in ANGLE_METRICS:
-            return f"{value:.4g} <small>({math.degrees(value):.3g}&deg;)</small>"
+            return f"{math.degrees(value):.3g}&deg; <small>({value:.3g} rad)</small>"
         return f"{value:.4g}"
     return html.escape(str(value))
 
 
-def _table(results: Sequence[Any], keys: Sequence[str]) -> str:
+TIMING = frozenset({*TIMING_KEYS, "render_time", "video_frames"})
+"""Columns about the computer, not the control: shown in a table of their own."""
+
+
+def _table(
+    results: Sequence[Any],
+    keys: Sequence[str],
+    verdicts: Mapping[str, tuple[str, str]],
+    *,
+    verdict_column: bool = True,
+) -> str:
     best: dict[str, float] = {}
     for key in keys:
         values = [r.metrics.get(key) for r in results if not r.diverged]
         numbers = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
         if len(numbers) > 1 and key in LOWER_IS_BETTER:
             best[key] = min(numbers, key=abs if key == "steady_state_error" else float)
-    head = "".join(f"<th>{html.escape(key)}</th>" for key in keys)
+    head = "".join(f"<th>{html.escape(column_header(key))}</th>" for key in keys)
     rows = []
     for result in results:
         cells = []
@@ -46,15 +56,33 @@ def _table(results: Sequence[Any], keys: Sequence[str]) -> str:
             value = result.metrics.get(key)
             mark = ' class="best"' if key in best and value == best[key] else ""
             cells.append(f"<td{mark}>{format_metric(key, value)}</td>")
-        status = f"diverged at {result.metrics['diverged_at']:.3f} s" if result.diverged else "ok"
+        label, reason = verdicts.get(result.controller, ("", ""))
+        status = f"<td>{html.escape(label)} <small>({html.escape(reason)})</small></td>"
         row_class = ' class="diverged"' if result.diverged else ""
         rows.append(
-            f"<tr{row_class}><td>{html.escape(result.controller)}</td><td>{status}</td>{''.join(cells)}</tr>"
+            f"<tr{row_class}><td>{html.escape(result.controller)}</td>"
+            f"{status if verdict_column else ''}{''.join(cells)}</tr>"
         )
+    verdict_head = "<th>verdict</th>" if verdict_column else ""
     return (
-        f"<table><thead><tr><th>controller</th><th>status</th>{head}</tr></thead>"
+        f"<table><thead><tr><th>controller</th>{verdict_head}{head}</tr></thead>"
         f"<tbody>{''.join(rows)}</tbody></table>"
     )
+
+
+def column_header(key: str) -> str:
+    """A metric's column header with its unit: degrees for angles."""
+    if key in ANGLE_METRICS:
+        return f"{key} (deg)"
+    metric = METRICS.get(key)
+    unit = (
+        metric.unit
+        if metric is not None and metric.unit
+        else ("s" if key.endswith("_time") else "")
+    )
+    if key.endswith("_fraction"):
+        unit = "share"
+    return f"{key} ({unit})" if unit else key
 
 
 def _video_tag(src: str, label: str) -> str:
@@ -83,6 +111,7 @@ def write_report(
     title: str = "knee-testbed comparison",
     comparison_png: str | None = "comparison.png",
     comparison_video: str | None = "comparison.mp4",
+    verdicts: Mapping[str, tuple[str, str]] | None = None,
 ) -> Path:
     """report.html in ``folder``: paths of images and videos are relative to it."""
     folder = Path(folder)
@@ -98,12 +127,24 @@ def write_report(
     ]
     if comparison_video and (folder / comparison_video).is_file():
         parts += ["<h2>Videos side by side</h2>", _video_tag(comparison_video, "comparison")]
-    parts += ["<h2>Metrics</h2>", _table(results, metric_keys(results))]
+    keys = metric_keys(results)
+    control = [k for k in keys if k not in TIMING]
+    timing = [k for k in keys if k in TIMING]
+    parts += ["<h2>Metrics</h2>", _table(results, control, verdicts or {})]
     parts.append(
-        '<p class="meta">Angles in radians (degrees in brackets), times in seconds, command in volts; '
-        "best value in each column in bold. wall_time is the simulation's own time "
-        "(controller and physics), realtime_factor = sim_time / wall_time.</p>"
+        '<p class="meta">Angles in degrees (radians in brackets), times in seconds, command in'
+        " volts; best value in each column in bold. Verdict: <i>works</i> is an RMS error at"
+        " most 10 % of the reference's peak, no sustained oscillation (under 1 deg RMS of the"
+        " error above 0.5 Hz over the run's second half), no divergence, and better than the"
+        " zero command (under 90 % of its RMS error); the first criterion a run fails names"
+        " its verdict.</p>"
     )
+    if timing:
+        parts += ["<h2>Timing</h2>", _table(results, timing, {}, verdict_column=False)]
+        parts.append(
+            '<p class="meta">wall_time is the simulation\'s own time (controller and physics),'
+            " realtime_factor = sim_time / wall_time; render_time is the video's.</p>"
+        )
     if comparison_png and (folder / comparison_png).is_file():
         parts += [
             "<h2>Tracking errors and metrics</h2>",

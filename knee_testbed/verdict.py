@@ -1,0 +1,80 @@
+"""The verdict on a run in a comparison, by the thesis's own criteria (sec. 4.3.1 and the
+discussion of Table 4.4): a law works when it tracks with an acceptable RMS error, without
+a sustained oscillation, without diverging, and better than not controlling at all.
+
+The criteria, checked in this order (the first that fails names the verdict):
+
+========================= ============================================================
+verdict                   when
+========================= ============================================================
+``diverged``              the simulation blew up or the law's command was not finite
+``no better than 0 V``    RMS error at least ``BASELINE_MARGIN`` x the zero command's
+``sustained oscillation`` ``oscillation_rms`` at least ``SUSTAINED_OSCILLATION_DEG``
+``poor tracking``         RMS error above ``ACCEPTABLE_FRACTION`` of the reference's peak
+``works``                 none of the above
+========================= ============================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+ACCEPTABLE_FRACTION = 0.10
+"""Acceptable RMS error: 10 % of the reference's peak |angle| (3 deg on the thesis's 30 deg sine)."""
+
+SUSTAINED_OSCILLATION_DEG = 1.0
+"""An oscillation of the error above 0.5 Hz of at least this RMS, over the run's second half."""
+
+BASELINE_MARGIN = 0.9
+"""A law whose RMS error is above this share of the 0 V command's has not controlled the knee."""
+
+BASELINE = "zero"
+"""The law every comparison includes, and the one ``no better than 0 V`` measures against."""
+
+VERDICTS = ("works", "poor tracking", "sustained oscillation", "no better than 0 V", "diverged")
+
+
+def verdict(
+    metrics: Mapping[str, Any], *, reference_peak: float, baseline_rms: float | None
+) -> tuple[str, str]:
+    """(verdict, the numbers behind it) of a run's ``metrics``; ``reference_peak`` is the
+    largest |reference| (rad), ``baseline_rms`` the zero command's RMS error (rad)."""
+    if metrics.get("diverged"):
+        return "diverged", f"at t = {metrics.get('diverged_at')} s"
+    rms = metrics.get("rms_error")
+    if rms is None:
+        return "diverged", "no tracking error"
+    rms_deg = math.degrees(rms)
+    if baseline_rms is not None and rms >= BASELINE_MARGIN * baseline_rms:
+        return (
+            "no better than 0 V",
+            f"RMS {rms_deg:.2f} deg vs {math.degrees(baseline_rms):.2f} deg at 0 V",
+        )
+    oscillation = metrics.get("oscillation_rms")
+    if oscillation is not None and math.degrees(oscillation) >= SUSTAINED_OSCILLATION_DEG:
+        return (
+            "sustained oscillation",
+            f"{math.degrees(oscillation):.2f} deg RMS above 0.5 Hz (limit {SUSTAINED_OSCILLATION_DEG:g})",
+        )
+    acceptable = math.degrees(ACCEPTABLE_FRACTION * reference_peak)
+    if rms_deg > acceptable * (1 + 1e-9):  # at the bound is acceptable, rounding aside
+        return "poor tracking", f"RMS {rms_deg:.2f} deg > {acceptable:.2f} deg acceptable"
+    return "works", f"RMS {rms_deg:.2f} deg <= {acceptable:.2f} deg acceptable"
+
+
+def verdicts(results: Sequence[Any]) -> dict[str, tuple[str, str]]:
+    """Controller name -> (verdict, reason) for the runs of one comparison (``Result``s),
+    each measured against the comparison's zero-command run when it has one."""
+    baseline = next((r for r in results if r.controller == BASELINE and not r.diverged), None)
+    baseline_rms = None if baseline is None else baseline.metrics.get("rms_error")
+    out = {}
+    for result in results:
+        reference = result.timeseries.get("reference")
+        peak = float(np.max(np.abs(reference))) if reference is not None and len(reference) else 0.0
+        rms = None if result.controller == BASELINE else baseline_rms
+        out[result.controller] = verdict(result.metrics, reference_peak=peak, baseline_rms=rms)
+    return out

@@ -1,0 +1,51 @@
+"""The verdict of a run in a comparison, and the oscillation metric it reads."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from knee_testbed.metrics import oscillation_rms
+from knee_testbed.verdict import verdict
+
+PEAK = math.radians(30.0)
+ZERO_RMS = math.radians(20.8)
+
+
+def _metrics(rms_deg: float, oscillation_deg: float | None = 0.1, **extra) -> dict:
+    oscillation = None if oscillation_deg is None else math.radians(oscillation_deg)
+    return {"rms_error": math.radians(rms_deg), "oscillation_rms": oscillation, **extra}
+
+
+@pytest.mark.parametrize(
+    ("metrics", "expected"),
+    [
+        (_metrics(1.0), "works"),
+        (_metrics(3.0), "works"),  # exactly 10 % of 30 deg is acceptable
+        (_metrics(3.2), "poor tracking"),
+        (_metrics(1.0, 1.5), "sustained oscillation"),
+        (_metrics(23.9), "no better than 0 V"),  # the neural law today
+        (_metrics(19.0), "no better than 0 V"),  # within 90 % of the zero command's
+        (_metrics(10.0, None), "poor tracking"),  # too short to judge the oscillation
+        ({"rms_error": None, "diverged": True, "diverged_at": 0.5}, "diverged"),
+    ],
+)
+def test_each_criterion_names_its_verdict(metrics, expected):
+    label, reason = verdict(metrics, reference_peak=PEAK, baseline_rms=ZERO_RMS)
+    assert label == expected and reason
+
+
+def test_without_a_baseline_only_the_absolute_criteria_apply():
+    label, _ = verdict(_metrics(23.9), reference_peak=PEAK, baseline_rms=None)
+    assert label == "poor tracking"
+
+
+def test_oscillation_rms_sees_a_4_hz_cycle_and_not_the_reference():
+    t = np.arange(0, 100, 0.001)
+    slow = np.radians(30) * np.sin(2 * np.pi * t / 60)
+    cycle = np.radians(2) * np.sin(2 * np.pi * 4 * t)
+    assert oscillation_rms(t, slow) < np.radians(0.01)
+    assert oscillation_rms(t, slow + cycle) == pytest.approx(np.radians(2) / np.sqrt(2), rel=0.01)
+    assert oscillation_rms(t[:5000], cycle[:5000]) is None  # a 5 s run: too short to tell
