@@ -35,13 +35,16 @@ __all__ = [
     "build_model",
     "build_spec",
     "load",
+    "load_result",
+    "rerun",
     "run_experiment",
 ]
 
 
 def __getattr__(name: str):
-    """``run_experiment`` and ``Result`` are imported on first use (they pull in rendering)."""
-    if name in ("run_experiment", "Result"):
+    """``run_experiment``, ``Result``, ``load_result`` and ``rerun`` are imported on first use
+    (they pull in rendering)."""
+    if name in ("run_experiment", "Result", "load_result", "rerun"):
         from knee_testbed import experiment
 
         return getattr(experiment, name)

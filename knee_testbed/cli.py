@@ -40,6 +40,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "knee_testbed.commands.sweep_report",
         "a sweep's heat maps, line plots and robustness table in report.html",
     ),
+    "report": (
+        "knee_testbed.commands.report",
+        "plots and a report page redrawn from run, compare or sweep folders (no simulation)",
+    ),
+    "rerun": (
+        "knee_testbed.commands.rerun",
+        "run a run folder again; say whether the trajectory is bit-identical",
+    ),
     "view": ("knee_testbed.commands.view", "MuJoCo's interactive viewer on a live run (a display)"),
 }
 """Sub-command name -> (module, one-line help)."""

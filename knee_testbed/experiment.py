@@ -366,7 +366,21 @@ def load_result(folder: str | Path) -> Result:
     except (OSError, ValueError) as error:
         raise ValueError(f"{folder}: not a run folder ({error})") from None
     series = timeseries_module.read(timeseries_module.find(folder))
-    return Result(metrics=metrics, timeseries=series, config=config, path=folder)
+    return Result(
+        metrics=metrics, timeseries=series, config=config, path=folder, gap_ends=_gap_ends(config)
+    )
+
+
+def _gap_ends(config: Mapping[str, Any]) -> tuple[float, float]:
+    """The mount play hinge's gap ends of a run, from the model its config builds."""
+    from knee_testbed.physics import KneePhysics
+
+    try:
+        physics = KneePhysics.from_params(KneeParams(**config["params"]), config["fidelity"])
+    except (KeyError, TypeError, ValueError):  # a config of another version: no gap lines
+        return (math.nan, math.nan)
+    low, high = physics.gap_ends("mount_play")
+    return (float(low), float(high))
 
 
 def rerun(

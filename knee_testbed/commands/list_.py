@@ -10,11 +10,27 @@ from knee_testbed.tasks import TASKS, default_duration
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    del parser  # no options
+    parser.add_argument(
+        "--columns", action="store_true", help="the timeseries columns and metrics, with units"
+    )
+
+
+def list_columns() -> None:
+    from knee_testbed.metrics import METRICS
+    from knee_testbed.timeseries import COLUMN_TABLE
+
+    print("timeseries columns (timeseries.csv / .npz, one row per control step):")
+    for column in COLUMN_TABLE:
+        print(f"  {column.name:<24} {column.unit:<7} {column.doc}")
+    print("metrics (metrics.json; angles in rad, reports show degrees):")
+    for key, metric in METRICS.items():
+        print(f"  {key:<24} {metric.unit or '1':<7}")
 
 
 def run(args: argparse.Namespace) -> int:
-    del args
+    if args.columns:
+        list_columns()
+        return 0
     import controllers
 
     print("tasks:")

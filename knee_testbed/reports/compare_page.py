@@ -112,8 +112,10 @@ def write_report(
     comparison_png: str | None = "comparison.png",
     comparison_video: str | None = "comparison.mp4",
     verdicts: Mapping[str, tuple[str, str]] | None = None,
+    plots: Mapping[str, Path] | None = None,
 ) -> Path:
-    """report.html in ``folder``: paths of images and videos are relative to it."""
+    """report.html in ``folder``: paths of videos are relative to it, images are embedded
+    (each run's plot.png, or ``plots[controller]`` when given)."""
     folder = Path(folder)
     parts = [
         "<!DOCTYPE html>",
@@ -157,13 +159,14 @@ def write_report(
         parts.append(f'<div class="run"><h3>{html.escape(result.controller)}</h3>')
         if rel is not None and (run_dir / "video.mp4").is_file():
             parts.append(_video_tag((rel / "video.mp4").as_posix(), result.controller))
-        if run_dir is not None and (run_dir / "plot.png").is_file():
-            uri = data_uri(run_dir / "plot.png", "image/png")
+        plot = (plots or {}).get(result.controller) or (run_dir / "plot.png" if run_dir else None)
+        if plot is not None and plot.is_file():
+            uri = data_uri(plot, "image/png")
             parts.append(f'<img alt="{html.escape(result.controller)} plot" src="{uri}">')
         if rel is not None:
             parts.append(
                 f'<p class="meta">folder <code>{html.escape(rel.as_posix())}</code>; rerun: '
-                f"<code>{html.escape(result.config.get('command', ''))}</code></p>"
+                f"<code>{html.escape(result.config.get('command') or result.config.get('rerun', ''))}</code></p>"
             )
         gains = json.dumps(result.config.get("gains", {}), indent=1)
         parts.append(

@@ -1,0 +1,63 @@
+"""``knee-testbed rerun DIR``: runs a run folder's configuration again and says whether the
+trajectory came out bit-identical (every column the folder holds, at its stored precision).
+
+The new folder is ``--out`` (default ``renders/<DIR's name>-rerun-<time>``); its video is
+made as the original's was unless ``--no-video``. Exit status 0 when identical, 1 when the
+trajectories differ (the first difference is printed), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("folder", metavar="DIR", help="a run folder (it holds config.json)")
+    parser.add_argument("--out", default=None, metavar="NEW", help="where the rerun is written")
+    parser.add_argument("--no-video", action="store_true", help="skip the rerun's video")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def first_difference(old: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> str | None:
+    """Where two timeseries first differ (column, row, time, values), or None if identical."""
+    if len(old["t"]) != len(new["t"]):
+        return f"{len(old['t'])} rows before, {len(new['t'])} now"
+    for name in old:
+        if name not in new:
+            continue
+        unequal = np.flatnonzero(
+            ~((old[name] == new[name]) | (np.isnan(old[name]) & np.isnan(new[name])))
+        )
+        if unequal.size:
+            k = int(unequal[0])
+            return (
+                f"{name} at row {k} (t = {old['t'][k]:.6g} s): {old[name][k]!r} before,"
+                f" {new[name][k]!r} now ({unequal.size} rows differ)"
+            )
+    return None
+
+
+def run(args: argparse.Namespace) -> int:
+    from knee_testbed import timeseries
+    from knee_testbed.experiment import format_path, load_result, rerun
+    from knee_testbed.run_inputs import default_out
+
+    folder = Path(args.folder)
+    original = load_result(folder)
+    out = args.out if args.out is not None else default_out(f"{folder.resolve().name}-rerun")
+    video = False if args.no_video else None
+    result = rerun(folder, out=out, video=video, progress=not args.quiet)
+    # Compare what was stored with what is stored now: the same format, the same precision.
+    stored = timeseries.read(timeseries.find(result.path))
+    difference = first_difference(original.timeseries, stored)
+    shared = [name for name in original.timeseries if name in stored]
+    print(f"wrote {format_path(result.path)}")
+    if difference is None:
+        rows = len(stored["t"])
+        print(f"bit-identical: {len(shared)} columns x {rows} rows match {format_path(folder)}")
+        return 0
+    print(f"differs from {format_path(folder)}: {difference}")
+    return 1
