@@ -1,9 +1,11 @@
 """Builds the knee's MuJoCo model from the MJCF files, applying KneeParams with MjSpec.
 
 The XML holds the structure and the nominal values; this module edits the spec for a
-parameter set and a fidelity level, then compiles it. Contact stiffness and damping of
-the gap ends are given in physical units (N m/rad, N m s/rad) and converted to MuJoCo's
-direct (negative) ``solreflimit`` form with each play hinge's inverse weight.
+parameter set and a fidelity level (its features, ``knee_testbed.params.Fidelity``), then
+compiles it. On ``ideal`` the gap ends are MuJoCo joint limits, rigid and inelastic; on
+``sandwiched`` and ``full`` the play hinges are unlimited and ``knee_testbed.contact``
+applies the ElastoBacklash law at their ranges every physics step. ``check_stability``
+refuses a parameter set the integrator cannot carry, before any run.
 """
 
 from __future__ import annotations
@@ -14,27 +16,30 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from knee_testbed.params import KneeParams, validate_fidelity
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
 PLAY_JOINTS: tuple[str, ...] = ("gearhead_play", "mount_play", "mesh_play")
 """The chain's play hinges, from the motor to the shank."""
 
-LIMIT_IMPEDANCE = 0.5
-"""solimp dmax of the gap ends: the impedance at full contact (d0 = 0: no force jump).
-
-With the direct solref below, the static stiffness is K whatever the impedance, but a
-free impact is only as stiff as K near d = 0: at 0.95 an impact lasted twice as long
-as the Kelvin-Voigt law says, at 0.5 it matches it within 6 % (the impact test in
-tests/test_physics.py), and at 0.2 the light parts between two gaps chatter at this
-timestep. 0.5 is the stiffest setting the timestep supports.
-"""
-
-LIMIT_TRANSITION = 1.0e-5
-"""solimp width, rad: the penetration over which the impedance ramps from 0 to dmax."""
-
-
 RIGID_SOLIMP = [0.95, 0.99, 0.001, 0.5, 2.0]
 """solimp of rigid constraints: the ``ideal`` gap ends and dry friction (MuJoCo's hard-contact range)."""
+
+LIGHT_BODIES: tuple[str, ...] = ("motor_shaft", "coupling_pipe", "knee_gear")
+"""The bodies between two springs when all three stages are kept (the knee gear sits
+between the mesh's gap end and the shank's flex)."""
+
+LIGHT_STAGE_INERTIA = 2.5e-3
+"""Inertia (kg m^2, about the knee axis) lumped on each body between two gaps on ``full``.
+
+The real parts (gearhead output shaft 3e-7, socket ring and pinion 4e-6: the XML) would
+make their gap ends ring at tens of kHz. The gap ends' springs are integrated explicitly, which at
+the 0.25 ms step needs (omega dt)^2 = K w dt^2 well inside 4 (w about 2 / inertia):
+2.5e-3 keeps (omega dt)^2 at 1.5 at the defaults. tests/test_contact.py measures what this costs
+the knee against parts four times lighter at a quarter of the step.
+"""
+
+NO_SLIP_ITERATIONS = 1
+"""MuJoCo's no-slip passes over the dry friction: without one, a soft friction constraint creeps."""
 
 
 def models_dir() -> Path:
@@ -51,77 +56,104 @@ def model_path(name: str = "scene.xml") -> Path:
     return models_dir() / name
 
 
-def nominal_damping(params: KneeParams) -> float:
+def nominal_damping(params: KneeParams, fidelity: str | Fidelity = "full") -> float:
     """Motor viscous damping (N m s/rad) giving time constant T with the nominal leg attached.
 
     The thesis's T (Table 4.3, eq. 4.1) is the time constant of motor plus leg, so the
-    damping is (J_motor + I_leg) / T, with the leg at its nominal mass and length: the
-    damping is a property of the motor and does not change when the leg is varied.
+    damping is (J_motor + I_chain) / T, with every body the motor turns at the nominal
+    leg mass and length: the damping is a property of the motor and does not change when
+    the leg is varied (nor with the fidelity: ``_lend_light_inertia`` keeps the total).
     """
+    del fidelity  # the total inertia is the same at every fidelity
     nominal = KneeParams()
-    inertia = params.motor_armature + nominal.shank_inertia_about_knee + sum(PLAY_ARMATURE.values())
-    return inertia / params.motor_time_constant
+    chain = nominal.shank_inertia_about_knee + sum(_drive_inertias().values())
+    return (params.motor_armature + chain) / params.motor_time_constant
 
 
-PLAY_ARMATURE: dict[str, float] = {
-    "gearhead_play": 2.0e-3,
-    "mount_play": 2.0e-3,
-    "mesh_play": 2.0e-3,
-}
-"""Armature (kg m^2) on each play hinge: the lumped inertia of the parts between two gaps."""
+DRIVE_BODIES: tuple[str, ...] = ("rotor", "motor_shaft", "coupling_pipe", "knee_gear")
+"""The drive's bodies between the motor hinge and the shank."""
 
 
-def _limit_solref(stiffness: float, damping: float, invweight: float) -> list[float]:
-    """Direct solref (-k, -b) whose static stiffness and damping are the physical values.
+def _drive_inertias() -> dict[str, float]:
+    """The XML's inertia about the knee axis of each drive body, kg m^2."""
+    spec = mujoco.MjSpec.from_file(str(model_path("scene.xml")))
+    return {name: float(spec.body(name).inertia[1]) for name in DRIVE_BODIES}
 
-    MuJoCo's limit force at impedance d and inverse weight w behaves, quasi-statically,
-    as K = k / (w (1 - d)), D = b / (w (1 - d)) for solref = (-k, -b) (the d^2 and d
-    scalings of the direct form cancel against the impedance in the reference
-    acceleration). tests/test_physics.py checks the deflection against K.
+
+def _lend_light_inertia(spec: mujoco.MjSpec, params: KneeParams) -> None:
+    """Gives each body between two gaps ``LIGHT_STAGE_INERTIA``, taken from its neighbours.
+
+    The gearhead shaft's extra inertia comes out of the motor's armature, the socket's
+    and the knee gear's out of the shank (the mesh is closed whenever the shank is
+    loaded), so motor side and load side keep their true inertias and only the light
+    parts' own rattle is slowed.
     """
-    scale = invweight * (1.0 - LIMIT_IMPEDANCE)
-    return [-stiffness * scale, -damping * scale]
+    real = _drive_inertias()
+    motor_extra = LIGHT_STAGE_INERTIA - real["motor_shaft"]
+    load_extra = 2 * LIGHT_STAGE_INERTIA - real["coupling_pipe"] - real["knee_gear"]
+    shank_about_com = params.shank_mass * params.shank_gyration_radius**2
+    if params.motor_armature <= motor_extra:
+        raise ValueError(
+            f"gear_ratio: {params.gear_ratio:g} leaves the motor lighter ({params.motor_armature:.3g}"
+            f" kg m^2) than the gearhead shaft's lumped inertia {motor_extra:.3g} kg m^2"
+        )
+    if shank_about_com <= load_extra:
+        raise ValueError(
+            f"shank_gyration_radius: {params.shank_gyration_radius:g} m leaves the shank lighter"
+            f" ({shank_about_com:.3g} kg m^2 about its centre) than the socket's and knee gear's"
+            f" lumped inertia {load_extra:.3g} kg m^2"
+        )
+    spec.joint("motor").armature = params.motor_armature - motor_extra
+    i_com = shank_about_com - load_extra
+    spec.body("shank").inertia = [i_com, i_com, 0.1 * shank_about_com]
+    for name in LIGHT_BODIES:
+        spec.body(name).inertia = [LIGHT_STAGE_INERTIA] * 3
 
 
 def half_gap_rad(total_gap_deg: float) -> float:
     return math.radians(total_gap_deg) / 2.0
 
 
-def fidelity_gaps(params: KneeParams, fidelity: str) -> dict[str, float]:
+def fidelity_gaps(params: KneeParams, fidelity: str | Fidelity) -> dict[str, float]:
     """Total gap (deg) of each play hinge present at a fidelity level.
 
     ``ideal`` and ``sandwiched`` lump all the play into the mount hinge (one gap, as in
     the static and sandwiched models of thesis sec. 2.1); ``full`` keeps the three stages.
     A stage without play is no hinge at all: its two sides are one rigid body.
     """
-    if fidelity == "full":
+    features = fidelity_features(fidelity)
+    if features.lumped_play:
+        gaps = {"mount_play": params.total_gap_deg}
+    else:
         gaps = {
             "gearhead_play": params.gearhead_gap_deg,
             "mount_play": params.mount_gap_deg,
             "mesh_play": params.mesh_gap_deg,
         }
-    else:
-        gaps = {"mount_play": params.total_gap_deg}
     return {name: gap for name, gap in gaps.items() if gap > 0}
 
 
-def build_spec(params: KneeParams | None = None, fidelity: str = "full") -> mujoco.MjSpec:
+def build_spec(
+    params: KneeParams | None = None, fidelity: str | Fidelity = "full"
+) -> mujoco.MjSpec:
     """The scene's spec with ``params`` applied for ``fidelity`` (not yet compiled)."""
     params = params or KneeParams()
-    validate_fidelity(fidelity)
+    features = fidelity_features(fidelity)
     spec = mujoco.MjSpec.from_file(str(model_path("scene.xml")))
     spec.option.timestep = params.timestep
     spec.option.gravity = [0.0, 0.0, -params.gravity]
+    if features.dry_friction:
+        spec.option.noslip_iterations = NO_SLIP_ITERATIONS
 
     motor = spec.joint("motor")
     motor.armature = params.motor_armature
-    motor.damping = [nominal_damping(params), 0.0, 0.0]
-    motor.frictionloss = params.gearhead_friction if fidelity == "full" else 0.0
+    motor.damping = [nominal_damping(params, features), 0.0, 0.0]
+    motor.frictionloss = params.gearhead_friction if features.dry_friction else 0.0
     motor.solref_friction = [2.0 * params.timestep, 1.0]
     motor.solimp_friction = RIGID_SOLIMP
     spec.actuator("knee_motor").gear[0] = params.torque_at_1v
 
-    gaps = fidelity_gaps(params, fidelity)
+    gaps = fidelity_gaps(params, features)
     for name in PLAY_JOINTS:
         joint = spec.joint(name)
         if name not in gaps:
@@ -129,18 +161,28 @@ def build_spec(params: KneeParams | None = None, fidelity: str = "full") -> mujo
             continue
         half = half_gap_rad(gaps[name])
         joint.range = [-half, half]
-        joint.armature = PLAY_ARMATURE[name]
-        joint.frictionloss = (
-            params.mount_friction if (name == "mount_play" and fidelity == "full") else 0.0
-        )
+        # Dry friction stiff enough not to creep (MuJoCo's default time constant, 20 ms,
+        # lets a carried shank slide); 2 dt is the solver's stable minimum.
+        joint.solref_friction = [2.0 * params.timestep, 1.0]
+        joint.solimp_friction = RIGID_SOLIMP
+        mount_friction = name == "mount_play" and features.dry_friction
+        joint.frictionloss = params.mount_friction if mount_friction else 0.0
+        if features.elastic_gap_ends:
+            # The range stays as the gap; knee_testbed.contact applies the gap ends.
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        else:
+            joint.solref_limit = [2.0 * params.timestep, 1.0]
+            joint.solimp_limit = RIGID_SOLIMP
 
     shank = spec.body("shank")
     shank.mass = params.shank_mass
     shank.ipos = [0.0, 0.0, -params.leg_length]
     i_com = params.shank_mass * params.shank_gyration_radius**2
     shank.inertia = [i_com, i_com, 0.1 * i_com]
+    if not features.lumped_play:
+        _lend_light_inertia(spec, params)
     flex = spec.joint("shank_flex")
-    if fidelity == "full":
+    if features.shank_flex:
         flex.stiffness = [params.shank_stiffness, 0.0, 0.0]
         flex.damping = [params.shank_damping, 0.0, 0.0]
     else:
@@ -194,71 +236,56 @@ def _place_slot_walls(spec: mujoco.MjSpec, half_gap: float) -> None:
         wall.quat = [math.cos(angle / 2), 0.0, -math.sin(angle / 2), 0.0]
 
 
-def compile_model(spec: mujoco.MjSpec, params: KneeParams, fidelity: str) -> mujoco.MjModel:
-    """Compiles ``spec``, sets the gap ends' contact law, recompiles.
-
-    ``ideal``: the static backlash model's rigid, inelastic contact, as hard as the
-    solver allows at this timestep (time constant 2 dt, critically damped).
-    ``sandwiched`` and ``full``: the spring-damper contact of eq. 2.3 with stiffness and
-    damping in physical units, converted with each hinge's inverse weight.
-    """
+def compile_model(
+    spec: mujoco.MjSpec, params: KneeParams, fidelity: str | Fidelity
+) -> mujoco.MjModel:
+    """Compiles ``spec``; ValueError (``check_stability``) if the step cannot carry the springs."""
     model = spec.compile()
-    if fidelity != "ideal":
-        check_timestep(model, params)
-    for name in PLAY_JOINTS:
-        joint_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if joint_id < 0:
-            continue
-        joint = spec.joint(name)
-        # Dry friction stiff enough not to creep (MuJoCo's default time constant, 20 ms,
-        # lets a carried shank slide); 2 dt is the solver's stable minimum.
-        joint.solref_friction = [2.0 * params.timestep, 1.0]
-        joint.solimp_friction = RIGID_SOLIMP
-        if fidelity == "ideal":
-            joint.solref_limit = [2.0 * params.timestep, 1.0]
-            joint.solimp_limit = RIGID_SOLIMP
-            continue
-        invweight = float(model.dof_invweight0[model.jnt_dofadr[joint_id]])
-        joint.solref_limit = _limit_solref(
-            params.contact_stiffness, params.contact_damping, invweight
-        )
-        joint.solimp_limit = [0.0, LIMIT_IMPEDANCE, LIMIT_TRANSITION, 0.5, 2.0]
-    return spec.compile()
+    check_stability(model, params, fidelity_features(fidelity))
+    return model
 
 
-STABLE_OMEGA_DT = 1.5
-"""Largest omega dt the solver keeps stable for a spring of frequency omega.
+STABILITY_LIMIT = 2.25
+"""Largest (omega dt)^2 accepted for a spring integrated explicitly (omega dt <= 1.5).
 
-Measured with 5 s of random voltages on the full model over contact stiffnesses of
-1e4-1e5 N m/rad and steps of 0.2-1 ms: stable up to omega dt = 1.62, unstable from
-1.78 (semi-implicit Euler's undamped limit is 2).
+The gap ends' springs and the shank flex's are explicit (their dampers are implicit
+joint damping): semi-implicit Euler is stable below omega dt = 2, and 5 s of random
+voltages on the full model over stiffnesses of 1e4-1e5 N m/rad and steps of 0.2-1 ms
+were stable up to omega dt = 1.62 and unstable from 1.78.
 """
 
 
-def check_timestep(model: mujoco.MjModel, params: KneeParams) -> None:
+def check_stability(model: mujoco.MjModel, params: KneeParams, features: Fidelity) -> None:
     """ValueError naming the timestep if a gap end or the shank's flex is too stiff for it.
 
-    A spring of stiffness K on a hinge of inverse weight w (the hinge's part of the
-    inverse inertia, ``dof_invweight0``) oscillates at omega = sqrt(K w).
+    A spring of stiffness K on a hinge of inverse weight w (``dof_invweight0``: the
+    hinge's inverse inertia with the rest of the chain free, which the contact stiffness,
+    the masses, the armature and the gear ratio all enter) oscillates at omega = sqrt(K w).
     """
-    stiffest: tuple[float, str] = (0.0, "")
-    springs = [(name, params.contact_stiffness) for name in PLAY_JOINTS]
-    springs.append(("shank_flex", params.shank_stiffness))
+    springs: list[tuple[str, float]] = []
+    if features.elastic_gap_ends:
+        springs += [(name, params.contact_stiffness) for name in PLAY_JOINTS]
+    if features.shank_flex:
+        springs.append(("shank_flex", params.shank_stiffness))
+    stiffest = (0.0, "")
     for name, stiffness in springs:
         joint_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if joint_id >= 0:
-            omega = math.sqrt(stiffness * model.dof_invweight0[model.jnt_dofadr[joint_id]])
-            stiffest = max(stiffest, (omega, name))
+            w = float(model.dof_invweight0[model.jnt_dofadr[joint_id]])
+            stiffest = max(stiffest, (math.sqrt(stiffness * w), name))
     omega, name = stiffest
-    if omega * params.timestep > STABLE_OMEGA_DT:
+    limit = math.sqrt(STABILITY_LIMIT)
+    if omega * params.timestep > limit:
         raise ValueError(
             f"timestep: {params.timestep * 1e3:g} ms makes the model unstable: {name} oscillates"
-            f" at {omega:.0f} rad/s and needs a step of at most {STABLE_OMEGA_DT / omega * 1e3:.3g} ms"
+            f" at {omega:.0f} rad/s and needs a step of at most {limit / omega * 1e3:.3g} ms"
             " (or softer springs)"
         )
 
 
-def build_model(params: KneeParams | None = None, fidelity: str = "full") -> mujoco.MjModel:
+def build_model(
+    params: KneeParams | None = None, fidelity: str | Fidelity = "full"
+) -> mujoco.MjModel:
     """The compiled knee model for ``params`` at ``fidelity``."""
     params = params or KneeParams()
     return compile_model(build_spec(params, fidelity), params, fidelity)

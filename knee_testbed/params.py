@@ -11,8 +11,49 @@ import dataclasses
 import math
 from typing import Any
 
-FIDELITIES: tuple[str, ...] = ("ideal", "sandwiched", "full")
-"""Model fidelity levels, from the static backlash the controllers assume to the real joint."""
+
+@dataclasses.dataclass(frozen=True)
+class Fidelity:
+    """What a fidelity level puts into the model: the one home of the fidelity table.
+
+    ``models/README.md`` documents the same table; the builder, the physics and the
+    tasks read these features and never compare fidelity names.
+    """
+
+    name: str
+    play_stages: tuple[str, ...]
+    """Play hinges kept: the mount alone carrying the total gap, or all three stages."""
+    elastic_gap_ends: bool
+    """Spring-damper gap ends (Modelica's ElastoBacklash); else rigid and inelastic."""
+    dry_friction: bool
+    """Gearhead and mount dry friction (the mount's grows with the mesh load)."""
+    shank_flex: bool
+    """Torsional compliance of the shank (the ``shank_flex`` hinge)."""
+    realistic_sensors: bool
+    """Quantised encoders and filtered-difference velocities; else exact states."""
+    gap_drift: bool
+    """The mesh gap drifts during a run (loosening screws)."""
+
+    @property
+    def lumped_play(self) -> bool:
+        """All the play sits in one hinge (``mount_play``) of the total gap."""
+        return self.play_stages == ("mount_play",)
+
+
+FIDELITY_TABLE: dict[str, Fidelity] = {
+    level.name: level
+    for level in (
+        Fidelity("ideal", ("mount_play",), False, False, False, False, False),
+        Fidelity("sandwiched", ("mount_play",), True, False, False, False, False),
+        Fidelity(
+            "full", ("gearhead_play", "mount_play", "mesh_play"), True, True, True, True, True
+        ),
+    )
+}
+"""Fidelity levels, from the static backlash the controllers assume to the real joint."""
+
+FIDELITIES: tuple[str, ...] = tuple(FIDELITY_TABLE)
+"""Model fidelity level names."""
 
 ROTOR_INERTIA = 3.2284e-6
 """Rotor inertia of the motor, kg m^2 (thesis Table 3.1, assumed for the Faulhaber 38/1 drive)."""
@@ -93,7 +134,18 @@ class KneeParams:
     )
     # Couplings.
     mount_friction: float = _field(
-        1.0, "N m", 0.0, 100.0, "dry friction between socket and shaft (sec. 4.4.2)"
+        0.03,
+        "N m",
+        0.0,
+        100.0,
+        "constant part of the dry friction between socket and shaft (sec. 4.4.2)",
+    )
+    mount_friction_coefficient: float = _field(
+        0.12,
+        "-",
+        0.0,
+        0.9,
+        "mount dry friction per N m carried through the gear mesh (sec. 4.4.2)",
     )
     contact_stiffness: float = _field(
         3.0e4,
@@ -211,9 +263,18 @@ def field_info(name: str) -> Field:
     raise ValueError(f"{name}: unknown parameter (see `knee-testbed list`)")
 
 
-def validate_fidelity(fidelity: str) -> str:
-    if fidelity not in FIDELITIES:
+def fidelity_features(fidelity: str | Fidelity) -> Fidelity:
+    """The features of a fidelity level (its name or the level itself); ValueError if unknown."""
+    if isinstance(fidelity, Fidelity):
+        return fidelity
+    level = FIDELITY_TABLE.get(fidelity) if isinstance(fidelity, str) else None
+    if level is None:
         raise ValueError(
             f"fidelity: unknown fidelity {fidelity!r}; choose one of {', '.join(FIDELITIES)}"
         )
-    return fidelity
+    return level
+
+
+def validate_fidelity(fidelity: str | Fidelity) -> str:
+    """The name of a known fidelity level; ValueError naming the problem otherwise."""
+    return fidelity_features(fidelity).name

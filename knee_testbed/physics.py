@@ -10,8 +10,9 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco.wrapper import MjModel
 from dm_control.rl import control
 
+from knee_testbed.contact import GapContacts
 from knee_testbed.model import CHAIN_JOINTS, PLAY_JOINTS, build_model
-from knee_testbed.params import KneeParams
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
 
 class KneePhysics(dm_mujoco.Physics):
@@ -19,23 +20,43 @@ class KneePhysics(dm_mujoco.Physics):
 
     Names are resolved once per model (``_cache_views``) and the accessors read the raw
     ``mujoco.MjData`` arrays directly: the control loop's hot path does no name lookups
-    and goes through no wrapper properties.
+    and goes through no wrapper properties. Every physics step first applies the gap
+    ends' ElastoBacklash torques and the mount's load-dependent friction
+    (``knee_testbed.contact``); ``reset()`` restores the nominal model (gap ends that
+    drifted, the friction limit), so every episode starts from the same plant.
     """
 
     params: KneeParams
     fidelity: str
+    features: Fidelity
 
     @classmethod
-    def from_params(cls, params: KneeParams | None = None, fidelity: str = "full") -> KneePhysics:
+    def from_params(
+        cls, params: KneeParams | None = None, fidelity: str | Fidelity = "full"
+    ) -> KneePhysics:
         params = params or KneeParams()
-        physics = cls.from_model(MjModel(build_model(params, fidelity)))
+        features = fidelity_features(fidelity)
+        physics = cls.from_model(MjModel(build_model(params, features)))
         physics.params = params
-        physics.fidelity = fidelity
+        physics.features = features
+        physics.fidelity = features.name
+        physics._contacts = GapContacts(physics.model.ptr, params, features)
+        physics._contacts.reset(physics.data.ptr)
+        physics._nominal_ranges = physics.model.ptr.jnt_range.copy()
         return physics
 
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
         self._cache_views()
+        if hasattr(self, "params"):
+            self._contacts = GapContacts(self.model.ptr, self.params, self.features)
+
+    def reset(self, keyframe_id=None) -> None:
+        """Initial state and the nominal model: gap ends and friction limit as built."""
+        if hasattr(self, "_nominal_ranges"):
+            self._jnt_range[:] = self._nominal_ranges
+            self._contacts.reset(self._raw_data)
+        super().reset(keyframe_id)
 
     def _cache_views(self) -> None:
         model = self.model.ptr
@@ -65,11 +86,20 @@ class KneePhysics(dm_mujoco.Physics):
         keeps), with the warning check done on the counters' raw bytes: the generic
         context manager costs more than the 4 physics steps of a control period.
         """
+        contacts = self._contacts
         if self.legacy_step:
-            super().step(nstep)
+            for _ in range(nstep):
+                contacts.apply(self._raw_data)
+                super().step(1)
             return
         before = self._warnings.tobytes()
-        mujoco.mj_step(self._raw_model, self._raw_data, nstep)
+        model, data = self._raw_model, self._raw_data
+        if contacts.active:
+            for _ in range(nstep):
+                contacts.apply(data)
+                mujoco.mj_step(model, data)
+        else:
+            mujoco.mj_step(model, data, nstep)
         if self._warnings.tobytes() != before:
             self._raise_new_warnings(np.frombuffer(before, dtype=self._warnings.dtype))
 
@@ -134,6 +164,14 @@ class KneePhysics(dm_mujoco.Physics):
         """Moves a play hinge's gap ends (e.g. a mesh gap that drifts as screws loosen)."""
         self._jnt_range[self._play_ids[name]] = (low, high)
 
+    def mesh_torque(self) -> float:
+        """Torque carried through the gear mesh's gap end at the last step, N m (0 inside the gap)."""
+        return self._contacts.mesh_torque()
+
+    def gap_end_torque(self, name: str = "mount_play") -> float:
+        """Last step's ElastoBacklash torque at a play hinge's gap end, N m (0 if rigid or absent)."""
+        return self._contacts.torque(name)
+
     def contact_side(self, name: str = "mount_play") -> int:
         """-1 at the gap's lower end, +1 at its upper end, 0 inside the gap (+1 without play)."""
         if name not in self._play_ids:
@@ -167,7 +205,7 @@ class KneePhysics(dm_mujoco.Physics):
         soft joint limits; a gap end penetrated by x stores (1/2) K x^2.
         """
         elastic = 0.0
-        if self.fidelity != "ideal":
+        if self.features.elastic_gap_ends:
             for name, adr in self._play_q.items():
                 low, high = self._jnt_range[self._play_ids[name]]
                 angle = self._qpos[adr]

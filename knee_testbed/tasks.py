@@ -16,7 +16,7 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_control.utils import rewards
 
-from knee_testbed.params import KneeParams, validate_fidelity
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 from knee_testbed.physics import KneePhysics
 
 TASKS: tuple[str, ...] = ("track_sine", "step", "hold")
@@ -40,13 +40,14 @@ class KneeTask(base.Task):
 
     default_duration: float = 10.0
 
-    def __init__(self, params: KneeParams, fidelity: str, random=None) -> None:
+    def __init__(self, params: KneeParams, fidelity: str | Fidelity, random=None) -> None:
         super().__init__(random=random)
+        features = fidelity_features(fidelity)
         self.params = params
-        self.fidelity = fidelity
-        self._realistic_sensors = fidelity == "full"
+        self.fidelity = features.name
+        self._realistic_sensors = features.realistic_sensors
         self._drift = (
-            fidelity == "full" and params.mesh_gap_drift_deg > 0 and params.mesh_gap_deg > 0
+            features.gap_drift and params.mesh_gap_drift_deg > 0 and params.mesh_gap_deg > 0
         )
         self._motor_resolution = math.radians(params.motor_encoder_resolution_deg)
         self._knee_resolution = math.radians(params.knee_encoder_resolution_deg)
@@ -236,12 +237,12 @@ def load(
     ``task_kwargs`` to the task (e.g. ``amplitude_deg`` for ``track_sine``).
     """
     validate_task(task)
-    validate_fidelity(fidelity)
+    features = fidelity_features(fidelity)
     params = params or KneeParams()
     if not isinstance(params, KneeParams):
         raise ValueError(f"params: expected KneeParams, got {type(params).__name__}")
-    physics = KneePhysics.from_params(params, fidelity)
-    task_object = _TASK_CLASSES[task](params, fidelity, random=seed, **(task_kwargs or {}))
+    physics = KneePhysics.from_params(params, features)
+    task_object = _TASK_CLASSES[task](params, features, random=seed, **(task_kwargs or {}))
     # legacy_step=False: one mj_step per physics step; the accessors read qpos and qvel,
     # which are current after it (derived quantities are one physics step old).
     kwargs = {

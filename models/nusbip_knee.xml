@@ -22,8 +22,10 @@
     <default class="nusbip">
       <joint type="hinge" axis="0 -1 0" limited="false" damping="0" armature="0" frictionloss="0"/>
       <geom contype="0" conaffinity="0" group="2" density="0"/>
+      <!-- A play hinge's range is its gap. The gap ends' contact law (rigid on `ideal`,
+           ElastoBacklash spring-damper otherwise) is set by knee_testbed.model. -->
       <default class="play">
-        <joint limited="true" solimplimit="0 0.95 0.0001 0.5 2"/>
+        <joint limited="true"/>
       </default>
       <default class="frame">
         <geom rgba="0.62 0.64 0.68 1"/>
@@ -58,33 +60,40 @@
       <geom name="motor_can" class="motor_can" pos="0 -0.12 0" zaxis="0 1 0" size="0.019 0.05"/>
       <geom name="gearhead_can" class="motor_can" pos="0 -0.055 0" zaxis="0 1 0" size="0.019 0.015" rgba="0.35 0.35 0.38 1"/>
 
-      <!-- Gearhead output (rotor and three planetary stages reflected through 134:1). -->
+      <!-- Gearhead output (rotor and three planetary stages reflected through 134:1): the
+           armature is the rotor's; the output stage's carrier is the body (steel, 30 mm
+           across, 6 mm thick). Viscous damping: computed (time constant T, Table 4.3). -->
       <body name="rotor">
-        <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
-        <joint name="motor" armature="0.05797" damping="2.0" frictionloss="0.2"/>
+        <inertial pos="0 0 0" mass="0.033" diaginertia="2.0e-6 3.7e-6 2.0e-6"/>
+        <joint name="motor" armature="0.05797" frictionloss="0.2"/>
         <geom name="output_shaft" class="shaft" pos="0 -0.03 0" zaxis="0 1 0" size="0.005 0.012"/>
         <geom name="rotor_marker" class="marker" pos="0 -0.172 0.01" size="0.002 0.002 0.009"/>
 
         <!-- Output shaft behind the gearhead's own play (<= 1 deg, Table 4.1); it runs
              through the knee to the coupling on the far side. -->
+        <!-- Steel, 8 mm across, 100 mm long (about the hinge axis: m r^2 / 2). On `full`
+             the builder lumps a larger inertia here (models/README.md). -->
         <body name="motor_shaft">
-          <inertial pos="0 0 0" mass="0.05" diaginertia="2e-4 2e-4 2e-4"/>
+          <inertial pos="0 0 0" mass="0.039" diaginertia="3.3e-5 3.1e-7 3.3e-5"/>
           <joint name="gearhead_play" class="play" range="-0.0070 0.0070"/>
           <geom name="through_shaft" class="shaft" pos="0 0.035 0" zaxis="0 1 0" size="0.004 0.05"/>
           <geom name="key" class="key" pos="0 0.082 0.011" size="0.0018 0.004 0.0035"/>
 
           <!-- The pipe that slides on the motor shaft: the 23 deg mount play (sec. 4.2.4). -->
+          <!-- Aluminium socket ring (34 mm across, 6 mm) and steel pinion (24 mm, 8 mm). On
+               `full` the builder lumps a larger inertia here (models/README.md). -->
           <body name="coupling_pipe">
-            <inertial pos="0 0 0" mass="0.1" diaginertia="5e-4 5e-4 5e-4"/>
-            <joint name="mount_play" class="play" range="-0.2007 0.2007" frictionloss="1.0"/>
+            <inertial pos="0 0 0" mass="0.043" diaginertia="2.3e-6 4.2e-6 2.3e-6"/>
+            <joint name="mount_play" class="play" range="-0.2007 0.2007" frictionloss="0.03"/>
             <geom name="socket_ring" class="socket" type="cylinder" pos="0 0.074 0" zaxis="0 1 0" size="0.017 0.003" rgba="0.12 0.22 0.42 1"/>
             <geom name="slot_wall_pos" class="socket" type="box" pos="0 0.082 0.011" size="0.0015 0.004 0.0035"/>
             <geom name="slot_wall_neg" class="socket" type="box" pos="0 0.082 0.011" size="0.0015 0.004 0.0035"/>
             <geom name="pinion" class="socket" type="cylinder" pos="0 0.064 0" zaxis="0 1 0" size="0.012 0.004"/>
 
             <!-- Knee gear behind the gear mesh play (1.5-3 deg, sec. 4.2.4). -->
+            <!-- Aluminium gear, 60 mm across, 10 mm thick; it turns with the shank. -->
             <body name="knee_gear">
-              <inertial pos="0 0 0" mass="0.1" diaginertia="5e-4 5e-4 5e-4"/>
+              <inertial pos="0 0 0" mass="0.076" diaginertia="1.8e-5 3.4e-5 1.8e-5"/>
               <joint name="mesh_play" class="play" range="-0.0196 0.0196"/>
               <geom name="knee_gear" class="frame" type="cylinder" pos="0 0.05 0" zaxis="0 1 0" size="0.03 0.005" rgba="0.55 0.5 0.35 1"/>
 
