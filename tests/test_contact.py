@@ -99,7 +99,7 @@ def _knee_impact_state(physics, speed: float = 0.5) -> np.ndarray:
 
 def _knee_impact(physics, times, states):
     """Time of deepest compression of the total play, and the restitution of its rate
-    (a straight-line fit over the last 5 ms, after the light parts have settled)."""
+    (a straight-line fit over the last 5 ms of 40, after the light parts have settled)."""
     play = states[:, [physics.play_dof(name) for name in physics.play_joints()]].sum(axis=1)
     deepest = int(np.argmin(play))
     a, b, c = play[deepest - 1 : deepest + 2]
@@ -113,13 +113,14 @@ def _knee_impact(physics, times, states):
 @pytest.mark.parametrize("fidelity", ["sandwiched", "full"])
 def test_knee_impact_through_every_stage_follows_the_chain_ode(fidelity):
     """The shank closing on the motor through all the play (motor free, gravity on, default
-    step): the time of deepest compression and the rebound within 5 % of the chain's ODE.
-    (On ``full`` the light parts' own impacts, 1 ms, are not resolved at 0.25 ms: the
-    mount's alone lasts 1.22 ms against 1.07 ms; what the knee sees is.)"""
+    step): the time of deepest compression and the rebound within 5 % of the chain's ODE
+    (measured on ``full``: 9.36 against 9.32 ms, 0.311 against 0.312). The light parts'
+    own impacts on ``full`` (1 ms, heavily damped) are not resolved at 0.25 ms: the
+    mount's alone lasts 1.22 ms against 1.07 ms; what the knee sees is."""
     changes = {**NO_FRICTION, "mesh_gap_drift_deg": 0.0}
     physics = make_physics(fidelity, **changes)
     state = _knee_impact_state(physics)
-    times, states = run_open_loop(physics, lambda t: 0.0, 0.025)
+    times, states = run_open_loop(physics, lambda t: 0.0, 0.04)
     reference = ChainReference.of(physics).simulate(lambda t: 0.0, times, state)
     measured = _knee_impact(physics, times, states)
     expected = _knee_impact(physics, times, reference)
