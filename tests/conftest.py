@@ -19,4 +19,4 @@ def allow_unstable_timestep(monkeypatch):
     need a simulation that really blows up (to check that divergence is reported)."""
     import knee_testbed.model
 
-    monkeypatch.setattr(knee_testbed.model, "STABLE_OMEGA_DT", math.inf)
+    monkeypatch.setattr(knee_testbed.model, "STABILITY_LIMIT", math.inf)

@@ -228,3 +228,71 @@ def test_a_timestep_too_large_for_the_contact_is_refused(fidelity, changes):
 
 def test_the_ideal_contact_follows_the_timestep():
     knee_testbed.load(fidelity="ideal", params=KneeParams(timestep=0.001)).reset()
+
+
+def _episode(env, seed: int, steps: int = 1500) -> np.ndarray:
+    env.task.random.seed(seed)
+    time_step = env.reset()
+    rows = [env.physics.data.qpos.copy(), env.physics.model.jnt_range.ravel().copy()]
+    for volts in np.sin(np.arange(steps) * 0.01):
+        time_step = env.step([0.8 * volts])
+        rows.append(np.concatenate(list(time_step.observation.values())))
+    rows.append(env.physics.data.qpos.copy())
+    return np.concatenate(rows)
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_every_episode_starts_from_the_nominal_model(fidelity):
+    """Three re-seeded episodes of one environment are bit-identical: nothing an episode
+    changes in the model (the drifting mesh gap, the load-dependent friction limit)
+    leaks into the next."""
+    params = KneeParams(mesh_gap_drift_period=2.0)
+    env = knee_testbed.load("track_sine", fidelity=fidelity, params=params, seed=11)
+    first = _episode(env, 11)
+    for _ in range(2):
+        np.testing.assert_array_equal(_episode(env, 11), first)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"contact_stiffness": 3e5},  # a gap end too stiff for the step
+        {"timestep": 0.0005},  # a step too large for the gap ends
+        {"gear_ratio": 10.0},  # a light motor: the gearhead's end rings faster
+        {"shank_stiffness": 1e7},  # the shank's flex too stiff
+    ],
+)
+def test_the_stability_guard_refuses_before_any_run(changes):
+    with pytest.raises(ValueError, match=r"^(timestep|gear_ratio): [^\n]*$"):
+        knee_testbed.load(params=KneeParams(**changes))
+
+
+@pytest.mark.parametrize("damping", [50.0, 2000.0])
+def test_large_contact_damping_stays_stable(damping):
+    """The gap ends' damper is integrated implicitly: heavy damping, which the explicit
+    limits of the old model made unstable, runs and only loses energy."""
+    env = knee_testbed.load(
+        params=KneeParams(contact_damping=damping), seed=0, environment_kwargs={"time_limit": 3}
+    )
+    env.reset()
+    rng = np.random.default_rng(0)
+    peak = 0.0
+    time_step = env.step([0.0])
+    while not time_step.last():
+        time_step = env.step([rng.uniform(-1, 1)])
+        peak = max(peak, float(np.max(np.abs(env.physics.data.qvel))))
+    assert np.all(np.isfinite(env.physics.data.qpos))
+    assert peak < 20.0  # rad/s: 1 V accelerates the leg by far less
+
+
+@pytest.mark.parametrize("setting", ["contact_stiffness=3e5", "gear_ratio=10", "timestep=0.0005"])
+def test_the_cli_refuses_an_unstable_plant_in_one_line(tmp_path, capsys, setting):
+    from knee_testbed.cli import main
+
+    out = tmp_path / "run"
+    assert (
+        main(["run", "--duration", "0.1", "--no-video", "--out", str(out), "--set", setting]) == 2
+    )
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("knee-testbed: error: "), lines
+    assert not out.exists()
