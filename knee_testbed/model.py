@@ -24,10 +24,6 @@ PLAY_JOINTS: tuple[str, ...] = ("gearhead_play", "mount_play", "mesh_play")
 RIGID_SOLIMP = [0.95, 0.99, 0.001, 0.5, 2.0]
 """solimp of rigid constraints: the ``ideal`` gap ends and dry friction (MuJoCo's hard-contact range)."""
 
-LIGHT_BODIES: tuple[str, ...] = ("motor_shaft", "coupling_pipe", "knee_gear")
-"""The bodies between two springs when all three stages are kept (the knee gear sits
-between the mesh's gap end and the shank's flex)."""
-
 LIGHT_STAGE_INERTIA = 2.5e-3
 """Inertia (kg m^2, about the knee axis) lumped on each body between two gaps on ``full``.
 
@@ -80,17 +76,28 @@ def _drive_inertias() -> dict[str, float]:
     return {name: float(spec.body(name).inertia[1]) for name in DRIVE_BODIES}
 
 
-def _lend_light_inertia(spec: mujoco.MjSpec, params: KneeParams) -> None:
-    """Gives each body between two gaps ``LIGHT_STAGE_INERTIA``, taken from its neighbours.
+LIGHT_BODY_HINGES: dict[str, str] = {
+    "motor_shaft": "gearhead_play",
+    "coupling_pipe": "mount_play",
+    "knee_gear": "mesh_play",
+}
+"""Each light body and the play hinge that lets it move apart from the body before it."""
 
-    The gearhead shaft's extra inertia comes out of the motor's armature, the socket's
-    and the knee gear's out of the shank (the mesh is closed whenever the shank is
-    loaded), so motor side and load side keep their true inertias and only the light
-    parts' own rattle is slowed.
+
+def _lend_light_inertia(spec: mujoco.MjSpec, params: KneeParams, gaps: dict[str, float]) -> None:
+    """Gives each body between two springs ``LIGHT_STAGE_INERTIA``, taken from its neighbours.
+
+    A body counts when its own play hinge is present (without it the body is rigid with
+    the one before). The gearhead shaft's extra inertia comes out of the motor's
+    armature, the socket's and the knee gear's out of the shank (the mesh is closed
+    whenever the shank is loaded), so motor side and load side keep their true inertias
+    and only the light parts' own rattle is slowed.
     """
     real = _drive_inertias()
-    motor_extra = LIGHT_STAGE_INERTIA - real["motor_shaft"]
-    load_extra = 2 * LIGHT_STAGE_INERTIA - real["coupling_pipe"] - real["knee_gear"]
+    light = [body for body, hinge in LIGHT_BODY_HINGES.items() if hinge in gaps]
+    extra = {body: LIGHT_STAGE_INERTIA - real[body] for body in light}
+    motor_extra = extra.get("motor_shaft", 0.0)
+    load_extra = extra.get("coupling_pipe", 0.0) + extra.get("knee_gear", 0.0)
     shank_about_com = params.shank_mass * params.shank_gyration_radius**2
     if params.motor_armature <= motor_extra:
         raise ValueError(
@@ -106,8 +113,8 @@ def _lend_light_inertia(spec: mujoco.MjSpec, params: KneeParams) -> None:
     spec.joint("motor").armature = params.motor_armature - motor_extra
     i_com = shank_about_com - load_extra
     spec.body("shank").inertia = [i_com, i_com, 0.1 * shank_about_com]
-    for name in LIGHT_BODIES:
-        spec.body(name).inertia = [LIGHT_STAGE_INERTIA] * 3
+    for body in light:
+        spec.body(body).inertia = [LIGHT_STAGE_INERTIA] * 3
 
 
 def half_gap_rad(total_gap_deg: float) -> float:
@@ -180,7 +187,7 @@ def build_spec(
     i_com = params.shank_mass * params.shank_gyration_radius**2
     shank.inertia = [i_com, i_com, 0.1 * i_com]
     if not features.lumped_play:
-        _lend_light_inertia(spec, params)
+        _lend_light_inertia(spec, params, gaps)
     flex = spec.joint("shank_flex")
     if features.shank_flex:
         flex.stiffness = [params.shank_stiffness, 0.0, 0.0]

@@ -832,7 +832,9 @@ def finding_pid_friction(v: _View, friction_high: float) -> dict[str, str]:
     if score == 0 and helps_high:
         verdict = "partly reproduced"
     p = _params()
-    slip = math.degrees(math.asin(min(1.0, p.mount_friction / _gravity_torque(p))))
+    # Friction alone carries c0 / (1 - c1) of shank torque: its limit grows with the mesh load.
+    carried = p.mount_friction / (1.0 - p.mount_friction_coefficient)
+    slip = math.degrees(math.asin(min(1.0, carried / _gravity_torque(p))))
     measured = (
         f"{v.summary(full)}; without mount friction {v.summary(none)}; with {friction_high:g} N m "
         f"{v.summary(high)}; on the frictionless sandwiched model {v.summary(sand)}."
@@ -840,16 +842,15 @@ def finding_pid_friction(v: _View, friction_high: float) -> dict[str, str]:
     mechanism = []
     if not works_full and v.has(full):
         mechanism.append(
-            f"With the default mount friction ({p.mount_friction:g} N m, an assumption) gravity "
+            f"With the default mount friction ({p.mount_friction:g} N m plus "
+            f"{p.mount_friction_coefficient:g} of the mesh load) gravity "
             f"(m g l sin x) exceeds the friction beyond {slip:.1f} deg of knee angle, so over most of "
             "the 30 deg stroke the friction cannot hold the shank to the shaft and the 23 deg mount "
             "gap opens; Kp = 35 V/rad saturates the command at 1.6 deg of error and drives the motor "
             f"across the gap {_count(v.metric(full, 'gap_crossings'))} times (impacts up to "
             f"{_f(v.metric(full, 'max_impact_speed'))} rad/s; motor oscillation "
             f"{_fmt(v.signal(full, 'motor_osc_rms_deg'))} deg RMS above {OSCILLATION_CUTOFF_HZ:g} Hz), "
-            f"saturated {100 * v.metric(full, 'saturation_fraction'):.0f} % of the time. The "
-            "thesis's friction grows as the shank presses the socket against the shaft (sec. "
-            "4.4.2); the model's is constant (models/README.md)."
+            f"saturated {100 * v.metric(full, 'saturation_fraction'):.0f} % of the time."
         )
     if v.has(high):
         ratio = v.rms_deg(none) / v.rms_deg(high)

@@ -5,8 +5,10 @@
   gear mesh (1.5-3 deg play). All hinges are coaxial with the knee axis (MuJoCo's
   backlash recipe); the knee angle is the sum of the chain's hinge angles.
 
-  Values written here are the nominal ones; knee_testbed.model applies KneeParams
-  (gaps, contact stiffness in N m/rad, friction, masses, fidelity) with mujoco.MjSpec.
+  Values written here are the nominal ones the builder uses; knee_testbed.model applies
+  KneeParams (gaps, friction, masses, fidelity) with mujoco.MjSpec and computes the rest
+  (the motor's damping, the gap ends' contact law: knee_testbed.contact applies the
+  ElastoBacklash spring-damper at each play hinge's range every physics step).
   Every value and its source: models/README.md.
 -->
 <mujoco model="nusbip_knee">
@@ -91,7 +93,8 @@
             <geom name="pinion" class="socket" type="cylinder" pos="0 0.064 0" zaxis="0 1 0" size="0.012 0.004"/>
 
             <!-- Knee gear behind the gear mesh play (1.5-3 deg, sec. 4.2.4). -->
-            <!-- Aluminium gear, 60 mm across, 10 mm thick; it turns with the shank. -->
+            <!-- Aluminium gear, 60 mm across, 10 mm thick; it turns with the shank. On `full`
+                 the builder lumps a larger inertia here (models/README.md). -->
             <body name="knee_gear">
               <inertial pos="0 0 0" mass="0.076" diaginertia="1.8e-5 3.4e-5 1.8e-5"/>
               <joint name="mesh_play" class="play" range="-0.0196 0.0196"/>
