@@ -56,6 +56,12 @@ class GapContacts:
         self._frictionloss = model.dof_frictionloss
         self._dof_damping = model.dof_damping
         self._touching = [False] * len(self._hinges)
+        self._ends = [[0.0, 0.0] for _ in self._hinges]
+        self._fast = [
+            (q, d, ends) for (_, q, d), ends in zip(self._hinges, self._ends, strict=True)
+        ]
+        self._friction_limit = self._friction_constant
+        self.sync_ends()
         self.torques = [0.0] * len(self._hinges)
         """The last step's gap-end torque of each elastic play hinge, N m (load side positive)."""
 
@@ -82,17 +88,13 @@ class GapContacts:
         to 0.7 % against a fully implicit damper) and stable however light the parts.
         Outside contact all three are zero.
         """
-        qpos, qvel, force = data.qpos, data.qvel, data.qfrc_applied
-        damping_of, touching = self._dof_damping, self._touching
-        stiffness, damping, ranges, torques = (
-            self.stiffness,
-            self.damping,
-            self._range,
-            self.torques,
-        )
-        for index, (joint, qadr, dadr) in enumerate(self._hinges):
+        # Python floats throughout: this runs before every physics step.
+        qpos, qvel = data.qpos.tolist(), data.qvel.tolist()
+        force, damping_of, touching = data.qfrc_applied, self._dof_damping, self._touching
+        stiffness, damping, torques = self.stiffness, self.damping, self.torques
+        for index, (qadr, dadr, ends) in enumerate(self._fast):
             angle = qpos[qadr]
-            low, high = ranges[joint]
+            low, high = ends
             if angle > high:
                 spring = stiffness * (angle - high)
             elif angle < low:
@@ -116,9 +118,22 @@ class GapContacts:
             damping_of[dadr] = 0.5 * coefficient
         if self._friction_dof >= 0:
             mesh = torques[self._mesh_index]
-            self._frictionloss[self._friction_dof] = self._friction_constant + (
-                self._friction_coefficient * (mesh if mesh > 0 else -mesh)
+            limit = self._friction_constant + self._friction_coefficient * (
+                mesh if mesh > 0 else -mesh
             )
+            if limit != self._friction_limit:
+                self._friction_limit = limit
+                self._frictionloss[self._friction_dof] = limit
+
+    def set_ends(self, name: str, low: float, high: float) -> None:
+        """Moves one hinge's gap ends (the model's joint range is the caller's to set)."""
+        ends = self._ends[self._names.index(name)]
+        ends[0], ends[1] = low, high
+
+    def sync_ends(self) -> None:
+        """Re-reads the gap ends from the model's joint ranges (after they were moved)."""
+        for (joint, _, _), ends in zip(self._hinges, self._ends, strict=True):
+            ends[0], ends[1] = (float(x) for x in self._range[joint])
 
     def reset(self, data: mujoco.MjData) -> None:
         """Back to no contact torque and the friction's constant part."""
@@ -129,3 +144,5 @@ class GapContacts:
             self._dof_damping[dadr] = 0.0
         if self._friction_dof >= 0:
             self._frictionloss[self._friction_dof] = self._friction_constant
+            self._friction_limit = self._friction_constant
+        self.sync_ends()

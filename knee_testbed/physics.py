@@ -163,6 +163,8 @@ class KneePhysics(dm_mujoco.Physics):
     def set_gap_ends(self, name: str, low: float, high: float) -> None:
         """Moves a play hinge's gap ends (e.g. a mesh gap that drifts as screws loosen)."""
         self._jnt_range[self._play_ids[name]] = (low, high)
+        if self.features.elastic_gap_ends:
+            self._contacts.set_ends(name, float(low), float(high))
 
     def mesh_torque(self) -> float:
         """Torque carried through the gear mesh's gap end at the last step, N m (0 inside the gap)."""
