@@ -5,8 +5,8 @@ ElastoBacklash``; ``knee_testbed.backlash.elasto_backlash_torque`` is the same l
 numpy): past a gap end by x with rate x', tau_c = K x, tau_d = D x', and the hinge
 feels -(tau_c + clip(tau_d, -|tau_c|, |tau_c|)): the torque starts from zero at contact
 (no force jump) and never pulls. It is written into each play hinge's applied force
-(spring) and joint damping (damper, integrated implicitly) before every ``mj_step``, so
-K and D hold in motion exactly as at rest. (MuJoCo's soft joint limits blend the
+and joint damping before every ``mj_step`` (``GapContacts.apply``), so K and D hold in
+motion exactly as at rest. (MuJoCo's soft joint limits blend the
 constraint with the unconstrained acceleration, impedance d, and give a free impact only
 (1 - d) of the static stiffness and damping.)
 
@@ -55,7 +55,8 @@ class GapContacts:
             self._friction_dof = int(model.jnt_dofadr[mount])
         self._frictionloss = model.dof_frictionloss
         self._dof_damping = model.dof_damping
-        self._touching = [False] * len(self._hinges)
+        # "Touching" at first, so that the first step clears whatever the model holds.
+        self._touching = [True] * len(self._hinges)
         self._ends = [[0.0, 0.0] for _ in self._hinges]
         self._fast = [
             (q, d, ends) for (_, q, d), ends in zip(self._hinges, self._ends, strict=True)

@@ -51,6 +51,14 @@ class KneePhysics(dm_mujoco.Physics):
         if hasattr(self, "params"):
             self._contacts = GapContacts(self.model.ptr, self.params, self.features)
 
+    def copy(self, share_model: bool = False) -> KneePhysics:
+        """A copy with its own contact law (dm_control's copy knows nothing of the params)."""
+        new = super().copy(share_model=share_model)
+        new.params, new.features, new.fidelity = self.params, self.features, self.fidelity
+        new._nominal_ranges = self._nominal_ranges.copy()
+        new._contacts = GapContacts(new.model.ptr, self.params, self.features)
+        return new
+
     def reset(self, keyframe_id=None) -> None:
         """Initial state and the nominal model: gap ends and friction limit as built."""
         if hasattr(self, "_nominal_ranges"):

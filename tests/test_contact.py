@@ -205,3 +205,17 @@ def test_light_stage_inertia_costs_the_knee_little(monkeypatch):
     monkeypatch.setattr(knee_model, "LIGHT_STAGE_INERTIA", knee_model.LIGHT_STAGE_INERTIA / 4)
     lighter, _ = _full_run(0.0000625)
     assert _rms(default, lighter) < 0.1
+
+
+def test_a_copied_physics_keeps_the_contact_law():
+    """dm_control's ``Physics.copy`` (used by viewers and planners) steps the same plant."""
+    physics = make_physics("sandwiched")
+    _stage_impact_state(physics)
+    twin = physics.copy()
+    sides = set()
+    for _ in range(40):
+        physics.step()
+        twin.step()
+        sides.add(physics.contact_side())
+    np.testing.assert_array_equal(twin.data.qpos, physics.data.qpos)
+    assert -1 in sides  # they did hit the gap end and bounced
