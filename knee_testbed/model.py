@@ -52,7 +52,7 @@ def model_path(name: str = "scene.xml") -> Path:
     return models_dir() / name
 
 
-def nominal_damping(params: KneeParams, fidelity: str | Fidelity = "full") -> float:
+def nominal_damping(params: KneeParams) -> float:
     """Motor viscous damping (N m s/rad) giving time constant T with the nominal leg attached.
 
     The thesis's T (Table 4.3, eq. 4.1) is the time constant of motor plus leg, so the
@@ -60,7 +60,6 @@ def nominal_damping(params: KneeParams, fidelity: str | Fidelity = "full") -> fl
     leg mass and length: the damping is a property of the motor and does not change when
     the leg is varied (nor with the fidelity: ``_lend_light_inertia`` keeps the total).
     """
-    del fidelity  # the total inertia is the same at every fidelity
     nominal = KneeParams()
     chain = nominal.shank_inertia_about_knee + sum(_drive_inertias().values())
     return (params.motor_armature + chain) / params.motor_time_constant
@@ -154,7 +153,7 @@ def build_spec(
 
     motor = spec.joint("motor")
     motor.armature = params.motor_armature
-    motor.damping = [nominal_damping(params, features), 0.0, 0.0]
+    motor.damping = [nominal_damping(params), 0.0, 0.0]
     motor.frictionloss = params.gearhead_friction if features.dry_friction else 0.0
     motor.solref_friction = [2.0 * params.timestep, 1.0]
     motor.solimp_friction = RIGID_SOLIMP
