@@ -8,6 +8,8 @@ import dataclasses
 import math
 from pathlib import Path
 
+from knee_testbed.params import FIDELITIES
+
 DEFAULT_OUT = Path("renders") / "thesis_ch4"
 
 
@@ -22,9 +24,6 @@ SEED = 0
 
 
 DEFAULT_DURATION = 100.0
-
-
-FIDELITIES: tuple[str, ...] = ("ideal", "sandwiched", "full")
 
 
 GAP_RATIOS: tuple[float, ...] = (1.0, 1.05, 1.1)
