@@ -10,6 +10,7 @@ refuses a parameter set the integrator cannot carry, before any run.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -259,6 +260,44 @@ joint damping): semi-implicit Euler is stable below omega dt = 2, and 5 s of ran
 voltages on the full model over stiffnesses of 1e4-1e5 N m/rad and steps of 0.2-1 ms
 were stable up to omega dt = 1.62 and unstable from 1.78.
 """
+
+
+GAP_FIELDS = ("gearhead_gap_deg", "mount_gap_deg", "mesh_gap_deg")
+
+OUTSIDE_THE_STABILITY_CHECK = frozenset(
+    {
+        "mesh_gap_drift_deg",
+        "mesh_gap_drift_period",
+        "gravity",
+        "amplifier_gain",
+        "gear_efficiency",
+        "torque_at_1v",
+        "gearhead_friction",
+        "mount_friction",
+        "mount_friction_coefficient",
+        "contact_damping",
+        "shank_damping",
+        "motor_encoder_resolution_deg",
+        "knee_encoder_resolution_deg",
+        "velocity_filter_tau",
+        "control_rate",
+    }
+)
+"""KneeParams fields ``check_stability`` does not depend on: no inertia, stiffness or step
+(the dampers are implicit, the rest acts through forces, limits or the sensors)."""
+
+
+def stability_key(params: KneeParams, fidelity: str | Fidelity) -> tuple:
+    """What ``check_stability`` depends on: equal keys, equal verdicts. A gap enters only by
+    being there or not (a stage without play is no hinge), not by its width."""
+    values = dataclasses.asdict(params)
+    key = [(name, values[name] > 0) for name in GAP_FIELDS]
+    key += [
+        (name, value)
+        for name, value in sorted(values.items())
+        if name not in OUTSIDE_THE_STABILITY_CHECK and name not in GAP_FIELDS
+    ]
+    return (fidelity_features(fidelity), *key)
 
 
 def check_stability(model: mujoco.MjModel, params: KneeParams, features: Fidelity) -> None:

@@ -77,6 +77,12 @@ def _field(default: float, unit: str, low: float, high: float, doc: str, *, stri
     )
 
 
+MAX_SUB_STEPS = 1000
+"""Physics steps per control period at most. The stiffest spring of the default model
+needs a step of at most 0.42 ms; 1000 steps of a 1 kHz period is a 1 us step, 400 times
+finer than that: anything smaller only makes a run that cannot finish."""
+
+
 @dataclasses.dataclass(frozen=True)
 class KneeParams:
     """Parameters of the NUSBIP-I knee testbed (validated; a bad value raises ValueError)."""
@@ -205,6 +211,12 @@ class KneeParams:
                     f"{spec.name}: {value!r} {meta.unit} is outside {bracket}{meta.low}, {meta.high}]"
                 )
         steps = self.control_period / self.timestep
+        if steps > MAX_SUB_STEPS:
+            raise ValueError(
+                f"timestep: {self.timestep:g} s is {steps:.3g} physics steps per control period"
+                f" (1/{self.control_rate:g} s); at most {MAX_SUB_STEPS}, a step of at least"
+                f" {self.control_period / MAX_SUB_STEPS:g} s (the physics tests use 0.25 ms)"
+            )
         if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
             raise ValueError(
                 f"control_rate: the control period 1/{self.control_rate} s must be a whole number"

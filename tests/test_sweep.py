@@ -11,6 +11,7 @@ import json
 import socket
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from knee_testbed.cli import build_parser, main
@@ -528,3 +529,25 @@ def test_workers_without_the_sweep_folder_send_the_run_folder_back(tmp_path):
         assert repr(metrics["rms_error"]) == row["rms_error"]
         assert (folder / "plot.png").stat().st_size > 1000
     assert not (tmp_path / "elsewhere").exists()
+
+
+def test_the_stability_key_ignores_only_what_the_stability_check_cannot_see():
+    """Sweeps check each distinct stability key once: every field it ignores must leave the
+    inverse inertias the check reads unchanged (gap widths too, as long as a gap exists)."""
+    import dataclasses
+
+    from knee_testbed.model import GAP_FIELDS, OUTSIDE_THE_STABILITY_CHECK, build_model
+    from knee_testbed.params import KneeParams, field_info
+
+    base = KneeParams()
+    reference = build_model(base, "full").dof_invweight0.copy()
+    for name in sorted(OUTSIDE_THE_STABILITY_CHECK | set(GAP_FIELDS)):
+        info = field_info(name)
+        value = getattr(base, name)
+        changed = min(info.high, value * 1.5 + 0.01) if name != "control_rate" else 500.0
+        if name == "mesh_gap_drift_deg":
+            changed = base.mesh_gap_deg / 4
+        params = dataclasses.replace(base, **{name: changed})
+        np.testing.assert_array_equal(
+            build_model(params, "full").dof_invweight0, reference, err_msg=name
+        )

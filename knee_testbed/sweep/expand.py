@@ -199,10 +199,10 @@ def _validate_run(
         if key not in made:
             registry.make(run.controller, design, **run.gains)
             made[key] = None
-        key = canonical(["model", run.params, run.fidelity])
-        if key not in made:  # e.g. a timestep too large for the swept stiffness
-            from knee_testbed.model import build_model
+        from knee_testbed.model import build_model, stability_key
 
+        key = repr(stability_key(plant, run.fidelity))
+        if key not in made:  # e.g. a timestep too large for the swept stiffness
             build_model(plant, run.fidelity)
             made[key] = None
         key = canonical(["task", run.task, run.task_kwargs])
