@@ -159,3 +159,26 @@ def test_list_columns_names_every_column_with_its_unit(tmp_path):
         assert any(
             line.split()[:2] == [column.name, column.unit] for line in done.stdout.splitlines()
         )
+
+
+def test_compare_over_seeds_gives_mean_and_spread(tmp_path):
+    out = tmp_path / "seeds"
+    done = cli(
+        "compare", "--controllers", "pid", "--seeds", "3", *QUICK, "--out", str(out), cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    rows = (out / "summary_seeds.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    table = {row.split(",")[0]: dict(zip(header, row.split(","), strict=True)) for row in rows[1:]}
+    assert set(table) == {"pid", "zero"} and table["pid"]["runs"] == "3"
+    runs = [
+        json.loads((out / "runs" / "pid" / f"seed{s}" / "metrics.json").read_text())
+        for s in range(3)
+    ]
+    rms = np.array([m["rms_error"] for m in runs])
+    assert float(table["pid"]["rms_error_mean"]) == pytest.approx(rms.mean())
+    assert float(table["pid"]["rms_error_std"]) == pytest.approx(rms.std(ddof=1))
+    assert rms.std() > 0  # the seed moves the play hinges' starting positions
+    page = (out / "report.html").read_text()
+    assert "Across seeds 0-2 (3 runs each)" in page and "&plusmn;" in page
+    assert "mean of 3 seeds" in (out / "summary_seeds.csv").read_text()

@@ -20,7 +20,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from knee_testbed.commands.arguments import add_common_arguments, parse_assignments, video_settings
+from knee_testbed.commands.arguments import (
+    add_common_arguments,
+    parse_assignments,
+    positive_number,
+    video_settings,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,6 +45,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=None,
         help="parallel runs (default: the number of cores, at most 2)",
+    )
+    parser.add_argument(
+        "--seeds",
+        type=positive_number(int, "--seeds"),
+        default=1,
+        metavar="N",
+        help="run each controller with seeds --seed ... --seed + N - 1: mean and spread per"
+        " controller (videos and plots of the first seed only)",
     )
 
 
@@ -152,16 +165,67 @@ TERMINAL_COLUMNS = (
 """(metric, header, scale) of the table ``compare`` prints: angles in degrees."""
 
 
-def print_table(results: Sequence[Any], verdicts: Mapping[str, tuple[str, str]]) -> None:
-    """The comparison as a person reads it: degrees, units in the headers, the verdicts."""
-    print(
-        f"  {'controller':<17}" + "".join(f"{h:>15}" for _, h, _ in TERMINAL_COLUMNS) + "  verdict"
-    )
+def seeds_verdicts(
+    across: Mapping[str, Mapping[str, Any]], results: Sequence[Any]
+) -> dict[str, tuple[str, str]]:
+    """Each controller's verdict on its mean over the seeds (against the zero run's mean)."""
+    import numpy as np
+
+    from knee_testbed.spread import mean_metrics
+    from knee_testbed.verdict import BASELINE, verdict
+
+    baseline = mean_metrics(across[BASELINE]).get("rms_error") if BASELINE in across else None
+    judged = {}
+    for result in results:
+        row = across[result.controller]
+        peak = float(np.max(np.abs(result.timeseries["reference"])))
+        rms = None if result.controller == BASELINE else baseline
+        label, reason = verdict(mean_metrics(row), reference_peak=peak, baseline_rms=rms)
+        judged[result.controller] = (label, f"mean of {row['runs']} seeds: {reason}")
+    return judged
+
+
+def write_spread(
+    path: Path, across: Mapping[str, Mapping[str, Any]], verdicts: Mapping[str, tuple[str, str]]
+) -> None:
+    """summary_seeds.csv: per controller, runs, diverged, verdict, each metric's mean and std."""
+    keys = []
+    for row in across.values():
+        keys += [k for k, v in row.items() if isinstance(v, tuple) and k not in keys]
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(
+            ["controller", "runs", "diverged", "verdict", "verdict_reason"]
+            + [f"{k}_{part}" for k in keys for part in ("mean", "std")]
+        )
+        for name, row in across.items():
+            cells = []
+            for key in keys:
+                mean, std = row.get(key, (None, None))
+                cells += ["" if v is None else repr(v) for v in (mean, std)]
+            writer.writerow([name, row["runs"], row["diverged"], *verdicts[name], *cells])
+
+
+def print_table(
+    results: Sequence[Any],
+    verdicts: Mapping[str, tuple[str, str]],
+    across: Mapping[str, Mapping[str, Any]] | None = None,
+) -> None:
+    """The comparison as a person reads it: degrees, units in the headers, the verdicts;
+    with several seeds, each metric's mean (and the RMS error's standard deviation)."""
+    headers = "".join(f"{h:>15}" for _, h, _ in TERMINAL_COLUMNS)
+    print(f"  {'controller':<17}{headers}  verdict")
     for result in results:
         cells = ""
         for key, _, scale in TERMINAL_COLUMNS:
-            value = result.metrics.get(key)
-            cells += f"{'-' if value is None else f'{value * scale:.3g}':>15}"
+            if across is None:
+                value, std = result.metrics.get(key), None
+            else:
+                value, std = across[result.controller].get(key, (None, None))
+            text = "-" if value is None else f"{value * scale:.3g}"
+            if key == "rms_error" and std is not None and math.isfinite(std):
+                text += f"+-{std * scale:.1g}"
+            cells += f"{text:>15}"
         label, reason = verdicts[result.controller]
         print(f"  {result.controller:<17}{cells}  {label} ({reason})")
 
@@ -190,6 +254,8 @@ def compare_command(args: argparse.Namespace, names: Sequence[str]) -> str:
         words += ["--task-arg", item]
     if args.timeseries != "csv":
         words += ["--timeseries", args.timeseries]
+    if args.seeds != 1:
+        words += ["--seeds", str(args.seeds)]
     if args.no_video:
         words.append("--no-video")
     return shlex.join(words)
@@ -209,6 +275,7 @@ def run(args: argparse.Namespace) -> int:
         resolve_task_kwargs,
         validate_seed,
     )
+    from knee_testbed.spread import spread
     from knee_testbed.tasks import validate_task
     from knee_testbed.verdict import verdicts
     from knee_testbed.video.grid import compose_grid
@@ -221,6 +288,7 @@ def run(args: argparse.Namespace) -> int:
     params = resolve_params(parse_assignments(args.set, "--set"))
     duration = resolve_duration(args.task, args.duration, params.control_period)
     seed = validate_seed(args.seed)
+    seeds = [validate_seed(seed + k, "--seeds") for k in range(args.seeds)]
     gains = split_gains(parse_assignments(args.gain, "--gain"), names)
     for name in names:
         controllers.make(name, params, **gains[name])
@@ -243,17 +311,24 @@ def run(args: argparse.Namespace) -> int:
                 duration=duration,
                 fidelity=args.fidelity,
                 params=params,
-                seed=seed,
+                seed=run_seed,
                 gains=gains[name],
-                out=runs_dir / name,
-                video=video,
+                out=runs_dir / name if len(seeds) == 1 else runs_dir / name / f"seed{run_seed}",
+                video=video if run_seed == seed else False,
                 timeseries=args.timeseries,
                 task_kwargs=task_kwargs,
             )
             for name in names
+            for run_seed in seeds
         ]
-        results = run_all(jobs, min(n_jobs, len(jobs)), progress)
+        every_run = run_all(jobs, min(n_jobs, len(jobs)), progress)
+        results = [r for r in every_run if r.config["seed"] == seed]  # plots and videos
         judged = verdicts(results)
+        across = None
+        if len(seeds) > 1:
+            across = spread(every_run)
+            judged = seeds_verdicts(across, results)
+            write_spread(staging / "summary_seeds.csv", across, judged)
         write_summary(staging / "summary.csv", results, judged)
         plot_comparison(results, staging / "comparison.png")
         if video:
@@ -271,10 +346,11 @@ def run(args: argparse.Namespace) -> int:
             "duration": duration,
             "fidelity": args.fidelity,
             "seed": seed,
+            "seeds": seeds,
             "params": dataclasses.asdict(params),
             "gain_overrides": {name: g for name, g in gains.items() if g},
             "video": video.to_dict() if video else None,
-            "runs": {result.controller: f"runs/{result.controller}" for result in results},
+            "runs": {r.controller: r.path.relative_to(staging).as_posix() for r in results},
             "command": compare_command(args, names),
         }
         write_json(staging / "config.json", config)
@@ -285,14 +361,15 @@ def run(args: argparse.Namespace) -> int:
             title=f"knee-testbed: {', '.join(names)} on {args.task}",
             comparison_video="comparison.mp4" if video else None,
             verdicts=judged,
+            spread=across,
         )
     for result in results:
-        result.path = target / "runs" / result.controller
+        result.path = target / config["runs"][result.controller]
     if not args.quiet:
         print(
             f"{len(results)} runs of {duration:g} s on {args.task} in {time.perf_counter() - start:.1f} s"
         )
-        print_table(results, judged)
+        print_table(results, judged, across)
         print(f"wrote {format_path(target)}")
     print(f"report: {format_path(target / 'report.html')}")
     return 0

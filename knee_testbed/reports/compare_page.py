@@ -70,6 +70,43 @@ def _table(
     )
 
 
+SPREAD_KEYS = ("rms_error", "max_abs_error", "oscillation_rms", "mean_abs_u", "gap_fraction")
+"""The metrics shown as mean +- standard deviation across seeds."""
+
+
+def seed_range(config: Mapping[str, Any]) -> str:
+    seeds = config.get("seeds") or [config.get("seed")]
+    return f"{seeds[0]}-{seeds[-1]} ({len(seeds)} runs each)"
+
+
+def _spread_table(
+    spread: Mapping[str, Mapping[str, Any]], verdicts: Mapping[str, tuple[str, str]]
+) -> str:
+    head = "".join(f"<th>{html.escape(column_header(key))}</th>" for key in SPREAD_KEYS)
+    rows = []
+    for name, row in spread.items():
+        cells = []
+        for key in SPREAD_KEYS:
+            mean, std = row.get(key, (None, None))
+            scale = math.degrees(1.0) if key in ANGLE_METRICS else 1.0
+            text = "&ndash;" if mean is None else f"{mean * scale:.3g}"
+            if mean is not None and std is not None and math.isfinite(std):
+                text += f" &plusmn; {std * scale:.2g}"
+            cells.append(f"<td>{text}</td>")
+        label, reason = verdicts.get(name, ("", ""))
+        diverged = f", {row['diverged']} diverged" if row["diverged"] else ""
+        rows.append(
+            f"<tr><td>{html.escape(name)}</td><td>{html.escape(label)} <small>"
+            f"({html.escape(reason)}{diverged})</small></td>{''.join(cells)}</tr>"
+        )
+    return (
+        f"<table><thead><tr><th>controller</th><th>verdict</th>{head}</tr></thead>"
+        f"<tbody>{''.join(rows)}</tbody></table>"
+        '<p class="meta">mean &plusmn; sample standard deviation over the seeds; the seed draws'
+        " the play hinges' starting positions inside their gaps and the mesh gap's drift.</p>"
+    )
+
+
 def column_header(key: str) -> str:
     """A metric's column header with its unit: degrees for angles."""
     if key in ANGLE_METRICS:
@@ -113,6 +150,7 @@ def write_report(
     comparison_video: str | None = "comparison.mp4",
     verdicts: Mapping[str, tuple[str, str]] | None = None,
     plots: Mapping[str, Path] | None = None,
+    spread: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> Path:
     """report.html in ``folder``: paths of videos are relative to it, images are embedded
     (each run's plot.png, or ``plots[controller]`` when given)."""
@@ -132,7 +170,17 @@ def write_report(
     keys = metric_keys(results)
     control = [k for k in keys if k not in TIMING]
     timing = [k for k in keys if k in TIMING]
-    parts += ["<h2>Metrics</h2>", _table(results, control, verdicts or {})]
+    if spread:
+        parts += [
+            f"<h2>Across seeds {html.escape(seed_range(config))}</h2>",
+            _spread_table(spread, verdicts or {}),
+        ]
+    title = (
+        "Metrics"
+        if not spread
+        else f"Metrics of seed {config.get('seed')} (plots and videos below)"
+    )
+    parts += [f"<h2>{title}</h2>", _table(results, control, verdicts or {})]
     parts.append(
         '<p class="meta">Angles in degrees (radians in brackets), times in seconds, command in'
         " volts; best value in each column in bold. Verdict: <i>works</i> is an RMS error at"
