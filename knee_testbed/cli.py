@@ -40,6 +40,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "knee_testbed.commands.sweep_report",
         "a sweep's heat maps, line plots and robustness table in report.html",
     ),
+    "model": (
+        "knee_testbed.commands.model",
+        "the compiled MJCF as the testbed builds it (--xml OUT.xml)",
+    ),
     "report": (
         "knee_testbed.commands.report",
         "plots and a report page redrawn from run, compare or sweep folders (no simulation)",
