@@ -177,7 +177,12 @@ def _legend(figure: Figure, axes: Sequence[Any]) -> None:
 
 
 def plot_run(result: Any, path: str | Path) -> None:
-    """plot.png of a run (a ``Result``), angles in degrees.
+    """plot.png of a run (a ``Result``): ``run_figure`` at 100 dpi."""
+    save_figure(run_figure(result), Path(path))
+
+
+def run_figure(result: Any) -> Figure:
+    """The figure of a run's plot.png, angles in degrees.
 
     Left, sharing the time axis: reference and knee; motor and knee; command; the mount
     play angle with its gap ends. Right: the knee against the motor (the backlash's
@@ -240,7 +245,7 @@ def plot_run(result: Any, path: str | Path) -> None:
     if t.size:
         axes[3].set_xlim(0.0, max(float(config["duration"]), float(t[-1])))
     _legend(figure, [*axes, loop, zoom])
-    save_figure(figure, Path(path))
+    return figure
 
 
 def plot_comparison(results: Sequence[Any], path: str | Path) -> None:
