@@ -44,6 +44,8 @@ def test_grid_shape_fits_every_panel():
     for n in range(1, 12):
         rows, cols = grid_shape(n)
         assert rows * cols >= n and (rows - 1) * cols < n
+        assert n < 3 or rows <= cols  # wider than tall, never one column
+    assert [grid_shape(n) for n in (3, 5, 8, 9)] == [(1, 3), (2, 3), (2, 4), (3, 3)]
 
 
 @pytest.fixture(scope="module")
@@ -145,3 +147,100 @@ def test_grid_is_time_synchronous_and_labelled(tmp_path):
     assert frames == info["frames"] == 10  # the shorter panel holds its last frame
     assert info["width"] == 320 and info["width"] % 2 == 0 and info["height"] % 2 == 0
     assert info["height"] > 120  # a label strip above the panels
+
+
+def _project(model, data, camera: int, point: np.ndarray, width: int, height: int):
+    """Pixel (column, row from the top) of a world point seen by a fixed camera."""
+    local = data.cam_xmat[camera].reshape(3, 3).T @ (point - data.cam_xpos[camera])
+    focal = height / 2 / math.tan(math.radians(model.cam_fovy[camera]) / 2)
+    return (
+        round(width / 2 + focal * local[0] / -local[2]),
+        round(height / 2 - focal * local[1] / -local[2]),
+    )
+
+
+def _is_pointer(pixels: np.ndarray) -> np.ndarray:
+    """Orange (the motor pointer's colour): red high, blue low, clearly less green than red."""
+    r, g, b = (pixels[..., i].astype(int) for i in range(3))
+    return (r > 170) & (b < 90) & (r - g > 40)
+
+
+def test_motor_pointer_points_along_the_gearhead_output(scene):
+    """The knee held still, the motor turned inside the gap: the pointer turns with it."""
+    from knee_testbed.video.frames import POINTER_LENGTH, POINTER_OFFSET
+
+    model, data = scene.model.ptr, scene.data.ptr
+    joint = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)  # noqa: E731
+    motor_q = model.jnt_qposadr[joint("motor")]
+    play_q = model.jnt_qposadr[joint("mount_play")]
+    camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "side")
+    settings = VideoSettings(width=320, height=240, inset=False, ghost=False)
+    saved = data.qpos.copy()
+    frames, tips = {}, {}
+    try:
+        with FrameRenderer(model, data, settings, "pid") as renderer:
+            for motor in (-0.18, 0.18):
+                data.qpos[:] = saved
+                data.qpos[motor_q] += motor
+                data.qpos[play_q] -= motor  # the same knee angle
+                mujoco.mj_forward(model, data)
+                frames[motor] = renderer.render(data, _info(scene, scene.knee_angle())).copy()
+                axis, anchor = data.xaxis[joint("motor")], data.xanchor[joint("motor")]
+                towards = np.sign(axis @ (data.cam_xpos[camera] - anchor))
+                # The knee axis is -y: a positive angle swings "down" towards +x.
+                down = np.array(
+                    [math.sin(scene.motor_angle()), 0.0, -math.cos(scene.motor_angle())]
+                )
+                point = anchor + towards * POINTER_OFFSET * axis + 0.7 * POINTER_LENGTH * down
+                tips[motor] = _project(model, data, camera, point, 320, 240)
+    finally:
+        data.qpos[:] = saved
+        mujoco.mj_forward(model, data)
+    assert abs(tips[0.18][0] - tips[-0.18][0]) > 10  # far enough apart to tell
+    for motor, other in ((-0.18, 0.18), (0.18, -0.18)):
+        x, y = tips[motor]
+        assert _is_pointer(frames[motor][y - 2 : y + 3, x - 2 : x + 3]).any()
+        assert not _is_pointer(frames[other][y - 2 : y + 3, x - 2 : x + 3]).any()
+
+
+def _ink_rows(strip: np.ndarray) -> int:
+    rows = np.flatnonzero(strip.max(axis=(1, 2)) > 128)
+    return int(rows[-1] - rows[0] + 1) if rows.size else 0
+
+
+def test_grid_labels_are_at_least_12_px_tall(tmp_path):
+    from knee_testbed.video.encode import VideoWriter
+
+    video = tmp_path / "black.mp4"
+    with VideoWriter(video, 640, 480, 10.0) as writer:
+        for _ in range(2):
+            writer.add(np.zeros((480, 640, 3), np.uint8))
+    # 8 panels of 640 px in 1280 px: half size. Capitals and digits only: no descenders.
+    compose_grid([video] * 8, ["RMS 10.1"] * 8, tmp_path / "grid.mp4")
+    _, frames = read_frames(tmp_path / "grid.mp4")
+    info = video_info(tmp_path / "grid.mp4")
+    grid = np.frombuffer(next(frames), np.uint8).reshape(info["height"], info["width"], 3)
+    frames.close()
+    strip_h = (info["height"] // 2) - 240
+    assert _ink_rows(grid[:strip_h, :320]) >= 12
+
+
+def test_panel_settings_size_the_overlay_for_the_grid(scene):
+    from knee_testbed.video.frames import MIN_CAP_PX
+    from knee_testbed.video.grid import panel_scale, panel_settings
+
+    model, data = scene.model.ptr, scene.data.ptr
+    for n in (3, 5, 9):
+        settings = panel_settings(VideoSettings(), n)
+        assert settings.display_scale == panel_scale(n, 640) < 1
+        with FrameRenderer(model, data, settings, "pid") as renderer:
+            frame = renderer.render(data, _info(scene, scene.knee_angle())).copy()
+            text_cap = renderer._text.cap_height
+            gauge_h = renderer._gauge_box[3]
+        assert text_cap * settings.display_scale >= MIN_CAP_PX
+        assert gauge_h * settings.display_scale >= MIN_CAP_PX
+        # Fewer labels: the panel's top-left box holds one row (the error), no title.
+        box = frame[: 3 * text_cap, : int(0.4 * frame.shape[1])]
+        assert _ink_rows(box) <= 1.5 * text_cap
+    with FrameRenderer(model, data, VideoSettings(), "pid") as full:
+        assert full._text.cap_height < MIN_CAP_PX * 2  # a video at its own size keeps small text

@@ -5,13 +5,17 @@ not every physics step), rendered on a thread of their own and piped to H.264 th
 mediapy with imageio-ffmpeg's bundled ffmpeg (no system ffmpeg needed). A frame is:
 
 - the ``side`` camera over the whole frame, with a translucent green *ghost* of the
-  shank turned to the reference angle;
+  shank turned to the reference angle and an orange pointer at the knee for the motor
+  (gearhead output) angle, so the shank's lag behind the motor across the gap is seen;
 - the ``coupling`` close-up (the mount's key in its slot; the slot walls sit where the
   key touches them at the gap ends) in an inset at the top right, with any geom that
   hides the key from that camera made invisible, and a gauge of the mount play angle
   across its gap below it;
 - text drawn on the pixels from pre-rendered glyphs (DejaVu Sans Mono, shipped with
-  matplotlib): controller, time, tracking error, reference, knee, command, contact.
+  matplotlib): controller, time, tracking error, reference, knee, motor, command, contact.
+  A run whose video becomes a panel of a comparison grid (``grid.panel_settings``) is
+  drawn for the scale it is shown at: the tracking error alone, capitals and the gap
+  gauge at least 12 px tall in the grid.
 
 Defaults are chosen by measurement (``knee-testbed bench --only render``, all variants
 interleaved in one process) for speed in software GL (Mesa llvmpipe through EGL) on

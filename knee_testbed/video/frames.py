@@ -10,11 +10,24 @@ import mujoco
 import numpy as np
 
 from knee_testbed.video.gl import gl_context
-from knee_testbed.video.overlay import TextPainter, outline
+from knee_testbed.video.overlay import TextPainter, outline, painter_for_cap
 from knee_testbed.video.settings import VideoSettings
 
 GHOST_RGBA = (0.15, 0.95, 0.35, 0.35)
 """Colour of the reference ghost."""
+
+POINTER_RGBA = (1.0, 0.4, 0.0, 1.0)
+"""Colour of the motor pointer: orange, the motor's colour on plot.png."""
+
+POINTER_LENGTH = 0.24
+POINTER_RADIUS = 0.007
+POINTER_OFFSET = 0.2
+"""The motor pointer, m: a capsule from the knee axis along the gearhead output's "down"
+(where the shank would hang with every play hinge at 0), ``POINTER_OFFSET`` out along the
+axis towards the camera, in front of the motor can (which ends 0.17 m out)."""
+
+MIN_CAP_PX = 12
+"""Cap height (px) of the text and height of the gap gauge as shown in a grid panel."""
 
 
 @dataclasses.dataclass
@@ -97,6 +110,10 @@ class FrameRenderer:
         motor = _name2id(self._model, mujoco.mjtObj.mjOBJ_JOINT, "motor")
         shank = _name2id(self._model, mujoco.mjtObj.mjOBJ_BODY, "shank")
         self._knee_joint = motor
+        side = _name2id(self._model, mujoco.mjtObj.mjOBJ_CAMERA, "side")
+        self._pointer = motor >= 0 and side >= 0
+        self._side_camera = side
+        self._motor_q = int(self._model.jnt_qposadr[motor]) if motor >= 0 else -1
         self._ghost_geoms = (
             [g for g in range(self._model.ngeom) if self._model.geom_bodyid[g] == shank]
             if settings.ghost and shank >= 0 and motor >= 0
@@ -119,12 +136,19 @@ class FrameRenderer:
             margin = max(4, width // 80)
             # Pixel boxes (x, y from the top left, w, h) of the inset and the gauge below it.
             self._inset_box = (width - inset_w - margin, margin, inset_w, inset_h)
-            gauge_h = max(8, height // 40)
+            gauge_h = max(12, height // 24)
+            if settings.display_scale < 1:
+                gauge_h = max(gauge_h, math.ceil(MIN_CAP_PX / settings.display_scale))
             self._gauge_box = (width - inset_w - margin, margin + inset_h + 2, inset_w, gauge_h)
             x, y, w, h = self._inset_box
             self._inset_rect = mujoco.MjrRect(x, height - y - h, w, h)  # GL: from the bottom
-        self._text = TextPainter(max(9, round(height / 34)))
-        self._title = TextPainter(max(12, round(height / 20)))
+        self._panel = settings.display_scale < 1
+        if self._panel:  # a grid panel: fewer labels, sized for the scale they are shown at
+            self._text = painter_for_cap(MIN_CAP_PX / settings.display_scale)
+            self._title = self._text
+        else:
+            self._text = TextPainter(max(9, round(height / 34)))
+            self._title = TextPainter(max(12, round(height / 20)))
 
     def _fixed_camera(self, name: str) -> mujoco.MjvCamera:
         camera = mujoco.MjvCamera()
@@ -156,6 +180,35 @@ class FrameRenderer:
             )
             scene.ngeom += 1
 
+    def _add_pointer(self, data: mujoco.MjData) -> None:
+        """The gearhead output's angle: a capsule from the knee axis, in front of the motor."""
+        scene = self._scene
+        if scene.ngeom >= scene.maxgeom:
+            return
+        joint = self._knee_joint
+        anchor, axis = data.xanchor[joint], data.xaxis[joint]
+        towards = 1.0 if axis @ (data.cam_xpos[self._side_camera] - anchor) > 0 else -1.0
+        start = anchor + towards * POINTER_OFFSET * axis
+        down = data.xmat[self._model.jnt_bodyid[joint]].reshape(3, 3)[:, 2] * -1.0
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(
+            geom,
+            int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+            np.zeros(3),
+            np.zeros(3),
+            np.eye(3).flatten(),
+            np.asarray(POINTER_RGBA, dtype=np.float32),
+        )
+        geom.emission = 0.15
+        mujoco.mjv_connector(
+            geom,
+            int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+            POINTER_RADIUS,
+            start,
+            start + POINTER_LENGTH * down,
+        )
+        scene.ngeom += 1
+
     def _gauge(self, frame: np.ndarray, info: FrameInfo) -> None:
         """The mount play angle across its gap: a bar, its ends (red in contact), a marker."""
         x, y, w, h = self._gauge_box
@@ -166,13 +219,15 @@ class FrameRenderer:
         inner = int(0.8 * w)
         left = x + (w - inner) // 2
         frame[y + 2 : y + h - 2, left : left + inner] = (90, 94, 102)
-        for side, end_x in ((-1, left - 3), (1, left + inner)):
-            frame[y : y + h, end_x : end_x + 3] = (
+        end_w = max(3, h // 4)
+        for side, end_x in ((-1, left - end_w), (1, left + inner)):
+            frame[y : y + h, end_x : end_x + end_w] = (
                 (255, 50, 50) if info.contact == side else (205, 205, 50)
             )
         fraction = min(max((info.play - low) / (high - low), -0.1), 1.1)
         marker = int(left + fraction * inner)
-        frame[y : y + h, max(marker - 2, x) : marker + 2] = (245, 155, 25)
+        half = max(2, h // 5)
+        frame[y : y + h, max(marker - half, x) : marker + half] = (245, 245, 245)
 
     def render(self, data: mujoco.MjData, info: FrameInfo) -> np.ndarray:
         """One frame, height x width x 3 uint8 (a view of an internal buffer: copy to keep).
@@ -187,6 +242,8 @@ class FrameRenderer:
         )
         if self._ghost_geoms:
             self._add_ghost(data, info.reference - info.knee)
+        if self._pointer:
+            self._add_pointer(data)
         mujoco.mjr_render(self._viewport, self._scene, con)
         if self._inset:
             mujoco.mjv_updateScene(
@@ -202,6 +259,19 @@ class FrameRenderer:
         mujoco.mjr_readPixels(self._buffer, None, self._viewport, con)
         frame = self._buffer[::-1]
 
+        if self._panel:
+            self._panel_labels(frame, info)
+        else:
+            self._labels(frame, info, data)
+        if self._inset:
+            x, y, w, h = self._inset_box
+            gauge_bottom = self._gauge_box[1] + self._gauge_box[3]
+            outline(frame, x - 2, y - 2, w + 4, gauge_bottom - y + 4, (230, 230, 230))
+            self._gauge(frame, info)
+        return frame
+
+    def _labels(self, frame: np.ndarray, info: FrameInfo, data: mujoco.MjData) -> None:
+        """The full overlay of a video shown at its own size."""
         width, height = self.settings.width, self.settings.height
         pad = self._text.height // 3
         error = math.degrees(info.reference - info.knee)
@@ -214,16 +284,18 @@ class FrameRenderer:
             ("knee", f"{math.degrees(info.knee):+7.2f}°"),
             ("command", f"{info.u:+7.3f} V"),
         ]
+        if self._motor_q >= 0:
+            rows.insert(2, ("motor", f"{math.degrees(data.qpos[self._motor_q]):+7.2f}°"))
         self._text.block(frame, pad, height - pad - self._text.size(rows)[1], rows)
-        if self._ghost_geoms:
-            note = [("green ghost: reference", "")]
-            w, h = self._text.size(note)
-            self._text.block(frame, width - pad - w, height - pad - h, note)
+        notes = [("green ghost: reference", "")] if self._ghost_geoms else []
+        if self._pointer:
+            notes.append(("orange: motor (gearhead)", ""))
+        if notes:
+            w, h = self._text.size(notes)
+            self._text.block(frame, width - pad - w, height - pad - h, notes)
         if self._inset:
-            x, y, w, h = self._inset_box
+            x = self._inset_box[0]
             gauge_bottom = self._gauge_box[1] + self._gauge_box[3]
-            outline(frame, x - 2, y - 2, w + 4, gauge_bottom - y + 4, (230, 230, 230))
-            self._gauge(frame, info)
             contact = {-1: "at lower end", 0: "inside", 1: "at upper end"}[int(info.contact)]
             half = math.degrees(info.gap[1] - info.gap[0]) / 2
             rows = [
@@ -232,9 +304,14 @@ class FrameRenderer:
                 ("contact", contact),
             ]
             self._text.block(
-                frame, min(x - 2, width - self._text.size(rows)[0]), gauge_bottom + 4, rows
+                frame, min(x - 2, width - self._text.size(rows)[0]), gauge_bottom + 6, rows
             )
-        return frame
+
+    def _panel_labels(self, frame: np.ndarray, info: FrameInfo) -> None:
+        """A grid panel's labels: the tracking error only (the grid names the run)."""
+        pad = self._text.height // 4
+        error = math.degrees(info.reference - info.knee)
+        self._text.block(frame, pad, pad, [("error", f"{error:+6.1f}°")])
 
     def close(self) -> None:
         if self._context is None:

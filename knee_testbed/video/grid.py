@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -10,18 +11,42 @@ import numpy as np
 
 from knee_testbed.video.encode import VideoWriter, read_frames
 from knee_testbed.video.overlay import label_strip
+from knee_testbed.video.settings import VideoSettings
+
+GRID_MAX_WIDTH = 1280
+"""Widest comparison grid (px): panels are scaled down to fit."""
+
+LABEL_STRIP_PX = 32
+"""Height of a panel's label strip (px): capitals about 13 px tall."""
 
 
 def grid_shape(n: int) -> tuple[int, int]:
-    """(rows, cols) for n panels: few empty cells, not too tall."""
+    """(rows, cols) for n panels: about 1.5 columns a row (4:3 panels make a 2:1 grid), few
+    empty cells.
+
+    Score: twice the fraction of empty cells plus how far (in octaves) cols/rows is from
+    1.5; e.g. 3 -> 1x3, 5 -> 2x3, 8 -> 2x4, 9 -> 3x3, 10 -> 3x4 (never one tall column).
+    """
     best = None
     for cols in range(1, n + 1):
         rows = math.ceil(n / cols)
-        score = (rows * cols - n, abs(cols / rows - 2.0))
+        score = 2 * (rows * cols - n) / n + abs(math.log2(cols / rows / 1.5))
         if best is None or score < best[0]:
             best = (score, (rows, cols))
     assert best is not None
     return best[1]
+
+
+def panel_scale(n: int, width: int, max_width: int = GRID_MAX_WIDTH) -> float:
+    """Scale of each of n panels of ``width`` px in a grid no wider than ``max_width``."""
+    return min(1.0, max_width / (grid_shape(n)[1] * width))
+
+
+def panel_settings(
+    settings: VideoSettings, n: int, max_width: int = GRID_MAX_WIDTH
+) -> VideoSettings:
+    """The settings of runs whose videos become n panels of a grid: labels sized for it."""
+    return dataclasses.replace(settings, display_scale=panel_scale(n, settings.width, max_width))
 
 
 def compose_grid(
@@ -29,7 +54,7 @@ def compose_grid(
     labels: Sequence[str],
     out_path: Path,
     *,
-    max_width: int = 1280,
+    max_width: int = GRID_MAX_WIDTH,
     crf: int = 23,
     preset: str = "veryfast",
     progress: bool = False,
@@ -38,7 +63,8 @@ def compose_grid(
     """Tiles run videos into one, a labelled panel each, frame by frame (time-synchronous).
 
     All videos must share frame rate and size. ffmpeg scales each panel (area filter)
-    so that the grid fits ``max_width``; a shorter video (a diverged run) holds its last
+    so that the grid fits ``max_width`` (videos rendered with ``panel_settings`` carry
+    labels sized for that scale); a shorter video (a diverged run) holds its last
     frame. ``n_frames`` only sizes the progress bar. Returns the number of frames written.
     """
     from tqdm import tqdm
@@ -56,9 +82,9 @@ def compose_grid(
         raise ValueError("compose_grid: the videos differ in size or frame rate")
     (width, height), fps = sizes.pop(), float(metas[0]["fps"])
     rows, cols = grid_shape(len(videos))
-    scale = min(1.0, max_width / (cols * width))
+    scale = panel_scale(len(videos), width, max_width)
     panel_w, panel_h = int(width * scale) // 2 * 2, int(height * scale) // 2 * 2
-    label_h = max(18, panel_h // 12) // 2 * 2
+    label_h = max(LABEL_STRIP_PX, panel_h // 12) // 2 * 2
     cell_h = panel_h + label_h
     grid_w, grid_h = cols * panel_w, rows * cell_h
     canvas = np.zeros((grid_h, grid_w, 3), dtype=np.uint8)

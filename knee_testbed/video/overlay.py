@@ -50,6 +50,9 @@ class TextPainter:
             ImageDraw.Draw(image).text((0, 0), char, fill=255, font=font)
             self._glyphs[char] = np.asarray(image, dtype=np.float32)[:, :, None] / 255.0
         self._cache: dict[str, np.ndarray] = {}
+        ink = np.flatnonzero(self._glyphs["H"].max(axis=(1, 2)) > 0.5)
+        self.cap_height = int(ink[-1] - ink[0] + 1) if ink.size else self.height
+        """Rows of ink of a capital H (px)."""
 
     def mask(self, text: str) -> np.ndarray:
         """Alpha (height x width*len x 1) of a line of text; unknown characters become '?'."""
@@ -98,16 +101,34 @@ class TextPainter:
         return y + h
 
 
+def painter_for_cap(cap_px: float) -> TextPainter:
+    """The smallest TextPainter whose capitals are at least ``cap_px`` tall."""
+    size = max(6, int(cap_px / 0.75))
+    painter = TextPainter(size)
+    while painter.cap_height < cap_px:
+        size += 1
+        painter = TextPainter(size)
+    return painter
+
+
 def label_strip(text: str, width: int, height: int) -> np.ndarray:
-    """A dark strip with ``text`` in white (PIL's bundled font), width x height x 3."""
+    """A dark strip with ``text`` in white (PIL's bundled font), width x height x 3.
+
+    The font fills about 62 % of the strip's height, less if the text would not fit.
+    """
     from PIL import Image, ImageDraw, ImageFont
 
     image = Image.new("RGB", (width, height), (24, 26, 30))
     draw = ImageDraw.Draw(image)
     size = max(10, int(height * 0.62))
-    try:
-        font = ImageFont.load_default(size=size)
-    except TypeError:  # Pillow < 10.1
-        font = ImageFont.load_default()
+    while True:
+        try:
+            font = ImageFont.load_default(size=size)
+        except TypeError:  # Pillow < 10.1
+            font = ImageFont.load_default()
+            break
+        if size <= 10 or draw.textlength(text, font=font) <= width - 16:
+            break
+        size -= 1
     draw.text((8, height / 2), text, fill=(240, 240, 240), font=font, anchor="lm")
     return np.asarray(image)

@@ -20,6 +20,9 @@ class VideoSettings:
     ``multisample`` is the number of MSAA samples (0: off); ``shadows`` turns on the
     scene's shadow maps, ``skybox`` the gradient background. All are off by default: in
     software GL they cost about 2.5-3x, 5-7x and 2x the frame time (module docstring).
+    ``display_scale`` is the scale the frames are shown at (below 1: a panel of a
+    comparison grid, ``grid.panel_settings``): the text and the gap gauge are drawn large
+    enough to read there, and only the main labels.
     """
 
     fps: float = DEFAULT_FPS
@@ -32,6 +35,7 @@ class VideoSettings:
     ghost: bool = True
     crf: int = 23
     preset: str = "veryfast"
+    display_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not (
@@ -46,6 +50,9 @@ class VideoSettings:
                 raise ValueError(f"{name}: must be in [32, 4096] pixels, got {value!r}")
             # H.264 with 4:2:0 chroma needs even frame sizes.
             object.__setattr__(self, name, int(value) - int(value) % 2)
+        scale = self.display_scale
+        if not (isinstance(scale, (int, float)) and math.isfinite(scale) and 0.1 <= scale <= 1):
+            raise ValueError(f"display_scale: must be in [0.1, 1], got {scale!r}")
         if self.multisample not in (0, 2, 4, 8, 16):
             raise ValueError(f"multisample: choose 0, 2, 4, 8 or 16, got {self.multisample!r}")
         if not 0 <= self.crf <= 51:
