@@ -28,7 +28,7 @@ def test_plot_has_the_loop_and_the_zoom_with_units(result):
     assert len(figure.axes) == 6
     titles = [ax.get_title(loc="left") for ax in figure.axes]
     assert any(t.startswith("knee vs motor") for t in titles)
-    assert any(t.startswith("zoom on a reversal") for t in titles)
+    assert any(t.startswith("zoom on the ") for t in titles)
     for ax in figure.axes:
         for label in (ax.get_xlabel(), ax.get_ylabel()):
             if label:
@@ -56,7 +56,7 @@ def test_loop_band_lines_sit_at_motor_plus_the_dead_zone_ends(result):
 
 def test_zoom_follows_the_band_about_the_motor(result):
     series = result.timeseries
-    zoom = _axes_titled(run_figure(result), "zoom on a reversal")
+    zoom = _axes_titled(run_figure(result), "zoom on the ")
     lines = {line.get_gid(): line for line in zoom.get_lines() if line.get_gid()}
     t, upper = lines["zoom_dead_zone_high"].get_data()
     rows = np.searchsorted(series["t"], t)
@@ -101,9 +101,17 @@ def test_reversal_window_is_centred_on_the_first_gap_crossing_after_the_start_up
     # leaves the upper end after 0.59 s and reaches the lower end at 1.20 s: the window
     # is centred on the crossing and twice as long.
     contact = [-1] * 10 + [1] * 50 + [0] * 60 + [-1] * 80
-    start, end = reversal_window(_series(contact))
+    start, end, what = reversal_window(_series(contact))
     assert start == pytest.approx(0.895 - 0.61, abs=1e-9)
     assert end == pytest.approx(0.895 + 0.61, abs=1e-9)
+    assert what == "gap crossing"
     # No crossing: the reference's first turn (a sine turns at pi/2 s).
-    start, end = reversal_window(_series([1] * 300))
+    start, end, what = reversal_window(_series([1] * 300))
     assert (start + end) / 2 == pytest.approx(np.pi / 2, abs=0.011)
+    assert what == "reference reversal"
+    # A step reference (constant but for one jump at 1.5 s): the window opens just before it.
+    series = _series([1] * 300)
+    series["reference"] = np.where(series["t"] >= 1.5, 0.3, 0.0)
+    start, end, what = reversal_window(series)
+    assert what == "reference step"
+    assert start == pytest.approx(1.49 - 0.1, abs=1e-9) and end == pytest.approx(1.49 + 0.4)

@@ -34,6 +34,9 @@ STARTUP_S = 0.5
 ZOOM_S = (0.3, 2.0)
 """Shortest and longest zoom window on a reversal (s)."""
 
+STEP_ZOOM_S = (0.1, 0.4)
+"""Zoom window on a reference step: seconds before and after it."""
+
 LINES: dict[str, dict[str, Any]] = {
     "reference": {"color": "tab:green", "lw": 1.2, "label": "reference"},
     "knee": {"color": "tab:blue", "lw": 1.0, "label": "knee"},
@@ -79,17 +82,23 @@ def _first_sign_change(values: np.ndarray, start: int) -> int | None:
     return None if flips.size == 0 else start + int(nonzero[flips[0] + 1])
 
 
-def reversal_window(series: Mapping[str, np.ndarray]) -> tuple[float, float] | None:
-    """(start, end) in s of the zoom on the first reversal after the start-up, or None.
+def reversal_window(series: Mapping[str, np.ndarray]) -> tuple[float, float, str] | None:
+    """(start, end in s, what) of the zoom on the first reversal after the start-up, or None.
 
     The reversal is the first crossing of the mount gap (contact leaves one end and
-    reaches the other), else the reference's first change of direction, else the motor's.
+    reaches the other), else the reference's first change of direction, else its first
+    step (a reference that is constant but for a few jumps), else the motor's first
+    change of direction.
     """
     t = np.asarray(series["t"])
     if t.size < 3:
         return None
     start = int(np.searchsorted(t, t[0] + min(STARTUP_S, 0.1 * (t[-1] - t[0]))))
     shortest, longest = ZOOM_S
+
+    def clipped(first: float, last: float, what: str) -> tuple[float, float, str]:
+        return max(t[0], first), min(t[-1], last), what
+
     contact = np.asarray(series["contact"])
     touching = np.flatnonzero(contact[start:]) + start
     if touching.size:
@@ -99,12 +108,19 @@ def reversal_window(series: Mapping[str, np.ndarray]) -> tuple[float, float] | N
             left, arrive = t[touching[flips[0]]], t[touching[flips[0] + 1]]
             middle = 0.5 * (left + arrive)
             half = min(max(shortest, 2.0 * (arrive - left)), longest) / 2
-            return max(t[0], middle - half), min(t[-1], middle + half)
-    for name in ("reference", "motor_angle"):
-        index = _first_sign_change(np.diff(np.asarray(series[name])), start)
-        if index is not None:
-            middle = t[index]
-            return max(t[0], middle - shortest / 2), min(t[-1], middle + shortest / 2)
+            return clipped(middle - half, middle + half, "gap crossing")
+    reference = np.diff(np.asarray(series["reference"]))
+    index = _first_sign_change(reference, start)
+    if index is not None:
+        return clipped(t[index] - shortest / 2, t[index] + shortest / 2, "reference reversal")
+    moves = np.flatnonzero(reference[start:])
+    if 0 < moves.size < 0.01 * reference.size:
+        jump = t[start + int(moves[0])]
+        before, after = STEP_ZOOM_S
+        return clipped(jump - before, jump + after, "reference step")
+    index = _first_sign_change(np.diff(np.asarray(series["motor_angle"])), start)
+    if index is not None:
+        return clipped(t[index] - shortest / 2, t[index] + shortest / 2, "motor reversal")
     return None
 
 
@@ -139,7 +155,7 @@ def _plot_loop(
 def _plot_zoom(
     ax: Any,
     series: Mapping[str, np.ndarray],
-    window: tuple[float, float] | None,
+    window: tuple[float, float, str] | None,
     band: tuple[np.ndarray, np.ndarray] | None,
 ) -> None:
     """Reference, motor and knee over the zoom window, with the dead zone about the motor."""
@@ -161,8 +177,12 @@ def _plot_zoom(
     ax.plot(tz, deg(series["reference"][rows]), **LINES["reference"])
     ax.plot(tz, motor, **LINES["motor"])
     ax.plot(tz, deg(series["knee_angle"][rows]), **LINES["knee"])
-    ax.set_xlim(*window)
-    ax.set_title(f"zoom on a reversal: {window[0]:.2f}-{window[1]:.2f} s", fontsize=10, loc="left")
+    ax.set_xlim(window[0], window[1])
+    ax.set_title(
+        f"zoom on the {window[2]}: {window[0]:.2f}-{window[1]:.2f} s",
+        fontsize=10,
+        loc="left",
+    )
 
 
 def _legend(figure: Figure, axes: Sequence[Any]) -> None:
@@ -236,7 +256,7 @@ def run_figure(result: Any) -> Figure:
     window = reversal_window(series)
     _plot_zoom(zoom, series, window, band)
     if window is not None:
-        axes[1].axvspan(*window, **LINES["window"])
+        axes[1].axvspan(window[0], window[1], **LINES["window"])
 
     for ax in axes:
         ax.grid(True, alpha=0.3)
