@@ -257,6 +257,8 @@ def run_figure(result: Any) -> Figure:
     _plot_zoom(zoom, series, window, band)
     if window is not None:
         axes[1].axvspan(window[0], window[1], **LINES["window"])
+        # On a long run the span is a few pixels wide: a line marks where it is.
+        axes[1].axvline(0.5 * (window[0] + window[1]), color="goldenrod", lw=1.5, label="_")
 
     for ax in axes:
         ax.grid(True, alpha=0.3)
