@@ -278,7 +278,7 @@ def run(args: argparse.Namespace) -> int:
     from knee_testbed.spread import spread
     from knee_testbed.tasks import validate_task
     from knee_testbed.verdict import verdicts
-    from knee_testbed.video.grid import compose_grid
+    from knee_testbed.video.grid import compose_grid, panel_settings
 
     # Every input is checked here, before any process is spawned or any file written.
     names = resolve_controllers(args.controllers)
@@ -293,6 +293,8 @@ def run(args: argparse.Namespace) -> int:
     for name in names:
         controllers.make(name, params, **gains[name])
     video = video_settings(args)
+    if video:  # labels and gauge sized for the grid panel each run's video becomes
+        video = panel_settings(video, len(names))
     n_jobs = args.jobs if args.jobs is not None else default_jobs(len(names))
     if n_jobs < 1:
         raise ValueError(f"--jobs: must be at least 1, got {n_jobs}")
