@@ -1,0 +1,105 @@
+"""Gap identification from both encoders: the relative angle at the two contact ends.
+
+psi = motor encoder - knee encoder. In contact with an end of the dead zone, psi stays
+put (the two sides move together); inside the gap it moves, or rests anywhere the
+socket's friction leaves it. The estimator keeps the samples where psi has been steady
+for ``DWELL_S`` and lies within ``END_BAND`` of the extreme steady values at either end.
+
+Under load the contacts and the shank's compliance add a deflection to psi (on the
+``full`` model about 0.2 deg at each end with the shank 30 deg up: 1/(3e4 / 3) +
+1/1500 rad per N m, thesis Table 4.3's gravity torque), which would widen the gap by
+its sum. The fit therefore regresses psi on the load, with one intercept per end:
+
+    psi_k = c_end + a sin(knee_k) + b motor_acceleration_k
+
+(gravity and inertia, the two loads of a hanging shank), and the dead zone at zero
+load is c_upper - c_lower: the width tests/test_physics.py measures quasi-statically.
+
+Drift: with the fitted load terms removed, each sample in contact gives the position
+of its end. The centre of the dead zone is taken as fixed and each end as moving out
+by the same amount, as the ``full`` model's mesh gap does (both flanks of a loosening
+mesh); a sample then gives the width 2 |end - centre| at its time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from knee_testbed.identify.estimate import (
+    GapEstimate,
+    derivatives,
+    phases,
+    require_crossings,
+    robust_lstsq,
+    rolling_span,
+    sample_period,
+    summarise,
+)
+
+METHOD = "contact_ends"
+
+DWELL_S = 0.05
+"""psi must have stayed within STEADY_DEG for this long (s) to count as contact."""
+
+STEADY_DEG = 0.1
+"""Peak-to-peak of psi (deg) over DWELL_S that counts as steady: two knee-encoder steps."""
+
+END_BAND = 0.15
+"""A steady sample is at an end if within this fraction of the half gap of the extreme."""
+
+ACCELERATION_WINDOW_S = 0.05
+"""Savitzky-Golay window for the motor's acceleration, s."""
+
+
+def from_encoders(t: np.ndarray, motor: np.ndarray, knee: np.ndarray) -> GapEstimate:
+    """The dead-zone width from logged encoder angles (rad) at times t (s).
+
+    ValueError if the arrays differ in length, are not finite, or the run does not
+    cross the gap twice.
+    """
+    t, motor, knee = (np.asarray(a, dtype=float) for a in (t, motor, knee))
+    if not (len(t) == len(motor) == len(knee)):
+        raise ValueError("log: t, motor and knee encoder columns differ in length")
+    if not (np.all(np.isfinite(motor)) and np.all(np.isfinite(knee))):
+        raise ValueError("log: the encoder columns hold non-finite values (a diverged run?)")
+    h = sample_period(t)
+    psi = motor - knee
+    steady = rolling_span(psi, max(3, int(round(DWELL_S / h)))) <= math.radians(STEADY_DEG)
+    if steady.sum() < 10:
+        raise ValueError("log: the run never crosses the gap twice (no steady contact found)")
+    high, low = np.quantile(psi[steady], [0.995, 0.005])
+    band = END_BAND * (high - low) / 2
+    side = np.zeros(len(psi), dtype=int)
+    side[steady & (psi >= high - band)] = 1
+    side[steady & (psi <= low + band)] = -1
+    crossings = require_crossings([s for _, _, s in phases(side)], "log")
+
+    _, acceleration = derivatives(motor, h, ACCELERATION_WINDOW_S)
+    used = np.flatnonzero(side)
+    rows = np.column_stack(
+        [side[used] > 0, side[used] < 0, np.sin(knee[used]), acceleration[used]]
+    ).astype(float)
+    coefficients, keep = robust_lstsq(rows, psi[used], floor=math.radians(STEADY_DEG))
+    c_upper, c_lower = coefficients[0], coefficients[1]
+    used = used[keep]
+    ends = psi[used] - rows[keep, 2:] @ coefficients[2:]
+    centre = (c_upper + c_lower) / 2
+    widths = 2.0 * np.abs(ends - centre)
+    kept_side = np.zeros(len(psi), dtype=int)
+    kept_side[used] = side[used]
+    phase_widths = []
+    for start, stop, _ in phases(kept_side):
+        inside = (used >= start) & (used < stop)
+        phase_widths.append(float(np.median(widths[inside])))
+    return summarise(
+        METHOD,
+        t,
+        t[used],
+        widths,
+        phase_widths,
+        (float(c_lower), float(c_upper)),
+        len(used),
+        crossings,
+    )

@@ -1,0 +1,179 @@
+"""The result of a gap identification, and the signal helpers the estimators share.
+
+Both estimators reduce a log to contact phases (stretches of samples in contact with
+one end of the dead zone) and, for each phase, an estimate of where that end lies at
+zero load. The total gap is the distance between the two ends. Each phase gives one
+width (its end against the other end), which makes the estimate a time series: the
+mesh gap of the ``full`` model drifts during a run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
+from scipy.signal import savgol_filter
+
+SERIES_STEP = 0.1
+"""Sampling period of the estimate's time series, s."""
+
+SERIES_SMOOTHING = 1.0
+"""Standard deviation of the Gaussian kernel that smooths the time series, s."""
+
+MIN_CROSSINGS = 2
+"""Gap crossings a log must contain (contact phases at alternating ends, less one)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GapEstimate:
+    """An identified total dead-zone width, degrees, and how it was obtained.
+
+    ``total_gap_deg`` is the distance between the two zero-load ends fitted to all the
+    contact samples; ``gap_deg`` the width over time (sampled at ``t``, s), and
+    ``total_gap_std_deg`` the standard deviation of the per-phase widths (drift and
+    estimation noise together). ``ends_deg`` are the zero-load ends (lower, upper) in the
+    estimator's coordinate (motor minus knee, or motor angle at which the knee hangs
+    level). ``samples_used`` counts the log samples the fit kept.
+    """
+
+    total_gap_deg: float
+    total_gap_std_deg: float
+    method: str
+    samples_used: int
+    crossings: int
+    ends_deg: tuple[float, float]
+    t: np.ndarray
+    gap_deg: np.ndarray
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "total_gap_deg": self.total_gap_deg,
+            "total_gap_std_deg": self.total_gap_std_deg,
+            "method": self.method,
+            "samples_used": self.samples_used,
+            "crossings": self.crossings,
+            "ends_deg": list(self.ends_deg),
+            "series": {"t": self.t.tolist(), "total_gap_deg": self.gap_deg.tolist()},
+        }
+
+
+def sample_period(t: np.ndarray) -> float:
+    """The log's (uniform) sample period, s; ValueError if t does not increase."""
+    steps = np.diff(t)
+    if len(t) < 3 or not np.all(steps > 0):
+        raise ValueError("t: the log needs at least 3 samples at increasing times")
+    return float(np.median(steps))
+
+
+def derivatives(x: np.ndarray, h: float, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivative of a quantised signal (Savitzky-Golay, quadratic)."""
+    window = max(5, int(round(window_s / h)) | 1)
+    if window > len(x):
+        window = len(x) if len(x) % 2 else len(x) - 1
+    rate = savgol_filter(x, window, 2, deriv=1, delta=h, mode="interp")
+    acceleration = savgol_filter(x, window, 2, deriv=2, delta=h, mode="interp")
+    return rate, acceleration
+
+
+def rolling_span(x: np.ndarray, width: int) -> np.ndarray:
+    """Peak-to-peak of x over a centred window of ``width`` samples."""
+    return maximum_filter1d(x, width, mode="nearest") - minimum_filter1d(x, width, mode="nearest")
+
+
+def phases(side: np.ndarray) -> list[tuple[int, int, int]]:
+    """Contact phases (start, stop, side) from per-sample sides (-1, +1; 0 = unused).
+
+    Used samples at one end, with no used sample at the other end between them, are one
+    phase (a pause in the contact is no crossing).
+    """
+    out: list[list[int]] = []
+    for index in np.flatnonzero(side):
+        s = int(side[index])
+        if out and out[-1][2] == s:
+            out[-1][1] = int(index) + 1
+        else:
+            out.append([int(index), int(index) + 1, s])
+    return [(a, b, s) for a, b, s in out]
+
+
+def robust_lstsq(rows: np.ndarray, y: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares that drops outliers (4 robust sigmas, at least ``floor``) twice.
+
+    Returns the coefficients and the mask of the samples kept.
+    """
+    keep = np.ones(len(y), dtype=bool)
+    coefficients = np.zeros(rows.shape[1])
+    for _ in range(3):
+        coefficients = np.linalg.lstsq(rows[keep], y[keep], rcond=None)[0]
+        residual = y - rows @ coefficients
+        sigma = 1.4826 * float(np.median(np.abs(residual[keep])))
+        keep = np.abs(residual) <= max(4.0 * sigma, floor)
+    return coefficients, keep
+
+
+def require_crossings(sides: list[int], what: str) -> int:
+    """Number of gap crossings in a sequence of phase sides; ValueError below MIN_CROSSINGS."""
+    crossings = sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
+    if crossings < MIN_CROSSINGS:
+        raise ValueError(
+            f"{what}: the run never crosses the gap twice (found {crossings} crossing"
+            f"{'s' if crossings != 1 else ''} between contact phases; need {MIN_CROSSINGS})"
+        )
+    return crossings
+
+
+def width_series(
+    t: np.ndarray, sample_t: np.ndarray, sample_width: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """A smooth time series (SERIES_STEP, SERIES_SMOOTHING) of scattered width samples.
+
+    Samples are reduced to one median per SERIES_STEP bin; the series is the Gaussian
+    kernel average of those medians, so it holds the last estimate across stretches
+    without contact (the crossings) and interpolates between them.
+    """
+    grid = np.arange(t[0], t[-1] + 0.5 * SERIES_STEP, SERIES_STEP)
+    bins = np.clip(((sample_t - t[0]) / SERIES_STEP).astype(int), 0, len(grid) - 1)
+    order = np.argsort(bins, kind="stable")
+    bins, values = bins[order], sample_width[order]
+    starts = np.flatnonzero(np.r_[True, np.diff(bins) > 0])
+    centres = grid[bins[starts]]
+    medians = np.array([np.median(chunk) for chunk in np.split(values, starts[1:])])
+    weights = np.exp(-0.5 * ((grid[:, None] - centres[None, :]) / SERIES_SMOOTHING) ** 2)
+    near = weights.sum(axis=1)
+    series = np.empty(len(grid))
+    covered = near > 1e-6
+    series[covered] = weights[covered] @ medians / near[covered]
+    # Far from every contact phase (> ~5 sigma): the nearest phase's value.
+    for index in np.flatnonzero(~covered):
+        series[index] = medians[int(np.argmin(np.abs(centres - grid[index])))]
+    return grid, series
+
+
+def summarise(
+    method: str,
+    t: np.ndarray,
+    sample_t: np.ndarray,
+    sample_width: np.ndarray,
+    phase_widths: list[float],
+    ends: tuple[float, float],
+    samples_used: int,
+    crossings: int,
+) -> GapEstimate:
+    """The GapEstimate of width samples (rad) and per-phase widths (rad)."""
+    if len(sample_t) == 0:
+        raise ValueError(f"log: no contact phase usable for the {method} estimate")
+    grid, series = width_series(t, sample_t, sample_width)
+    spread = float(np.std(phase_widths)) if len(phase_widths) > 1 else 0.0
+    return GapEstimate(
+        total_gap_deg=math.degrees(ends[1] - ends[0]),
+        total_gap_std_deg=math.degrees(spread),
+        method=method,
+        samples_used=int(samples_used),
+        crossings=int(crossings),
+        ends_deg=(math.degrees(ends[0]), math.degrees(ends[1])),
+        t=grid,
+        gap_deg=np.degrees(series),
+    )

@@ -1,0 +1,152 @@
+"""Gap identification from the command and the motor encoder alone (no output sensor).
+
+The setting of Gebler & Holtz (1998, thesis ref. [23]): only the motor side is measured.
+The torque the motor passes on to the rest of the chain is what the command gives less
+what the motor's own inertia and damping take (nominal values of ``KneeParams``):
+
+    r = K u - D theta_m' - J_m theta_m''      (K = torque_at_1v, D = model.nominal_damping)
+
+Inside the gap the motor carries only its own inertia (J_m = 0.058 kg m^2) and r is
+the small drag of the dry friction; in contact it carries the leg too (0.42 kg m^2:
+seven times less acceleration per volt) and r is the shank's load, mostly gravity
+m g l sin(knee). Samples with |r| above ``LOAD_FRACTION`` of the largest load are
+surely in contact, the sign of r telling the end (r > 0: the motor holds the shank up
+from below, the upper end of psi). Each such core is extended, while r keeps its sign,
+over the neighbouring samples where the motor accelerates by less than
+``CALM_ACCELERATION``: the torque imbalance that accelerates the loaded motor by that
+much would accelerate the free motor seven times more, so the contact phase ends where
+the gap crossing begins. The phase then reaches down to the hanging shank, where r
+crosses zero, and the fit below interpolates that zero instead of extrapolating it.
+In contact at an end, knee = theta_m - e_end, so per end
+
+    r = A sin theta_m - B cos theta_m + F sign(theta_m') + I theta_m''
+
+with A = m g l cos e_end, B = m g l sin e_end: e_end = atan2(B, A) is the motor angle at
+which the shank hangs level, and the gap is e_upper - e_lower. F takes up the dry
+friction of the moving drive and any error in D, I the leg's inertia; neither the
+load's size nor K enters e_end (a common scale of r cancels in atan2). A phase must
+contain both directions of motion, else F and B cannot be told apart.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.ndimage import label
+
+from knee_testbed.identify.estimate import (
+    GapEstimate,
+    derivatives,
+    phases,
+    require_crossings,
+    robust_lstsq,
+    sample_period,
+    summarise,
+)
+from knee_testbed.model import PLAY_ARMATURE, nominal_damping
+from knee_testbed.params import KneeParams
+
+METHOD = "motor_load"
+
+DERIVATIVE_WINDOW_S = 0.03
+"""Savitzky-Golay window for the motor encoder's rate and acceleration, s."""
+
+LOAD_FRACTION = 0.35
+"""|r| above this fraction of its 99.5th percentile counts as contact."""
+
+CALM_ACCELERATION = 2.0
+"""|theta_m''| below this (rad/s^2) is the motor carrying the leg, not crossing the gap."""
+
+MIN_SAMPLES = 50
+"""Contact samples each end needs for the fit."""
+
+MOVING_RATE = 0.01
+"""|theta_m'| below this (rad/s) is no motion: the dry friction's sign is unknown."""
+
+
+def load_torque(u: np.ndarray, rate: np.ndarray, acceleration: np.ndarray, params: KneeParams):
+    """r = K u - D theta_m' - J_m theta_m'', N m, with the nominal drive of ``params``."""
+    inertia = params.motor_armature + PLAY_ARMATURE["gearhead_play"]
+    return params.torque_at_1v * u - nominal_damping(params) * rate - inertia * acceleration
+
+
+def from_motor(
+    t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneeParams | None = None
+) -> GapEstimate:
+    """The dead-zone width from the command u (V, applied from each sample on) and the
+    motor encoder (rad); ``params`` are the nominal drive parameters.
+
+    ValueError if the arrays differ in length, are not finite, or the run does not cross
+    the gap twice under load.
+    """
+    params = params or KneeParams()
+    t, u, motor = (np.asarray(a, dtype=float) for a in (t, u, motor))
+    if not (len(t) == len(u) == len(motor)):
+        raise ValueError("log: t, u and motor encoder columns differ in length")
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(motor))):
+        raise ValueError("log: the command or motor encoder holds non-finite values")
+    h = sample_period(t)
+    rate, acceleration = derivatives(motor, h, DERIVATIVE_WINDOW_S)
+    # u_k acts over [t_k, t_k + h): at t_k the command in force is the mean of u_{k-1}, u_k.
+    command = np.r_[u[0], 0.5 * (u[1:] + u[:-1])]
+    r = load_torque(command, rate, acceleration, params)
+    threshold = LOAD_FRACTION * float(np.quantile(np.abs(r), 0.995))
+    moving = np.abs(rate) >= MOVING_RATE
+    side = np.zeros(len(t), dtype=int)
+    for end in (1, -1):
+        calm = (end * r > 0) & (np.abs(acceleration) < CALM_ACCELERATION)
+        stretches, _ = label(calm)
+        cores = np.unique(stretches[calm & (end * r >= threshold)])
+        side[np.isin(stretches, cores[cores > 0]) & moving] = end
+    crossings = require_crossings([s for _, _, s in phases(side)], "log")
+
+    ends: dict[int, float] = {}
+    used_parts = []
+    for end in (1, -1):
+        index = np.flatnonzero(side == end)
+        if len(index) < MIN_SAMPLES:
+            raise ValueError(
+                f"log: only {len(index)} samples in contact under load at the"
+                f" {'upper' if end > 0 else 'lower'} end (need {MIN_SAMPLES})"
+            )
+        ends[end], keep = _fit_end(motor[index], rate[index], acceleration[index], r[index])
+        used_parts.append(index[keep])
+    used = np.sort(np.concatenate(used_parts))
+    kept_side = np.zeros(len(t), dtype=int)
+    kept_side[used] = side[used]
+    # One width per phase: its own end against the centre (the two ends move out alike).
+    centre = (ends[1] + ends[-1]) / 2
+    phase_t, phase_widths = [], []
+    for a, b, _ in phases(kept_side):
+        index = used[(used >= a) & (used < b)]
+        if len(index) < MIN_SAMPLES or len(np.unique(np.sign(rate[index]))) < 2:
+            continue
+        end_here, _ = _fit_end(motor[index], rate[index], acceleration[index], r[index])
+        phase_t.append(float(np.mean(t[index])))
+        phase_widths.append(2.0 * abs(end_here - centre))
+    return summarise(
+        METHOD,
+        t,
+        np.array(phase_t),
+        np.array(phase_widths),
+        phase_widths,
+        (ends[-1], ends[1]),
+        len(used),
+        crossings,
+    )
+
+
+def _fit_end(
+    motor: np.ndarray, rate: np.ndarray, acceleration: np.ndarray, r: np.ndarray
+) -> tuple[float, np.ndarray]:
+    """e_end of one end's contact samples (the model in the module docstring), and the
+    mask of the samples the robust fit kept."""
+    if np.all(rate > 0) or np.all(rate < 0):
+        raise ValueError(
+            "log: the motor moves one way only in contact at one end; the motor-only"
+            " estimate needs both directions at each end (an --excite run has them)"
+        )
+    rows = np.column_stack([np.sin(motor), -np.cos(motor), np.sign(rate), acceleration])
+    coefficients, keep = robust_lstsq(rows, r, floor=0.01)
+    return math.atan2(coefficients[1], coefficients[0]), keep
