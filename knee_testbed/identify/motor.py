@@ -52,7 +52,7 @@ METHOD = "motor_load"
 DERIVATIVE_WINDOW_S = 0.03
 """Savitzky-Golay window for the motor encoder's rate and acceleration, s."""
 
-LOAD_FRACTION = 0.35
+LOAD_FRACTION = 0.25
 """|r| above this fraction of its 99.5th percentile counts as contact."""
 
 CALM_ACCELERATION = 2.0

@@ -1,0 +1,119 @@
+"""Gap identification of a run folder: read its timeseries, write identified.json and .png.
+
+The log is the folder's ``timeseries.csv``: columns ``t`` (s), ``u`` (V), and the encoder
+readings the controller saw, ``motor_encoder`` and ``knee_encoder`` (rad; on ``full``
+quantised). The motor-only estimate reads ``t``, ``u`` and ``motor_encoder`` alone.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from knee_testbed.identify.encoders import from_encoders
+from knee_testbed.identify.estimate import GapEstimate
+from knee_testbed.identify.motor import from_motor
+from knee_testbed.output import foreign_entry, write_json, write_manifest
+from knee_testbed.params import KneeParams
+
+TIMESERIES_FILE = "timeseries.csv"
+IDENTIFIED_JSON = "identified.json"
+IDENTIFIED_PNG = "identified.png"
+
+BOTH_ENCODERS: tuple[str, ...] = ("t", "motor_encoder", "knee_encoder")
+MOTOR_ONLY: tuple[str, ...] = ("t", "u", "motor_encoder")
+
+
+def read_log(folder: str | Path, columns: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The named columns of ``folder/timeseries.csv``; ValueError naming what is missing."""
+    path = Path(folder) / TIMESERIES_FILE
+    if not path.is_file():
+        raise ValueError(f"{folder}: no {TIMESERIES_FILE} in this folder")
+    with open(path) as handle:
+        header = handle.readline().strip().split(",")
+    missing = [name for name in columns if name not in header]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
+            " (a log from before the encoder readings were recorded?)"
+        )
+    try:
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as error:
+        raise ValueError(f"{path}: not a numeric table ({error})") from None
+    if table.shape[0] < 3:
+        raise ValueError(f"{path}: fewer than 3 samples")
+    return {name: table[:, header.index(name)] for name in columns}
+
+
+def identify_folder(
+    folder: str | Path, *, motor_only: bool = False, params: KneeParams | None = None
+) -> tuple[GapEstimate, dict[str, np.ndarray]]:
+    """The gap estimate of a run folder and the log it came from.
+
+    ``params`` are the nominal drive parameters of the motor-only estimate.
+    """
+    if motor_only:
+        log = read_log(folder, MOTOR_ONLY)
+        return from_motor(log["t"], log["u"], log["motor_encoder"], params), log
+    log = read_log(folder, BOTH_ENCODERS)
+    return from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"]), log
+
+
+def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: str | Path) -> None:
+    """identified.json and identified.png into ``folder``, each complete or absent.
+
+    An existing identified.* is replaced only in a folder the testbed wrote whole (its
+    manifest lists every file, unchanged); the manifest is then brought up to date.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: not a folder")
+    managed = (folder / "manifest.json").is_file() and foreign_entry(folder) is None
+    for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
+        if (folder / name).exists() and not managed:
+            raise ValueError(f"{folder / name}: exists and was not written by the testbed")
+    figure = plot_identified(estimate, log)
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".identify-") as staging:
+        staging_path = Path(staging)
+        write_json(staging_path / IDENTIFIED_JSON, estimate.to_json())
+        figure.savefig(staging_path / IDENTIFIED_PNG, dpi=110)
+        for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
+            os.replace(staging_path / name, folder / name)
+    if managed:
+        write_manifest(folder)
+
+
+def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure:
+    """Motor minus knee encoder with the estimated band; for a motor-only log the motor
+    encoder, the band being the motor angles at which each end holds the shank level."""
+    figure = Figure(figsize=(9.0, 4.0), layout="constrained")
+    axes = figure.add_subplot()
+    t = log["t"]
+    centre = sum(estimate.ends_deg) / 2
+    upper = centre + estimate.gap_deg / 2
+    lower = centre - estimate.gap_deg / 2
+    if "knee_encoder" in log:
+        axes.plot(t, np.degrees(log["motor_encoder"] - log["knee_encoder"]), lw=0.6, color="C0")
+        axes.set_ylabel("motor - knee encoder, deg")
+        label = "psi"
+    else:
+        axes.plot(t, np.degrees(log["motor_encoder"]), lw=0.6, color="C0")
+        axes.set_ylabel("motor encoder, deg")
+        label = "motor angle"
+    axes.fill_between(estimate.t, lower, upper, color="C1", alpha=0.2, lw=0)
+    axes.plot(estimate.t, upper, color="C1", lw=1.0, label="estimated gap ends")
+    axes.plot(estimate.t, lower, color="C1", lw=1.0)
+    axes.set_xlabel("t, s")
+    axes.set_title(
+        f"{label} and the identified dead zone ({estimate.method}): "
+        f"{estimate.total_gap_deg:.3f} ± {estimate.total_gap_std_deg:.3f} deg, "
+        f"{estimate.crossings} crossings"
+    )
+    axes.legend(loc="upper right", fontsize="small")
+    axes.grid(True, alpha=0.3)
+    return figure
