@@ -10,6 +10,7 @@ from controllers.df_compensator import DFCompensator
 from controllers.inverse import AdaptiveBacklashInverse, BacklashInverse
 from controllers.neural import NeuralBacklash
 from controllers.optimal import OptimalGapTraversal
+from controllers.optimal_identified import OptimalIdentified
 from controllers.pid import PID, PIDLaw
 from controllers.robust import RobustVSC
 from knee_testbed.params import KneeParams
@@ -23,6 +24,7 @@ REGISTRY: dict[str, type[Controller]] = {
     DFCompensator.name: DFCompensator,
     NeuralBacklash.name: NeuralBacklash,
     OptimalGapTraversal.name: OptimalGapTraversal,
+    OptimalIdentified.name: OptimalIdentified,
 }
 """Controller name -> class. Every law registers here."""
 

@@ -1,0 +1,136 @@
+"""Optimal gap traversal with the gap identified online from the two encoders.
+
+The law of ``controllers.optimal`` (Tao, Ma & Ling 2001, thesis ref. [28], sec. 4.3.5)
+needs the half gap C; the thesis could not run it on the robot because "we do not know
+the exact backlash gap size" (sec. 4.4.1) and names identification as the remedy
+(sec. 2.2, refs. [23]-[25]). This law starts from C = ``initial_gap_ratio`` x the
+nominal half gap and replaces it by the gap it measures while it runs [R: the
+identifier is this testbed's; the thesis names only the idea]:
+
+- A contact sample is one where psi = motor encoder - knee encoder has been steady
+  (peak-to-peak at most ``steady_deg`` over the last ``dwell`` s), on the side the law
+  pushes (``side``), beyond 0.8 C (a shank carried by friction inside the gap is not at
+  an end). The law's mode does not matter: with C too large, the motor stalls against
+  the shank while the plan still heads for C, and that stall is a contact.
+- Recursive least squares with exponential forgetting (time constant
+  ``forgetting_time``: the mesh gap drifts) fits psi = c_upper [side > 0] +
+  c_lower [side < 0] + k tau, the last term the deflection of the contacts and the
+  shank under the torque tau = K u - D theta_m' the motor passes on (last command,
+  nominal K and D; the offline ``knee_testbed.identify.encoders`` uses the load's
+  gravity instead, which a log shows whatever the law). The zero-load half gap is then (c_upper - c_lower) / 2.
+- Until ``min_samples`` contact samples have been seen at an end, that end is not
+  trusted: with one end known, C = |c| of that end (the optimal law places the gap
+  symmetrically about psi = 0); with none, C stays at its initial value.
+- C is bounded to [0.5, 1.5] x the nominal half gap: a faulty fit cannot plan a
+  traversal of a gap the drive does not have.
+
+The gains of the optimal law are shared (``OptimalGapTraversal.GAINS``), except its fixed
+``gap_estimate_ratio``. Inspectable state: that of the optimal law, plus ``c_upper``,
+``c_lower``, ``end_samples`` (per end) and ``gap_estimate`` (C, rad) as it evolves.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from controllers.base import Gain, non_negative, positive, scalar
+from controllers.optimal import OptimalGapTraversal
+
+_END_FRACTION = 0.8
+"""A steady psi counts as contact beyond this fraction of C on the side the law pushes."""
+
+_ESTIMATE_BOUNDS = (0.5, 1.5)
+"""C relative to the nominal half gap, lowest and highest the law will use."""
+
+
+class OptimalIdentified(OptimalGapTraversal):
+    """The optimal gap-traversal law, its gap estimate identified from the encoders."""
+
+    name = "optimal_identified"
+    GAINS: Mapping[str, Gain] = {
+        "initial_gap_ratio": positive(
+            1.1, "initial gap estimate C relative to the nominal half gap total_gap_deg / 2"
+        ),
+        "dwell": positive(0.02, "psi must be steady this long to count as contact, s [R]"),
+        "steady_deg": positive(
+            0.1, "largest peak-to-peak of psi over the dwell in contact, deg [R]: two knee steps"
+        ),
+        "forgetting_time": positive(
+            20.0, "forgetting time constant of the identifier, s [R]: half the drift period"
+        ),
+        "min_samples": non_negative(
+            20.0, "contact samples an end needs before its estimate is used [R]"
+        ),
+        **{k: v for k, v in OptimalGapTraversal.GAINS.items() if k != "gap_estimate_ratio"},
+    }
+
+    def reset(self) -> None:
+        self.gap_estimate_ratio = self.gains["initial_gap_ratio"]  # read by the optimal law
+        super().reset()
+        self.history: collections.deque[float] = collections.deque(
+            maxlen=max(2, int(round(self.dwell / self.dt)))
+        )
+        self.theta = np.array([self.gap_estimate, -self.gap_estimate, 0.0])
+        self.covariance = np.diag([1e-2, 1e-2, 4e-8])
+        self.forgetting = math.exp(-self.dt / self.forgetting_time)
+        self.end_samples = {1: 0, -1: 0}
+        self.steady = math.radians(self.steady_deg)
+
+    @property
+    def c_upper(self) -> float:
+        return float(self.theta[0])
+
+    @property
+    def c_lower(self) -> float:
+        return float(self.theta[1])
+
+    def observe(self, psi: float, load: float) -> None:
+        """Feeds one sample of psi (rad) and the torque passed on to the load (N m)."""
+        self.history.append(psi)
+        if len(self.history) < self.history.maxlen:
+            return
+        if max(self.history) - min(self.history) > self.steady:
+            return
+        side = self.side
+        if side * psi < _END_FRACTION * self.gap_estimate:
+            return
+        regressor = np.array([side > 0, side < 0, load], dtype=float)
+        gain_vector = self.covariance @ regressor
+        gain_vector /= self.forgetting + regressor @ gain_vector
+        self.theta = self.theta + gain_vector * (psi - regressor @ self.theta)
+        self.covariance = (
+            self.covariance - np.outer(gain_vector, regressor @ self.covariance)
+        ) / self.forgetting
+        self.end_samples[side] += 1
+        self.gap_estimate = self.identified_half_gap()
+
+    def identified_half_gap(self) -> float:
+        """C from the ends seen often enough, bounded (module docstring)."""
+        upper = self.end_samples[1] >= self.min_samples
+        lower = self.end_samples[-1] >= self.min_samples
+        if upper and lower:
+            estimate = (self.c_upper - self.c_lower) / 2
+        elif upper:
+            estimate = abs(self.c_upper)
+        elif lower:
+            estimate = abs(self.c_lower)
+        else:
+            return self.gap_estimate
+        low, high = _ESTIMATE_BOUNDS
+        return min(max(estimate, low * self.half_gap), high * self.half_gap)
+
+    def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        motor, knee = scalar(observation, "motor_angle"), scalar(observation, "knee_angle")
+        # Torque on the load: what the last command gives less the motor's damping (the
+        # motor's acceleration is small when psi is steady).
+        load = (
+            self.plant.torque_at_1v * self.last_command
+            - self.alpha * self.motor_inertia * scalar(observation, "motor_velocity")
+        )
+        if math.isfinite(motor) and math.isfinite(knee) and math.isfinite(load):
+            self.observe(motor - knee, load)
+        return super().control(observation)
