@@ -25,7 +25,10 @@ with A = m g l cos e_end, B = m g l sin e_end: e_end = atan2(B, A) is the motor 
 which the shank hangs level, and the gap is e_upper - e_lower. F takes up the dry
 friction of the moving drive and any error in D, I the leg's inertia; neither the
 load's size nor K enters e_end (a common scale of r cancels in atan2). A phase must
-contain both directions of motion, else F and B cannot be told apart.
+contain both directions of motion, else F and B cannot be told apart, and reach down to
+near the hanging shank (``NEAR_HANGING``): over a span of knee angles away from it,
+sin and cos are nearly collinear and an extrapolated zero is off by a degree (the
+optimal law on a 6 s sine on ``full`` leaves contact 5 deg up: 0.6 deg error).
 """
 
 from __future__ import annotations
@@ -60,6 +63,10 @@ CALM_ACCELERATION = 2.0
 
 MIN_SAMPLES = 50
 """Contact samples each end needs for the fit."""
+
+NEAR_HANGING = 0.15
+"""Each end's contact must reach loads below this fraction of its peak load (near the
+hanging shank), so that the fit interpolates the load's zero rather than extrapolating."""
 
 MOVING_RATE = 0.01
 """|theta_m'| below this (rad/s) is no motion: the dry friction's sign is unknown."""
@@ -109,6 +116,14 @@ def from_motor(
             raise ValueError(
                 f"log: only {len(index)} samples in contact under load at the"
                 f" {'upper' if end > 0 else 'lower'} end (need {MIN_SAMPLES})"
+            )
+        lightest = float(np.quantile(np.abs(r[index]), 0.01) / np.max(np.abs(r[index])))
+        if lightest > NEAR_HANGING:
+            raise ValueError(
+                f"log: at the {'upper' if end > 0 else 'lower'} end the shank is never carried"
+                f" near hanging (lightest load {100 * lightest:.0f} % of the peak, need below"
+                f" {100 * NEAR_HANGING:.0f} %); the motor-only estimate would extrapolate"
+                " (an --excite run has it)"
             )
         ends[end], keep = _fit_end(motor[index], rate[index], acceleration[index], r[index])
         used_parts.append(index[keep])

@@ -1,0 +1,210 @@
+"""Gap identification against the simulator's known gap, on every fidelity.
+
+The logs are made the way a run makes them: a registered law drives a ``load()``
+environment and the log keeps what the law saw (the encoder readings: quantised on
+``full``) and the command; the truth is the sum of the play hinges' gap widths in force
+at each step (on ``full`` the mesh gap drifts). The dead zone the physics has is that
+total (tests/test_physics.py measures it quasi-statically).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import controllers
+import knee_testbed
+from knee_testbed.identify import (
+    excite,
+    from_encoders,
+    from_motor,
+    identify_folder,
+    write_identified,
+)
+from knee_testbed.params import FIDELITIES, KneeParams
+
+SINE = {"amplitude_deg": 30.0, "period": 12.0}
+"""A reversing reference that crosses the gap every 6 s (thesis sec. 4.4's 30 deg, faster)."""
+
+FAST_SINE = {"amplitude_deg": 20.0, "period": 6.0}
+
+
+def simulate(
+    law: str,
+    fidelity: str,
+    duration: float,
+    *,
+    task: str = "track_sine",
+    task_kwargs=None,
+    params: KneeParams | None = None,
+    seed: int = 1,
+    **gains,
+) -> dict[str, np.ndarray]:
+    env = knee_testbed.load(
+        task,
+        fidelity=fidelity,
+        params=params,
+        seed=seed,
+        task_kwargs=task_kwargs,
+        environment_kwargs={"time_limit": duration},
+    )
+    policy = controllers.make(law, params, **gains)
+    step, physics, rows = env.reset(), env.physics, []
+    while not step.last():
+        action = policy(step)
+        widths = sum(float(np.diff(physics.gap_ends(n))[0]) for n in physics.play_joints())
+        obs = step.observation
+        rows.append(
+            (physics.time(), action[0], obs["motor_angle"][0], obs["knee_angle"][0], widths)
+        )
+        step = env.step(action)
+    t, u, motor, knee, gap = (np.array(c) for c in zip(*rows, strict=True))
+    return {"t": t, "u": u, "motor_encoder": motor, "knee_encoder": knee, "true_gap": gap}
+
+
+def write_log(
+    folder, log: dict[str, np.ndarray], columns=("t", "u", "motor_encoder", "knee_encoder")
+):
+    table = np.column_stack([log[c] for c in columns])
+    np.savetxt(
+        folder / "timeseries.csv", table, delimiter=",", header=",".join(columns), comments=""
+    )
+
+
+@pytest.fixture(scope="module")
+def sine_logs() -> dict[str, dict[str, np.ndarray]]:
+    """15 s of the optimal law (exact gap) on SINE, per fidelity: 2 crossings."""
+    return {f: simulate("optimal", f, 15.0, task_kwargs=SINE) for f in FIDELITIES}
+
+
+@pytest.fixture(scope="module")
+def drift_log() -> dict[str, np.ndarray]:
+    """``full`` with a fast drift (correlation time 8 s) over 30 s of a sine crossing the
+    gap every 3 s."""
+    params = KneeParams(mesh_gap_drift_period=8.0)
+    return simulate("optimal", "full", 30.0, task_kwargs=FAST_SINE, params=params, seed=4)
+
+
+def true_mean_deg(log) -> float:
+    return math.degrees(float(np.mean(log["true_gap"])))
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_both_encoders_find_the_gap_within_0p2_deg(sine_logs, fidelity):
+    log = sine_logs[fidelity]
+    estimate = from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"])
+    assert estimate.crossings >= 2
+    assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.2)
+    assert estimate.method == "contact_ends" and estimate.samples_used > 1000
+
+
+def test_both_encoders_track_the_drifting_gap_within_0p2_deg_rms(drift_log):
+    log = drift_log
+    estimate = from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"])
+    truth = np.degrees(np.interp(estimate.t, log["t"], log["true_gap"]))
+    assert np.ptp(truth) > 0.3  # the drift is there to be tracked
+    rms = float(np.sqrt(np.mean((estimate.gap_deg - truth) ** 2)))
+    constant = float(np.sqrt(np.mean((estimate.total_gap_deg - truth) ** 2)))
+    assert rms < 0.2
+    assert rms < 0.7 * constant  # the series follows the drift, not just its mean
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_motor_encoder_alone_finds_the_gap_within_0p5_deg(sine_logs, fidelity):
+    log = sine_logs[fidelity]
+    estimate = from_motor(log["t"], log["u"], log["motor_encoder"])
+    assert estimate.method == "motor_load"
+    assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.5)
+
+
+def test_motor_encoder_alone_refuses_to_extrapolate(drift_log):
+    """The faster sine leaves contact well above hanging: refused, not guessed."""
+    log = drift_log
+    with pytest.raises(ValueError, match="never carried near hanging"):
+        from_motor(log["t"], log["u"], log["motor_encoder"])
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+@pytest.mark.parametrize("motor_only", [False, True])
+def test_excitation_measures_the_gap_in_under_10_s(fidelity, motor_only):
+    result = excite(fidelity, seed=2, motor_only=motor_only)
+    assert result.duration < 10.0
+    # The truth: the nominal total plus the drift's mean over the experiment (full only).
+    task = result.environment.task
+    drift = np.mean([2 * task.mesh_gap_widening(t) for t in result.log["t"]])
+    truth = KneeParams().total_gap_deg + math.degrees(drift)
+    assert result.estimate.total_gap_deg == pytest.approx(truth, abs=0.5 if motor_only else 0.2)
+
+
+def test_a_smaller_gap_is_found_too():
+    """Not a constant: a 12 deg mount gap gives a 15.05 deg dead zone, and it is found."""
+    params = KneeParams(mount_gap_deg=12.0)
+    result = excite("sandwiched", params=params, seed=5)
+    assert result.estimate.total_gap_deg == pytest.approx(params.total_gap_deg, abs=0.2)
+
+
+# ------------------------------------------------------------------ run folders, bad input
+
+
+def test_folder_gives_identified_json_and_png(tmp_path, sine_logs):
+    log = sine_logs["full"]
+    write_log(tmp_path, log)
+    estimate, read = identify_folder(tmp_path)
+    write_identified(estimate, read, tmp_path)
+    data = json.loads((tmp_path / "identified.json").read_text())
+    for key in ("total_gap_deg", "total_gap_std_deg", "method", "samples_used"):
+        assert key in data
+    assert data["total_gap_deg"] == pytest.approx(true_mean_deg(log), abs=0.2)
+    assert len(data["series"]["t"]) == len(data["series"]["total_gap_deg"]) > 10
+    assert (tmp_path / "identified.png").stat().st_size > 10_000
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "identified.json",
+        "identified.png",
+        "timeseries.csv",
+    ]
+
+
+def test_motor_only_folder_needs_only_t_u_and_the_motor_encoder(tmp_path, sine_logs):
+    write_log(tmp_path, sine_logs["sandwiched"], columns=("t", "u", "motor_encoder"))
+    estimate, _ = identify_folder(tmp_path, motor_only=True)
+    assert estimate.total_gap_deg == pytest.approx(26.05, abs=0.5)
+    with pytest.raises(ValueError, match="missing column knee_encoder"):
+        identify_folder(tmp_path)
+
+
+def test_a_foreign_identified_file_is_not_replaced(tmp_path, sine_logs):
+    write_log(tmp_path, sine_logs["ideal"])
+    (tmp_path / "identified.json").write_text("mine\n")
+    estimate, read = identify_folder(tmp_path)
+    with pytest.raises(ValueError, match="not written by the testbed"):
+        write_identified(estimate, read, tmp_path)
+    assert (tmp_path / "identified.json").read_text() == "mine\n"
+
+
+def test_a_folder_without_encoder_columns_is_refused_naming_them(tmp_path, sine_logs):
+    write_log(tmp_path, sine_logs["ideal"], columns=("t", "u"))
+    with pytest.raises(ValueError, match="missing columns motor_encoder, knee_encoder"):
+        identify_folder(tmp_path)
+    with pytest.raises(ValueError, match="missing column motor_encoder"):
+        identify_folder(tmp_path, motor_only=True)
+    with pytest.raises(ValueError, match="no timeseries.csv"):
+        identify_folder(tmp_path / "absent")
+
+
+@pytest.mark.parametrize("motor_only", [False, True])
+def test_a_run_that_never_crosses_the_gap_is_refused(tmp_path, motor_only):
+    # Holding 30 deg up: the motor pushes on one end of the gap all the time.
+    log = simulate("pid", "sandwiched", 4.0, task="hold")
+    write_log(tmp_path, log)
+    with pytest.raises(ValueError, match="never crosses the gap twice"):
+        identify_folder(tmp_path, motor_only=motor_only)
+
+
+def test_one_crossing_is_not_enough(sine_logs):
+    log = sine_logs["ideal"]
+    first = log["t"] < 5.0  # the start-up and the first contact phase only
+    with pytest.raises(ValueError, match="never crosses the gap twice"):
+        from_encoders(log["t"][first], log["motor_encoder"][first], log["knee_encoder"][first])
