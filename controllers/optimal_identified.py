@@ -75,7 +75,9 @@ class OptimalIdentified(OptimalGapTraversal):
             maxlen=max(2, int(round(self.dwell / self.dt)))
         )
         self.theta = np.array([self.gap_estimate, -self.gap_estimate, 0.0])
-        self.covariance = np.diag([1e-2, 1e-2, 4e-8])
+        # Prior covariance in units of the measurement noise (one knee-encoder step,
+        # ~1e-3 rad, squared): the ends known to ~0.1 rad, the compliance to ~1e-3 rad/(N m).
+        self.covariance = np.diag([1e4, 1e4, 1.0])
         self.forgetting = math.exp(-self.dt / self.forgetting_time)
         self.end_samples = {1: 0, -1: 0}
         self.steady = math.radians(self.steady_deg)
