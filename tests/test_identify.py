@@ -196,11 +196,20 @@ def test_a_folder_without_encoder_columns_is_refused_naming_them(tmp_path, sine_
 
 @pytest.mark.parametrize("motor_only", [False, True])
 def test_a_run_that_never_crosses_the_gap_is_refused(tmp_path, motor_only):
-    # Holding 30 deg up: the motor pushes on one end of the gap all the time.
-    log = simulate("pid", "sandwiched", 4.0, task="hold")
+    # The optimal law holding 30 deg up: after the first traversal the motor pushes on
+    # one end of the gap all the time.
+    log = simulate("optimal", "sandwiched", 4.0, task="hold")
     write_log(tmp_path, log)
     with pytest.raises(ValueError, match="never crosses the gap twice"):
         identify_folder(tmp_path, motor_only=motor_only)
+
+
+def test_a_log_that_only_strikes_the_ends_is_refused_saying_so():
+    """PID at the thesis's gains on ``sandwiched``: a limit cycle that hits the gap ends
+    without resting against them (no contact phase to measure)."""
+    log = simulate("pid", "sandwiched", 5.0, task_kwargs=FAST_SINE)
+    with pytest.raises(ValueError, match="only struck"):
+        from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"])
 
 
 def test_one_crossing_is_not_enough(sine_logs):

@@ -67,14 +67,28 @@ def from_encoders(t: np.ndarray, motor: np.ndarray, knee: np.ndarray) -> GapEsti
     h = sample_period(t)
     psi = motor - knee
     steady = rolling_span(psi, max(3, int(round(DWELL_S / h)))) <= math.radians(STEADY_DEG)
-    if steady.sum() < 10:
-        raise ValueError("log: the run never crosses the gap twice (no steady contact found)")
-    high, low = np.quantile(psi[steady], [0.995, 0.005])
-    band = END_BAND * (high - low) / 2
-    side = np.zeros(len(psi), dtype=int)
-    side[steady & (psi >= high - band)] = 1
-    side[steady & (psi <= low + band)] = -1
-    crossings = require_crossings([s for _, _, s in phases(side)], "log")
+    try:
+        if steady.sum() < 10:
+            require_crossings([], "log")
+        high, low = np.quantile(psi[steady], [0.995, 0.005])
+        if high - low < 0.5 * float(np.ptp(np.quantile(psi, [0.001, 0.999]))):
+            raise ValueError(
+                "log: the run never crosses the gap twice (steady contact at one end only)"
+            )
+        band = END_BAND * (high - low) / 2
+        side = np.zeros(len(psi), dtype=int)
+        side[steady & (psi >= high - band)] = 1
+        side[steady & (psi <= low + band)] = -1
+        crossings = require_crossings([s for _, _, s in phases(side)], "log")
+    except ValueError as error:
+        swings = _swings(psi)
+        if swings >= 2:
+            raise ValueError(
+                f"log: psi swings across the gap {swings} times but rests against both ends"
+                f" (steady within {STEADY_DEG} deg for {DWELL_S} s) fewer than twice: the ends"
+                " are only struck, never driven against (a limit cycle?)"
+            ) from None
+        raise error
 
     _, acceleration = derivatives(motor, h, ACCELERATION_WINDOW_S)
     used = np.flatnonzero(side)
@@ -103,3 +117,14 @@ def from_encoders(t: np.ndarray, motor: np.ndarray, knee: np.ndarray) -> GapEsti
         len(used),
         crossings,
     )
+
+
+def _swings(psi: np.ndarray) -> int:
+    """Moves of psi between the outer END_BAND parts of its range, steady or not."""
+    high, low = np.quantile(psi, [0.999, 0.001])
+    band = END_BAND * (high - low) / 2
+    if high - low <= 0:
+        return 0
+    side = np.where(psi >= high - band, 1, np.where(psi <= low + band, -1, 0))
+    sides = [s for _, _, s in phases(side)]
+    return sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
