@@ -9,15 +9,19 @@ identifier is this testbed's; the thesis names only the idea]:
 
 - A contact sample is one where psi = motor encoder - knee encoder has been steady
   (peak-to-peak at most ``steady_deg`` over the last ``dwell`` s), on the side the law
-  pushes (``side``), beyond 0.8 C (a shank carried by friction inside the gap is not at
-  an end). The law's mode does not matter: with C too large, the motor stalls against
+  pushes (``side``), beyond 0.8 C, and with at least ``min_load`` passed on to the
+  shank (near hanging the socket's dry friction carries the shank a fraction of a
+  degree short of the gap end, steadily: that is not the end). The law's mode does not matter: with C too large, the motor stalls against
   the shank while the plan still heads for C, and that stall is a contact.
-- Recursive least squares with exponential forgetting (time constant
-  ``forgetting_time``: the mesh gap drifts) fits psi = c_upper [side > 0] +
+- A Kalman filter fits psi = c_upper [side > 0] +
   c_lower [side < 0] + k tau, the last term the deflection of the contacts and the
   shank under the torque tau = K u - D theta_m' the motor passes on (last command,
   nominal K and D; the offline ``knee_testbed.identify.encoders`` uses the load's
-  gravity instead, which a log shows whatever the law). The zero-load half gap is then (c_upper - c_lower) / 2.
+  gravity instead, which a log shows whatever the law). The ends are random walks
+  (the mesh gap drifts: each end moves at about ``drift_rate``), the compliance k a
+  constant: a forgetting factor on all three would let k soak up the drift over a
+  contact phase, in which the load and the drift change together. The zero-load half
+  gap is then (c_upper - c_lower) / 2.
 - Until ``min_samples`` contact samples have been seen at an end, that end is not
   trusted: with one end known, C = |c| of that end (the optimal law places the gap
   symmetrically about psi = 0); with none, C stays at its initial value.
@@ -40,6 +44,9 @@ import numpy as np
 from controllers.base import Gain, non_negative, positive, scalar
 from controllers.optimal import OptimalGapTraversal
 
+_NOISE_RAD = 1.0e-3
+"""Measurement noise of psi the filter assumes, rad: about one knee-encoder step."""
+
 _END_FRACTION = 0.8
 """A steady psi counts as contact beyond this fraction of C on the side the law pushes."""
 
@@ -59,8 +66,16 @@ class OptimalIdentified(OptimalGapTraversal):
         "steady_deg": positive(
             0.1, "largest peak-to-peak of psi over the dwell in contact, deg [R]: two knee steps"
         ),
-        "forgetting_time": positive(
-            20.0, "forgetting time constant of the identifier, s [R]: half the drift period"
+        "drift_rate": positive(
+            0.05,
+            "assumed rate of change of each gap end, deg/s [R]: the full model's drift,"
+            " 0.25 deg per end over a 40 s correlation time, moves at up to ~0.04 deg/s",
+        ),
+        "min_load": non_negative(
+            1.5,
+            "torque the motor must pass on, N m, for a steady psi to count as contact [R]:"
+            " above the socket's dry friction (1 N m), which can carry the shank short of"
+            " the gap end",
         ),
         "min_samples": non_negative(
             20.0, "contact samples an end needs before its estimate is used [R]"
@@ -71,15 +86,17 @@ class OptimalIdentified(OptimalGapTraversal):
     def reset(self) -> None:
         self.gap_estimate_ratio = self.gains["initial_gap_ratio"]  # read by the optimal law
         super().reset()
-        self.history: collections.deque[float] = collections.deque(
-            maxlen=max(2, int(round(self.dwell / self.dt)))
-        )
+        window = max(3, int(round(self.dwell / self.dt)))
+        self.history: collections.deque[float] = collections.deque(maxlen=window)
+        self.loads: collections.deque[float] = collections.deque(maxlen=window)
         self.theta = np.array([self.gap_estimate, -self.gap_estimate, 0.0])
-        # Prior covariance in units of the measurement noise (one knee-encoder step,
-        # ~1e-3 rad, squared): the ends known to ~0.1 rad, the compliance to ~1e-3 rad/(N m).
+        # Prior covariance in units of the measurement noise (_NOISE_RAD squared): the ends known to ~0.1 rad, the compliance to ~1e-3 rad/(N m).
         self.covariance = np.diag([1e4, 1e4, 1.0])
-        self.forgetting = math.exp(-self.dt / self.forgetting_time)
+        # Random-walk variance of each end per sample, in the same units.
+        walk = (math.radians(self.drift_rate) / _NOISE_RAD) ** 2 * self.dt
+        self.process_noise = np.diag([walk, walk, 0.0])
         self.end_samples = {1: 0, -1: 0}
+        self.samples_since_update = 0
         self.steady = math.radians(self.steady_deg)
 
     @property
@@ -93,20 +110,26 @@ class OptimalIdentified(OptimalGapTraversal):
     def observe(self, psi: float, load: float) -> None:
         """Feeds one sample of psi (rad) and the torque passed on to the load (N m)."""
         self.history.append(psi)
+        self.loads.append(load)
+        self.samples_since_update += 1
         if len(self.history) < self.history.maxlen:
             return
         if max(self.history) - min(self.history) > self.steady:
             return
+        # The window's middle sample: steady on both sides of it, so neither the arrival
+        # nor the departure of a traversal (whose command is no contact torque) is used.
+        middle = len(self.history) // 2
+        psi, load = self.history[middle], self.loads[middle]
         side = self.side
-        if side * psi < _END_FRACTION * self.gap_estimate:
+        if side * psi < _END_FRACTION * self.gap_estimate or side * load < self.min_load:
             return
         regressor = np.array([side > 0, side < 0, load], dtype=float)
+        self.covariance = self.covariance + self.process_noise * self.samples_since_update
+        self.samples_since_update = 0
         gain_vector = self.covariance @ regressor
-        gain_vector /= self.forgetting + regressor @ gain_vector
+        gain_vector /= 1.0 + regressor @ gain_vector
         self.theta = self.theta + gain_vector * (psi - regressor @ self.theta)
-        self.covariance = (
-            self.covariance - np.outer(gain_vector, regressor @ self.covariance)
-        ) / self.forgetting
+        self.covariance = self.covariance - np.outer(gain_vector, regressor @ self.covariance)
         self.end_samples[side] += 1
         self.gap_estimate = self.identified_half_gap()
 

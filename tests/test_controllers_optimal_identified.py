@@ -36,7 +36,7 @@ def test_registered_and_starts_from_the_stated_ratio():
     [
         ({"initial_gap_ratio": 0.0}, "initial_gap_ratio"),
         ({"dwell": -1.0}, "dwell"),
-        ({"forgetting_time": float("nan")}, "forgetting_time"),
+        ({"drift_rate": float("nan")}, "drift_rate"),
         ({"gap_estimate_ratio": 1.0}, "gap_estimate_ratio"),  # fixed C is the other law's
     ],
 )
@@ -53,10 +53,10 @@ def test_steady_contact_at_both_ends_gives_the_half_gap():
         law.side = side
         law.history.clear()
         for _ in range(400):
-            law.observe(side * true_half, load=0.0)
+            law.observe(side * true_half, load=side * 2.0)
         assert law.end_samples[side] > 300
-    assert law.gap_estimate == pytest.approx(true_half, abs=1e-5)
-    assert law.c_upper == pytest.approx(true_half, abs=1e-5)
+    assert law.gap_estimate == pytest.approx(true_half, abs=1e-4)
+    assert law.c_upper == pytest.approx(true_half, abs=1e-4)
 
 
 def test_the_load_deflection_is_not_taken_for_gap():
@@ -76,15 +76,24 @@ def test_a_shank_carried_inside_the_gap_is_no_contact():
     before = law.gap_estimate
     law.side = 1
     for _ in range(500):
-        law.observe(0.5 * HALF_GAP, load=0.0)
+        law.observe(0.5 * HALF_GAP, load=3.0)
     assert law.end_samples[1] == 0 and law.gap_estimate == before
+
+
+def test_a_lightly_loaded_steady_psi_near_the_end_is_no_contact():
+    """Near hanging the socket's friction holds psi steady just short of the end."""
+    law = OptimalIdentified(initial_gap_ratio=1.0)
+    law.side = 1
+    for _ in range(500):
+        law.observe(0.98 * HALF_GAP, load=0.5)
+    assert law.end_samples[1] == 0
 
 
 def test_moving_psi_is_no_contact():
     law = OptimalIdentified()
     law.side = 1
     for k in range(500):
-        law.observe(HALF_GAP + 0.01 * math.sin(k / 5.0), load=0.0)
+        law.observe(HALF_GAP + 0.01 * math.sin(k / 5.0), load=3.0)
     assert law.end_samples[1] == 0
 
 
