@@ -123,7 +123,7 @@ def test_motor_encoder_alone_finds_the_gap_within_0p5_deg(sine_logs, fidelity):
 def test_motor_encoder_alone_refuses_to_extrapolate(drift_log):
     """The faster sine leaves contact well above hanging: refused, not guessed."""
     log = drift_log
-    with pytest.raises(ValueError, match="never carried near hanging"):
+    with pytest.raises(ValueError, match="never comes within 5 deg of hanging level"):
         from_motor(log["t"], log["u"], log["motor_encoder"])
 
 

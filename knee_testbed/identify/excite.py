@@ -41,16 +41,24 @@ class Excitation:
     environment: Any
 
 
-def sweep_reference(t: float, start: float, amplitude: float, speed: float) -> tuple[float, float]:
-    """Motor angle and rate of the sweep start -> start - A -> start + A -> start - A."""
+def sweep_reference(
+    t: np.ndarray, amplitude: float, speed: float, turn: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Motor angle (from the start) and rate of the sweep 0 -> -A -> +A -> -A at times t.
+
+    A triangle of angle whose corners are rounded: the rate reverses linearly over
+    ``turn`` s instead of at once, which would set the carried shank ringing.
+    """
     leg = amplitude / speed
-    if t < leg:
-        return start - speed * t, -speed
-    if t < 3 * leg:
-        return start - amplitude + speed * (t - leg), speed
-    if t < 5 * leg:
-        return start + amplitude - speed * (t - 3 * leg), -speed
-    return start - amplitude, 0.0
+    h = float(t[1] - t[0])
+    square = np.where(t < leg, -speed, np.where(t < 3 * leg, speed, -speed))
+    square[t >= 5 * leg] = 0.0
+    width = max(1, int(round(turn / h)))
+    rate = np.convolve(np.r_[np.full(width, -speed), square], np.ones(width) / width)[
+        width : width + len(t)
+    ]
+    angle = np.r_[0.0, np.cumsum(0.5 * (rate[1:] + rate[:-1])) * h]
+    return angle, rate
 
 
 def excite(
@@ -60,19 +68,21 @@ def excite(
     seed: int = 0,
     motor_only: bool = False,
     speed: float = 0.6,
+    turn: float = 0.3,
     lift_deg: float = 20.0,
     margin: float = 1.15,
 ) -> Excitation:
     """Runs the sweep on ``knee_testbed.load("hold", ...)`` and identifies the gap.
 
-    ``speed`` (rad/s) is the motor's sweep rate; ``params`` the plant's (and nominal)
+    ``speed`` (rad/s) is the motor's sweep rate, ``turn`` (s) how long each reversal
+    takes; ``params`` the plant's (and nominal)
     parameters. The log holds ``t``, ``u``, ``motor_encoder``, ``knee_encoder``.
     """
     params = params or KneeParams()
     if not (speed > 0 and lift_deg > 0 and margin >= 1):
         raise ValueError("excite: speed and lift_deg must be positive, margin at least 1")
     amplitude = math.radians(margin * params.total_gap_deg + lift_deg)
-    duration = 5 * amplitude / speed + 0.2
+    duration = 5 * amplitude / speed + turn
     env = load(
         "hold",
         fidelity=fidelity,
@@ -84,13 +94,14 @@ def excite(
     step = env.reset()
     start = float(step.observation["motor_angle"][0])
     h = env.control_timestep()
+    angles, rates = sweep_reference(np.arange(0.0, duration + h, h), amplitude, speed, turn)
     rows = []
     while not step.last():
         t = len(rows) * h
         motor = float(step.observation["motor_angle"][0])
         rate = float(step.observation["motor_velocity"][0])
         knee = float(step.observation["knee_angle"][0])
-        target, target_rate = sweep_reference(t, start, amplitude, speed)
+        target, target_rate = start + angles[len(rows)], rates[len(rows)]
         u = SERVO_KP * (target - motor) + SERVO_KD * (target_rate - rate)
         u = min(max(u, -1.0), 1.0)
         rows.append((t, u, motor, knee))

@@ -26,9 +26,10 @@ which the shank hangs level, and the gap is e_upper - e_lower. F takes up the dr
 friction of the moving drive and any error in D, I the leg's inertia; neither the
 load's size nor K enters e_end (a common scale of r cancels in atan2). A phase must
 contain both directions of motion, else F and B cannot be told apart, and reach down to
-near the hanging shank (``NEAR_HANGING``): over a span of knee angles away from it,
-sin and cos are nearly collinear and an extrapolated zero is off by a degree (the
-optimal law on a 6 s sine on ``full`` leaves contact 5 deg up: 0.6 deg error).
+near the hanging shank (``NEAR_LEVEL_DEG``): over a span of knee angles away from it,
+sin and cos are nearly collinear, and on ``full`` (dry friction, a compliant shank) an
+extrapolated zero drifts off (the optimal law on a 6 s sine leaves contact 5.3 deg up:
+0.6 deg error).
 """
 
 from __future__ import annotations
@@ -64,9 +65,11 @@ CALM_ACCELERATION = 2.0
 MIN_SAMPLES = 50
 """Contact samples each end needs for the fit."""
 
-NEAR_HANGING = 0.15
-"""Each end's contact must reach loads below this fraction of its peak load (near the
-hanging shank), so that the fit interpolates the load's zero rather than extrapolating."""
+NEAR_LEVEL_DEG = 5.0
+"""Each end's contact must come this close (deg of motor angle) to the angle at which it
+holds the shank level: the load's zero is extrapolated over that span. Measured on
+``full`` with the optimal law on sines: nearest 4.7 deg, error -0.26 deg; 5.3 deg, -0.6
+deg; on ``ideal`` and ``sandwiched`` the error stays below 0.01 deg either way."""
 
 MOVING_RATE = 0.01
 """|theta_m'| below this (rad/s) is no motion: the dry friction's sign is unknown."""
@@ -98,34 +101,36 @@ def from_motor(
     # u_k acts over [t_k, t_k + h): at t_k the command in force is the mean of u_{k-1}, u_k.
     command = np.r_[u[0], 0.5 * (u[1:] + u[:-1])]
     r = load_torque(command, rate, acceleration, params)
-    threshold = LOAD_FRACTION * float(np.quantile(np.abs(r), 0.995))
     moving = np.abs(rate) >= MOVING_RATE
-    side = np.zeros(len(t), dtype=int)
-    for end in (1, -1):
-        calm = (end * r > 0) & (np.abs(acceleration) < CALM_ACCELERATION)
-        stretches, _ = label(calm)
-        cores = np.unique(stretches[calm & (end * r >= threshold)])
-        side[np.isin(stretches, cores[cores > 0]) & moving] = end
+    # First pass on r itself; the second on its gravity part, with the drive's dry
+    # friction from the first fit removed (moving towards hanging, r changes sign
+    # where gravity equals that friction, short of the level shank).
+    side = _contact_sides(r, acceleration, moving)
+    require_crossings([s for _, _, s in phases(side)], "log")
+    friction = np.mean(
+        [_fit_end(*_at(side == end, motor, rate, acceleration, r))[2] for end in (1, -1)]
+    )
+    side = _contact_sides(r - friction * np.sign(rate), acceleration, moving)
     crossings = require_crossings([s for _, _, s in phases(side)], "log")
 
     ends: dict[int, float] = {}
     used_parts = []
     for end in (1, -1):
+        name = "upper" if end > 0 else "lower"
         index = np.flatnonzero(side == end)
         if len(index) < MIN_SAMPLES:
             raise ValueError(
-                f"log: only {len(index)} samples in contact under load at the"
-                f" {'upper' if end > 0 else 'lower'} end (need {MIN_SAMPLES})"
+                f"log: only {len(index)} samples in contact under load at the {name} end"
+                f" (need {MIN_SAMPLES})"
             )
-        lightest = float(np.quantile(np.abs(r[index]), 0.01) / np.max(np.abs(r[index])))
-        if lightest > NEAR_HANGING:
+        ends[end], keep, _ = _fit_end(motor[index], rate[index], acceleration[index], r[index])
+        nearest = math.degrees(float(np.min(np.abs(motor[index[keep]] - ends[end]))))
+        if nearest > NEAR_LEVEL_DEG:
             raise ValueError(
-                f"log: at the {'upper' if end > 0 else 'lower'} end the shank is never carried"
-                f" near hanging (lightest load {100 * lightest:.0f} % of the peak, need below"
-                f" {100 * NEAR_HANGING:.0f} %); the motor-only estimate would extrapolate"
-                " (an --excite run has it)"
+                f"log: in contact at the {name} end the shank never comes within"
+                f" {NEAR_LEVEL_DEG:g} deg of hanging level (nearest {nearest:.1f} deg); the"
+                " motor-only estimate would extrapolate (an --excite run comes down to it)"
             )
-        ends[end], keep = _fit_end(motor[index], rate[index], acceleration[index], r[index])
         used_parts.append(index[keep])
     used = np.sort(np.concatenate(used_parts))
     kept_side = np.zeros(len(t), dtype=int)
@@ -137,7 +142,7 @@ def from_motor(
         index = used[(used >= a) & (used < b)]
         if len(index) < MIN_SAMPLES or len(np.unique(np.sign(rate[index]))) < 2:
             continue
-        end_here, _ = _fit_end(motor[index], rate[index], acceleration[index], r[index])
+        end_here = _fit_end(motor[index], rate[index], acceleration[index], r[index])[0]
         phase_t.append(float(np.mean(t[index])))
         phase_widths.append(2.0 * abs(end_here - centre))
     return summarise(
@@ -152,11 +157,29 @@ def from_motor(
     )
 
 
+def _contact_sides(load: np.ndarray, acceleration: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """+1 / -1 for samples in contact at the upper / lower end (module docstring), else 0."""
+    threshold = LOAD_FRACTION * float(np.quantile(np.abs(load), 0.995))
+    side = np.zeros(len(load), dtype=int)
+    for end in (1, -1):
+        calm = (end * load > 0) & (np.abs(acceleration) < CALM_ACCELERATION)
+        stretches, _ = label(calm)
+        cores = np.unique(stretches[calm & (end * load >= threshold)])
+        side[np.isin(stretches, cores[cores > 0]) & moving] = end
+    return side
+
+
+def _at(mask: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    return tuple(a[mask] for a in arrays)
+
+
 def _fit_end(
     motor: np.ndarray, rate: np.ndarray, acceleration: np.ndarray, r: np.ndarray
-) -> tuple[float, np.ndarray]:
-    """e_end of one end's contact samples (the model in the module docstring), and the
-    mask of the samples the robust fit kept."""
+) -> tuple[float, np.ndarray, float]:
+    """e_end of one end's contact samples (the model in the module docstring), the mask
+    of the samples the robust fit kept, and the fitted dry friction F (N m)."""
+    if len(r) < MIN_SAMPLES:
+        raise ValueError(f"log: fewer than {MIN_SAMPLES} samples in contact under load at an end")
     if np.all(rate > 0) or np.all(rate < 0):
         raise ValueError(
             "log: the motor moves one way only in contact at one end; the motor-only"
@@ -164,4 +187,4 @@ def _fit_end(
         )
     rows = np.column_stack([np.sin(motor), -np.cos(motor), np.sign(rate), acceleration])
     coefficients, keep = robust_lstsq(rows, r, floor=0.01)
-    return math.atan2(coefficients[1], coefficients[0]), keep
+    return math.atan2(coefficients[1], coefficients[0]), keep, float(coefficients[2])
