@@ -22,8 +22,10 @@ from knee_testbed.identify import (
     from_encoders,
     from_motor,
     identify_folder,
+    save_excitation,
     write_identified,
 )
+from knee_testbed.output import foreign_entry
 from knee_testbed.params import FIDELITIES, KneeParams
 
 SINE = {"amplitude_deg": 30.0, "period": 12.0}
@@ -173,6 +175,26 @@ def test_motor_only_folder_needs_only_t_u_and_the_motor_encoder(tmp_path, sine_l
     assert estimate.total_gap_deg == pytest.approx(26.05, abs=0.5)
     with pytest.raises(ValueError, match="missing column knee_encoder"):
         identify_folder(tmp_path)
+
+
+def test_an_excitation_folder_is_written_whole_and_stays_the_testbed_s(tmp_path):
+    result = excite("sandwiched", seed=1)
+    out = save_excitation(result, tmp_path / "excite")
+    data = json.loads((out / "identified.json").read_text())
+    assert data["excitation"]["duration_s"] == pytest.approx(result.duration)
+    assert data["total_gap_deg"] == pytest.approx(result.estimate.total_gap_deg)
+    # Identifying it again rewrites identified.* and keeps the manifest true.
+    estimate, log = identify_folder(out)
+    assert estimate.total_gap_deg == pytest.approx(result.estimate.total_gap_deg, abs=1e-6)
+    write_identified(estimate, log, out)
+    assert foreign_entry(out) is None
+    # A user's folder is not replaced.
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep\n")
+    with pytest.raises(ValueError):
+        save_excitation(result, mine)
+    assert (mine / "notes.txt").read_text() == "keep\n"
 
 
 def test_a_foreign_identified_file_is_not_replaced(tmp_path, sine_logs):

@@ -8,7 +8,12 @@ short designed motion that measures the gap on a ``knee_testbed.load`` environme
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.excite import Excitation, excite
-from knee_testbed.identify.files import identify_folder, read_log, write_identified
+from knee_testbed.identify.files import (
+    identify_folder,
+    read_log,
+    save_excitation,
+    write_identified,
+)
 from knee_testbed.identify.motor import from_motor
 
 __all__ = [
@@ -19,5 +24,6 @@ __all__ = [
     "from_motor",
     "identify_folder",
     "read_log",
+    "save_excitation",
     "write_identified",
 ]

@@ -39,6 +39,7 @@ class Excitation:
     duration: float
     log: dict[str, np.ndarray]
     environment: Any
+    settings: dict[str, Any]
 
 
 def sweep_reference(
@@ -109,4 +110,14 @@ def excite(
     t, u, motor, knee = (np.array(column) for column in zip(*rows, strict=True))
     log = {"t": t, "u": u, "motor_encoder": motor, "knee_encoder": knee}
     estimate = from_motor(t, u, motor, params) if motor_only else from_encoders(t, motor, knee)
-    return Excitation(estimate, float(t[-1] + h), log, env)
+    settings = {
+        "fidelity": fidelity,
+        "seed": seed,
+        "motor_only": motor_only,
+        "speed": speed,
+        "turn": turn,
+        "lift_deg": lift_deg,
+        "margin": margin,
+        "params": dataclasses.asdict(params),
+    }
+    return Excitation(estimate, float(t[-1] + h), log, env, settings)

@@ -16,8 +16,9 @@ from matplotlib.figure import Figure
 
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
+from knee_testbed.identify.excite import Excitation
 from knee_testbed.identify.motor import from_motor
-from knee_testbed.output import foreign_entry, write_json, write_manifest
+from knee_testbed.output import foreign_entry, staged_folder, write_json, write_manifest
 from knee_testbed.params import KneeParams
 
 TIMESERIES_FILE = "timeseries.csv"
@@ -86,6 +87,28 @@ def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: 
             os.replace(staging_path / name, folder / name)
     if managed:
         write_manifest(folder)
+
+
+def save_excitation(result: Excitation, out: str | Path) -> Path:
+    """A new folder ``out`` (replaced only if the testbed wrote it) with the experiment's
+    log (timeseries.csv: t, u, motor_encoder, knee_encoder), identified.json (plus the
+    experiment's settings and simulated duration) and identified.png."""
+    with staged_folder(out) as folder:
+        columns = ("t", "u", "motor_encoder", "knee_encoder")
+        table = np.column_stack([result.log[name] for name in columns])
+        np.savetxt(
+            folder / TIMESERIES_FILE,
+            table,
+            fmt="%.10g",
+            delimiter=",",
+            header=",".join(columns),
+            comments="",
+        )
+        data = result.estimate.to_json()
+        data["excitation"] = {"duration_s": result.duration, **result.settings}
+        write_json(folder / IDENTIFIED_JSON, data)
+        plot_identified(result.estimate, result.log).savefig(folder / IDENTIFIED_PNG, dpi=110)
+    return Path(out).resolve()
 
 
 def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure:
