@@ -48,7 +48,7 @@ from knee_testbed.identify.estimate import (
     sample_period,
     summarise,
 )
-from knee_testbed.model import PLAY_ARMATURE, nominal_damping
+from knee_testbed.model import nominal_damping
 from knee_testbed.params import KneeParams
 
 METHOD = "motor_load"
@@ -77,8 +77,13 @@ MOVING_RATE = 0.01
 
 def load_torque(u: np.ndarray, rate: np.ndarray, acceleration: np.ndarray, params: KneeParams):
     """r = K u - D theta_m' - J_m theta_m'', N m, with the nominal drive of ``params``."""
-    inertia = params.motor_armature + PLAY_ARMATURE["gearhead_play"]
-    return params.torque_at_1v * u - nominal_damping(params) * rate - inertia * acceleration
+    # J_m: the reflected rotor; the light parts before the first gap add a few per cent,
+    # which matter little where the fit looks (the motor calm, carrying the leg).
+    return (
+        params.torque_at_1v * u
+        - nominal_damping(params) * rate
+        - params.motor_armature * acceleration
+    )
 
 
 def from_motor(
