@@ -122,11 +122,13 @@ def test_motor_encoder_alone_finds_the_gap_within_0p5_deg(sine_logs, fidelity):
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.5)
 
 
-def test_motor_encoder_alone_refuses_to_extrapolate(drift_log):
-    """The faster sine leaves contact well above hanging: refused, not guessed."""
-    log = drift_log
+def test_motor_encoder_alone_refuses_to_extrapolate(sine_logs):
+    """A log with the contact near hanging cut out (|knee| < 8 deg): the zero of the
+    gravity load would be extrapolated over 8 deg; refused, not guessed."""
+    log = sine_logs["sandwiched"]
+    away = np.abs(log["knee_encoder"]) > math.radians(8.0)
     with pytest.raises(ValueError, match="never comes within 5 deg of hanging level"):
-        from_motor(log["t"], log["u"], log["motor_encoder"])
+        from_motor(log["t"][away], log["u"][away], log["motor_encoder"][away])
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
@@ -232,6 +234,19 @@ def test_a_log_that_only_strikes_the_ends_is_refused_saying_so():
     log = simulate("pid", "sandwiched", 5.0, task_kwargs=FAST_SINE)
     with pytest.raises(ValueError, match="only struck"):
         from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"])
+
+
+def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():
+    """Hand-made log: psi rests at +c, strikes -c in a 4 Hz rattle, and rests at -0.3 c
+    (friction holding the shank inside the gap). Refused, not a 0.65 c gap."""
+    c, h = math.radians(13.0), 1e-3
+    rest_up, rest_inside = np.full(3000, c), np.full(3000, -0.3 * c)
+    rattle = -0.65 * c - 0.35 * c * np.cos(2 * math.pi * 4.0 * np.arange(2000) * h)
+    psi = np.concatenate([rest_up, rattle, rest_inside, rest_up, rattle, rest_inside, rest_up])
+    t = np.arange(len(psi)) * h
+    knee = 0.1 * np.sin(t)
+    with pytest.raises(ValueError, match="lies inside the range psi covers"):
+        from_encoders(t, knee + psi, knee)
 
 
 def test_one_crossing_is_not_enough(sine_logs):

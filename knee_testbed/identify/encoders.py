@@ -76,13 +76,14 @@ def from_encoders(t: np.ndarray, motor: np.ndarray, knee: np.ndarray) -> GapEsti
                 "log: the run never crosses the gap twice (steady contact at one end only)"
             )
         band = END_BAND * (high - low) / 2
+        _check_reaches_the_extremes(psi, high, low, band)
         side = np.zeros(len(psi), dtype=int)
         side[steady & (psi >= high - band)] = 1
         side[steady & (psi <= low + band)] = -1
         crossings = require_crossings([s for _, _, s in phases(side)], "log")
     except ValueError as error:
         swings = _swings(psi)
-        if swings >= 2:
+        if swings >= 2 and "inside the range" not in str(error):
             raise ValueError(
                 f"log: psi swings across the gap {swings} times but rests against both ends"
                 f" (steady within {STEADY_DEG} deg for {DWELL_S} s) fewer than twice: the ends"
@@ -128,3 +129,17 @@ def _swings(psi: np.ndarray) -> int:
     side = np.where(psi >= high - band, 1, np.where(psi <= low + band, -1, 0))
     sides = [s for _, _, s in phases(side)]
     return sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
+
+
+def _check_reaches_the_extremes(psi: np.ndarray, high: float, low: float, band: float) -> None:
+    """ValueError if the steadiest psi at an end lies well inside the range psi covers:
+    that end is only struck, and what rests there is the socket's friction holding the
+    shank inside the gap."""
+    top, bottom = np.quantile(psi, [0.999, 0.001])
+    for name, level, extreme in (("upper", high, top), ("lower", low, bottom)):
+        if abs(extreme - level) > band:
+            raise ValueError(
+                f"log: the steady contact at the {name} end ({math.degrees(level):.2f} deg)"
+                f" lies inside the range psi covers (to {math.degrees(extreme):.2f} deg): that"
+                " end is only struck, never driven against (a limit cycle?)"
+            )
