@@ -8,23 +8,26 @@ nominal half gap and replaces it by the gap it measures while it runs [R: the
 identifier is this testbed's; the thesis names only the idea]:
 
 - A contact sample is one where psi = motor encoder - knee encoder has been steady
-  (peak-to-peak at most ``steady_deg`` over the last ``dwell`` s), on the side the law
-  pushes (``side``), beyond 0.8 C, and with at least ``min_load`` passed on to the
-  shank (near hanging the socket's dry friction carries the shank a fraction of a
-  degree short of the gap end, steadily: that is not the end). The law's mode does not matter: with C too large, the motor stalls against
-  the shank while the plan still heads for C, and that stall is a contact.
-- A Kalman filter fits psi = c_upper [side > 0] +
-  c_lower [side < 0] + k tau, the last term the deflection of the contacts and the
-  shank under the torque tau = K u - D theta_m' the motor passes on (last command,
-  nominal K and D; the offline ``knee_testbed.identify.encoders`` uses the load's
-  gravity instead, which a log shows whatever the law). The ends are random walks
-  (the mesh gap drifts: each end moves at about ``drift_rate``), the compliance k a
-  constant: a forgetting factor on all three would let k soak up the drift over a
-  contact phase, in which the load and the drift change together. The zero-load half
-  gap is then (c_upper - c_lower) / 2.
-- Until ``min_samples`` contact samples have been seen at an end, that end is not
-  trusted: with one end known, C = |c| of that end (the optimal law places the gap
-  symmetrically about psi = 0); with none, C stays at its initial value.
+  (peak-to-peak at most ``steady_deg`` over the last ``dwell`` s; the window's middle
+  sample is used, steady on both sides), on the side the law pushes (``side``), beyond
+  0.8 C, with at least ``min_load`` passed on to the shank (near hanging the socket's
+  dry friction holds the shank a fraction of a degree short of the gap end, steadily:
+  that is not the end). The law's mode does not matter: with C too large the motor
+  stalls against the shank while the plan still heads for C, and that is a contact.
+- A Kalman filter fits psi = c_upper [side > 0] + c_lower [side < 0] + k tau, the last
+  term the deflection of the contacts and the shank under the torque
+  tau = K u - D theta_m' the motor passes on (last command, nominal K and D; the
+  offline ``knee_testbed.identify.encoders`` uses the load's gravity instead, which a
+  log shows whatever the law). The ends are random walks (the mesh gap drifts: each end
+  moves at about ``drift_rate``), k a constant: a forgetting factor on all three lets k
+  soak up the drift over a contact phase, in which the load and the drift change
+  together. The zero-load half gap is (c_upper - c_lower) / 2.
+- An end is trusted after ``min_samples`` contact samples: with one end known,
+  C = |c| of that end (the optimal law places the gap symmetrically about psi = 0).
+- Until then the traversals aim at ``unidentified_fraction`` x the initial C: a C too
+  large makes the motor strike the shank before the plan has braked (on ``full`` at
+  1.1 c a 5 deg error in the first second), one too small lands the motor short, at
+  rest, and the contact mode closes the rest of the gap gently.
 - C is bounded to [0.5, 1.5] x the nominal half gap: a faulty fit cannot plan a
   traversal of a gap the drive does not have.
 
@@ -77,6 +80,15 @@ class OptimalIdentified(OptimalGapTraversal):
             " above the socket's dry friction (1 N m), which can carry the shank short of"
             " the gap end",
         ),
+        "unidentified_fraction": Gain(
+            0.8,
+            "before an end is identified, traverse to this fraction of C only [R]: an"
+            " overestimate would strike the shank, an underestimate lands short and the"
+            " contact mode closes the rest",
+            low=0.0,
+            high=1.0,
+            low_inclusive=False,
+        ),
         "min_samples": non_negative(
             20.0, "contact samples an end needs before its estimate is used [R]"
         ),
@@ -86,10 +98,12 @@ class OptimalIdentified(OptimalGapTraversal):
     def reset(self) -> None:
         self.gap_estimate_ratio = self.gains["initial_gap_ratio"]  # read by the optimal law
         super().reset()
+        self.initial_estimate = self.gap_estimate
+        self.gap_estimate = self.unidentified_fraction * self.initial_estimate
         window = max(3, int(round(self.dwell / self.dt)))
         self.history: collections.deque[float] = collections.deque(maxlen=window)
         self.loads: collections.deque[float] = collections.deque(maxlen=window)
-        self.theta = np.array([self.gap_estimate, -self.gap_estimate, 0.0])
+        self.theta = np.array([self.initial_estimate, -self.initial_estimate, 0.0])
         # Prior covariance in units of the measurement noise (_NOISE_RAD squared): the ends known to ~0.1 rad, the compliance to ~1e-3 rad/(N m).
         self.covariance = np.diag([1e4, 1e4, 1.0])
         # Random-walk variance of each end per sample, in the same units.
@@ -107,22 +121,23 @@ class OptimalIdentified(OptimalGapTraversal):
     def c_lower(self) -> float:
         return float(self.theta[1])
 
-    def observe(self, psi: float, load: float) -> None:
-        """Feeds one sample of psi (rad) and the torque passed on to the load (N m)."""
+    def observe(self, psi: float, load: float) -> bool:
+        """Feeds one sample of psi (rad) and the torque passed on to the load (N m);
+        True if it was a contact sample."""
         self.history.append(psi)
         self.loads.append(load)
         self.samples_since_update += 1
         if len(self.history) < self.history.maxlen:
-            return
+            return False
         if max(self.history) - min(self.history) > self.steady:
-            return
+            return False
         # The window's middle sample: steady on both sides of it, so neither the arrival
         # nor the departure of a traversal (whose command is no contact torque) is used.
         middle = len(self.history) // 2
         psi, load = self.history[middle], self.loads[middle]
         side = self.side
         if side * psi < _END_FRACTION * self.gap_estimate or side * load < self.min_load:
-            return
+            return False
         regressor = np.array([side > 0, side < 0, load], dtype=float)
         self.covariance = self.covariance + self.process_noise * self.samples_since_update
         self.samples_since_update = 0
@@ -132,6 +147,7 @@ class OptimalIdentified(OptimalGapTraversal):
         self.covariance = self.covariance - np.outer(gain_vector, regressor @ self.covariance)
         self.end_samples[side] += 1
         self.gap_estimate = self.identified_half_gap()
+        return True
 
     def identified_half_gap(self) -> float:
         """C from the ends seen often enough, bounded (module docstring)."""
@@ -144,7 +160,7 @@ class OptimalIdentified(OptimalGapTraversal):
         elif lower:
             estimate = abs(self.c_lower)
         else:
-            return self.gap_estimate
+            return self.unidentified_fraction * self.initial_estimate
         low, high = _ESTIMATE_BOUNDS
         return min(max(estimate, low * self.half_gap), high * self.half_gap)
 

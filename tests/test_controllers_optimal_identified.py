@@ -27,8 +27,10 @@ class _Step:
 def test_registered_and_starts_from_the_stated_ratio():
     law = controllers.make("optimal_identified", initial_gap_ratio=1.2)
     assert isinstance(law, OptimalIdentified)
-    assert law.gap_estimate == pytest.approx(1.2 * HALF_GAP)
-    assert controllers.make("optimal_identified").gap_estimate == pytest.approx(1.1 * HALF_GAP)
+    assert law.initial_estimate == pytest.approx(1.2 * HALF_GAP)
+    # Unidentified, it traverses to the stated fraction of its initial estimate only.
+    assert law.gap_estimate == pytest.approx(0.8 * 1.2 * HALF_GAP)
+    assert controllers.make("optimal_identified").initial_estimate == pytest.approx(1.1 * HALF_GAP)
 
 
 @pytest.mark.parametrize(
@@ -36,6 +38,7 @@ def test_registered_and_starts_from_the_stated_ratio():
     [
         ({"initial_gap_ratio": 0.0}, "initial_gap_ratio"),
         ({"dwell": -1.0}, "dwell"),
+        ({"unidentified_fraction": 1.5}, "unidentified_fraction"),
         ({"drift_rate": float("nan")}, "drift_rate"),
         ({"gap_estimate_ratio": 1.0}, "gap_estimate_ratio"),  # fixed C is the other law's
     ],
