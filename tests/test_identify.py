@@ -250,7 +250,8 @@ def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():
 
 
 def test_one_crossing_is_not_enough(sine_logs):
+    """Contact at the upper end, one crossing at 6 s, contact at the lower end: refused."""
     log = sine_logs["ideal"]
-    first = log["t"] < 5.0  # the start-up and the first contact phase only
+    first = log["t"] < 9.0  # one contact phase at each end: one crossing
     with pytest.raises(ValueError, match="never crosses the gap twice"):
         from_encoders(log["t"][first], log["motor_encoder"][first], log["knee_encoder"][first])
