@@ -14,6 +14,9 @@ its sum. The fit therefore regresses psi on the load, with one intercept per end
 
 (gravity and inertia, the two loads of a hanging shank), and the dead zone at zero
 load is c_upper - c_lower: the width tests/test_physics.py measures quasi-statically.
+One slope a serves the whole run; where the drift happens to follow the load (both
+change over the reference's period), a takes up part of the drift: the optimal law's
+100 s ``track_sine`` on ``full`` gives 26.12 deg against a mean true 26.03 deg.
 
 Drift: with the fitted load terms removed, each sample in contact gives the position
 of its end. The centre of the dead zone is taken as fixed and each end as moving out
