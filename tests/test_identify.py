@@ -167,8 +167,15 @@ def test_folder_gives_identified_json_and_png(tmp_path, sine_logs):
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "identified.json",
         "identified.png",
+        "manifest.json",
         "timeseries.csv",
     ]
+    # The manifest claims the two files only: a second identification replaces them,
+    # the folder as a whole is still not the testbed's to replace.
+    listed = json.loads((tmp_path / "manifest.json").read_text())["files"]
+    assert sorted(listed) == ["identified.json", "identified.png"]
+    write_identified(estimate, read, tmp_path)
+    assert foreign_entry(tmp_path) is not None
 
 
 def test_motor_only_folder_needs_only_t_u_and_the_motor_encoder(tmp_path, sine_logs):
@@ -206,6 +213,13 @@ def test_a_foreign_identified_file_is_not_replaced(tmp_path, sine_logs):
     with pytest.raises(ValueError, match="not written by the testbed"):
         write_identified(estimate, read, tmp_path)
     assert (tmp_path / "identified.json").read_text() == "mine\n"
+    # Nor one the testbed wrote and a user edited since.
+    (tmp_path / "identified.json").unlink()
+    write_identified(estimate, read, tmp_path)
+    (tmp_path / "identified.png").write_bytes(b"edited")
+    with pytest.raises(ValueError, match="identified.png: exists and was not written"):
+        write_identified(estimate, read, tmp_path)
+    assert (tmp_path / "identified.png").read_bytes() == b"edited"
 
 
 def test_a_folder_without_encoder_columns_is_refused_naming_them(tmp_path, sine_logs):

@@ -7,6 +7,8 @@ quantised). The motor-only estimate reads ``t``, ``u`` and ``motor_encoder`` alo
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -18,7 +20,15 @@ from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.excite import Excitation
 from knee_testbed.identify.motor import from_motor
-from knee_testbed.output import foreign_entry, staged_folder, write_json, write_manifest
+from knee_testbed.output import (  # the manifest's writer tag: output.py's own
+    _WRITER,
+    MANIFEST_FILE,
+    MANIFEST_FORMAT,
+    foreign_entry,
+    staged_folder,
+    write_json,
+    write_manifest,
+)
 from knee_testbed.params import KneeParams
 
 TIMESERIES_FILE = "timeseries.csv"
@@ -68,16 +78,22 @@ def identify_folder(
 def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: str | Path) -> None:
     """identified.json and identified.png into ``folder``, each complete or absent.
 
-    An existing identified.* is replaced only in a folder the testbed wrote whole (its
-    manifest lists every file, unchanged); the manifest is then brought up to date.
+    An existing identified.* is replaced only when the folder's manifest (the testbed's)
+    lists it unchanged. Afterwards the manifest lists the two files: in a folder the
+    testbed wrote whole it is rewritten over every file; in any other folder it gets (or
+    keeps) entries for these two only, so a later identification may replace them and
+    nothing else of the folder counts as the testbed's.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise ValueError(f"{folder}: not a folder")
-    managed = (folder / "manifest.json").is_file() and foreign_entry(folder) is None
+    manifest = _testbed_manifest(folder)
+    if manifest is None and (folder / MANIFEST_FILE).exists():
+        raise ValueError(f"{folder / MANIFEST_FILE}: exists and was not written by the testbed")
     for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
-        if (folder / name).exists() and not managed:
+        if (folder / name).exists() and not _listed_unchanged(folder, name, manifest):
             raise ValueError(f"{folder / name}: exists and was not written by the testbed")
+    whole = manifest is not None and foreign_entry(folder) is None
     figure = plot_identified(estimate, log)
     with tempfile.TemporaryDirectory(dir=folder, prefix=".identify-") as staging:
         staging_path = Path(staging)
@@ -85,8 +101,40 @@ def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: 
         figure.savefig(staging_path / IDENTIFIED_PNG, dpi=110)
         for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
             os.replace(staging_path / name, folder / name)
-    if managed:
+    if whole:
         write_manifest(folder)
+        return
+    manifest = manifest or {"written_by": _WRITER, "format": MANIFEST_FORMAT, "files": {}}
+    for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
+        manifest["files"][name] = {
+            "bytes": (folder / name).stat().st_size,
+            "sha256": _sha256(folder / name),
+        }
+    write_json(folder / MANIFEST_FILE, manifest)
+
+
+def _testbed_manifest(folder: Path) -> dict | None:
+    try:
+        manifest = json.loads((folder / MANIFEST_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    ok = isinstance(manifest, dict) and manifest.get("written_by") == _WRITER
+    return manifest if ok and isinstance(manifest.get("files"), dict) else None
+
+
+def _listed_unchanged(folder: Path, name: str, manifest: dict | None) -> bool:
+    entry = (manifest or {}).get("files", {}).get(name)
+    path = folder / name
+    return (
+        isinstance(entry, dict)
+        and path.is_file()
+        and entry.get("bytes") == path.stat().st_size
+        and entry.get("sha256") == _sha256(path)
+    )
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def save_excitation(result: Excitation, out: str | Path) -> Path:
@@ -114,8 +162,8 @@ def save_excitation(result: Excitation, out: str | Path) -> Path:
 def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure:
     """Motor minus knee encoder with the estimated band; for a motor-only log the motor
     encoder, the band being the motor angles at which each end holds the shank level."""
-    figure = Figure(figsize=(9.0, 4.0), layout="constrained")
-    axes = figure.add_subplot()
+    figure = Figure(figsize=(9.0, 6.0), layout="constrained")
+    axes, width_axes = figure.subplots(2, 1, sharex=True, height_ratios=(2, 1))
     t = log["t"]
     centre = sum(estimate.ends_deg) / 2
     upper = centre + estimate.gap_deg / 2
@@ -131,12 +179,17 @@ def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure
     axes.fill_between(estimate.t, lower, upper, color="C1", alpha=0.2, lw=0)
     axes.plot(estimate.t, upper, color="C1", lw=1.0, label="estimated gap ends")
     axes.plot(estimate.t, lower, color="C1", lw=1.0)
-    axes.set_xlabel("t, s")
     axes.set_title(
         f"{label} and the identified dead zone ({estimate.method}): "
         f"{estimate.total_gap_deg:.3f} ± {estimate.total_gap_std_deg:.3f} deg, "
         f"{estimate.crossings} crossings"
     )
     axes.legend(loc="upper right", fontsize="small")
-    axes.grid(True, alpha=0.3)
+    width_axes.plot(estimate.t, estimate.gap_deg, color="C1", lw=1.2, label="over time")
+    width_axes.axhline(estimate.total_gap_deg, color="k", lw=0.8, ls="--", label="whole run")
+    width_axes.set_ylabel("total gap, deg")
+    width_axes.set_xlabel("t, s")
+    width_axes.legend(loc="upper right", fontsize="small")
+    for each in (axes, width_axes):
+        each.grid(True, alpha=0.3)
     return figure
