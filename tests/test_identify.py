@@ -101,6 +101,7 @@ def test_both_encoders_find_the_gap_within_0p2_deg(sine_logs, fidelity):
     assert estimate.crossings >= 2
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.2)
     assert estimate.method == "contact_ends" and estimate.samples_used > 1000
+    assert f"{estimate.total_gap_deg:.3f}" in estimate.summary()
 
 
 def test_both_encoders_track_the_drifting_gap_within_0p2_deg_rms(drift_log):

@@ -48,6 +48,13 @@ class GapEstimate:
     t: np.ndarray
     gap_deg: np.ndarray
 
+    def summary(self) -> str:
+        """One line for a terminal."""
+        return (
+            f"total gap {self.total_gap_deg:.3f} ± {self.total_gap_std_deg:.3f} deg"
+            f" ({self.method}, {self.crossings} crossings, {self.samples_used} samples)"
+        )
+
     def to_json(self) -> dict[str, Any]:
         return {
             "total_gap_deg": self.total_gap_deg,
