@@ -264,6 +264,18 @@ def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():
         from_encoders(t, knee + psi, knee)
 
 
+def test_a_diverged_or_ragged_log_is_refused(sine_logs):
+    log = sine_logs["ideal"]
+    t, motor, knee, u = log["t"], log["motor_encoder"], log["knee_encoder"].copy(), log["u"]
+    knee[100] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        from_encoders(t, motor, knee)
+    with pytest.raises(ValueError, match="differ in length"):
+        from_motor(t, u[:-1], motor)
+    with pytest.raises(ValueError, match="increasing times"):
+        from_encoders(t[::-1], motor, log["knee_encoder"])
+
+
 def test_one_crossing_is_not_enough(sine_logs):
     """Contact at the upper end, one crossing at 6 s, contact at the lower end: refused."""
     log = sine_logs["ideal"]
