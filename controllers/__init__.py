@@ -13,6 +13,7 @@ from controllers.optimal import OptimalGapTraversal
 from controllers.optimal_identified import OptimalIdentified
 from controllers.pid import PID, PIDLaw
 from controllers.robust import RobustVSC
+from controllers.zero import ZeroCommand
 from knee_testbed.params import KneeParams
 
 REGISTRY: dict[str, type[Controller]] = {
@@ -25,6 +26,7 @@ REGISTRY: dict[str, type[Controller]] = {
     NeuralBacklash.name: NeuralBacklash,
     OptimalGapTraversal.name: OptimalGapTraversal,
     OptimalIdentified.name: OptimalIdentified,
+    ZeroCommand.name: ZeroCommand,
 }
 """Controller name -> class. Every law registers here."""
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import os
 import sys
 from collections.abc import Sequence
@@ -41,6 +40,15 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "knee_testbed.commands.sweep_report",
         "a sweep's heat maps, line plots and robustness table in report.html",
     ),
+    "report": (
+        "knee_testbed.commands.report",
+        "plots and a report page redrawn from run, compare or sweep folders (no simulation)",
+    ),
+    "rerun": (
+        "knee_testbed.commands.rerun",
+        "run a run folder again; say whether the trajectory is bit-identical",
+    ),
+    "view": ("knee_testbed.commands.view", "MuJoCo's interactive viewer on a live run (a display)"),
 }
 """Sub-command name -> (module, one-line help)."""
 
@@ -52,22 +60,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # argparse's own errors: one line, exit 2
         raise UsageError(message)
-
-
-def positive_number(kind: type, name: str, at_least: float = 0.0):
-    """An argparse ``type``: a finite positive ``kind`` (int or float), at least ``at_least``."""
-
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0 and value >= at_least):
-            bound = f"at least {at_least:g}" if at_least > 0 else "a positive number"
-            raise argparse.ArgumentTypeError(f"{name}: must be {bound}, got {text!r}")
-        return value
-
-    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -84,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from knee_testbed.render import GLUnavailableError  # the package picks the GL backend
+    from knee_testbed.video.gl import GLUnavailableError  # the package picks the GL backend
 
     try:
         parser = build_parser()

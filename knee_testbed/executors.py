@@ -1,4 +1,7 @@
-"""Where a sweep's runs execute: a local process pool, or a Dask distributed cluster.
+"""Where runs execute: here, a local process pool, or a Dask distributed cluster.
+
+The one process pool of the testbed: sweeps use an ``Executor``; compare and the thesis
+chapters use ``map_ordered`` (results in input order, over ``LocalPool``).
 
 Both give ``map_unordered(fn, items)``: ``items`` are ``(key, payload)`` pairs, and it
 yields ``(key, fn(payload))`` as each finishes (or ``(key, exception)`` when the
@@ -68,7 +71,7 @@ def _init_worker(parent: int) -> None:
     with contextlib.suppress(Exception):  # warm up: the first run then costs what the others do
         import controllers  # noqa: F401
         import knee_testbed.experiment  # noqa: F401
-        import knee_testbed.report  # noqa: F401
+        import knee_testbed.reports.run_plots  # noqa: F401
 
 
 class Executor(abc.ABC):
@@ -112,15 +115,12 @@ class InlineExecutor(Executor):
 class LocalPool(Executor):
     """A pool of ``workers`` spawned processes on this machine."""
 
-    def __init__(self, workers: int | None = None, *, context: str = "spawn") -> None:
+    def __init__(self, workers: int | None = None) -> None:
         if workers is None:
             workers = default_workers()
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"--workers: expected a positive integer, got {workers!r}")
-        if context not in ("spawn", "forkserver"):
-            raise ValueError(f"context: expected spawn or forkserver, got {context!r}")
         self.workers = workers
-        self.context = context
         self.description = f"a local pool of {workers} worker{'s' if workers > 1 else ''}"
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
 
@@ -128,7 +128,7 @@ class LocalPool(Executor):
         _headless_environment()
         return concurrent.futures.ProcessPoolExecutor(
             max_workers=self.workers,
-            mp_context=multiprocessing.get_context(self.context),
+            mp_context=multiprocessing.get_context("spawn"),
             initializer=_init_worker,
             initargs=(os.getpid(),),
         )
@@ -243,8 +243,7 @@ class DaskExecutor(Executor):
         self._quiet = _QuietLogs()
         _headless_environment()
         if scheduler is not None:
-            if "://" not in scheduler:
-                scheduler = f"tcp://{scheduler}"
+            scheduler = scheduler_address(scheduler)
             try:
                 self.client = distributed.Client(
                     scheduler, timeout=f"{timeout}s", set_as_default=False
@@ -353,6 +352,28 @@ class _QuietLogs:
             logging.getLogger(name).setLevel(level)
 
 
+def scheduler_address(text: str) -> str:
+    """``tcp://HOST:PORT`` from ``HOST:PORT`` or a full address; ValueError on anything else
+    (before any connection is tried: a malformed address would wait out the timeout)."""
+    from urllib.parse import urlsplit
+
+    address = text.strip() if "://" in text else f"tcp://{text.strip()}"
+    try:
+        parts = urlsplit(address)
+        port = parts.port
+    except ValueError:
+        port = None
+        parts = None
+    if (
+        parts is None
+        or parts.scheme not in ("tcp", "tls", "ws", "wss")
+        or not parts.hostname
+        or port is None
+    ):
+        raise ValueError(f"--scheduler: expected tcp://HOST:PORT, got {text!r}")
+    return address
+
+
 def make_executor(
     *,
     workers: int | None = None,
@@ -389,3 +410,28 @@ __all__ = [
     "default_workers",
     "make_executor",
 ]
+
+
+def map_ordered(
+    fn: Callable[[Any], Any],
+    payloads: Sequence[Any],
+    workers: int,
+    *,
+    done: Callable[[int, Any], None] | None = None,
+) -> list[Any]:
+    """``fn`` over ``payloads``, here (``workers`` <= 1) or on a ``LocalPool``; the results
+    in input order, the first failure raised; ``done(index, result)`` as each finishes."""
+    items = [(str(index), payload) for index, payload in enumerate(payloads)]
+    if workers <= 1 or len(items) <= 1:
+        executor: Executor = InlineExecutor()
+    else:
+        executor = LocalPool(min(workers, len(items)))
+    results: list[Any] = [None] * len(items)
+    with executor:
+        for key, result in executor.map_unordered(fn, items):
+            if isinstance(result, BaseException):
+                raise result
+            results[int(key)] = result
+            if done is not None:
+                done(int(key), result)
+    return results

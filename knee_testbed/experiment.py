@@ -1,7 +1,7 @@
 """One experiment: a controller on a task, recorded, measured, and written as a run folder.
 
 ``run_experiment`` steps a ``knee_testbed.load`` environment with a controller for a
-duration, records DESIGN.md's timeseries once per control step, renders the video
+duration, records the timeseries (``knee_testbed.timeseries.COLUMNS``) once per control step, renders the video
 while it runs (one frame per video frame), computes the metrics and, given ``out``,
 writes the run folder:
 
@@ -18,18 +18,14 @@ A run that diverges (dm_control's ``PhysicsError`` on a MuJoCo warning, a non-fi
 command, a non-finite or absurd state such as |knee| > pi) stops there and is still
 written, with ``"diverged": true``, the time and the reason in its metrics, and no
 tracking numbers.
-"""
+
+Its inputs are resolved and validated in ``knee_testbed.run_inputs``."""
 
 from __future__ import annotations
 
 import dataclasses
-import datetime
-import importlib.metadata
 import json
 import math
-import platform
-import shlex
-import subprocess
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -39,35 +35,33 @@ import mujoco
 import numpy as np
 
 from knee_testbed import metrics as metrics_module
-from knee_testbed.metrics import COLUMNS
-from knee_testbed.output import CONFIG_FILE, check_out, staged_folder, write_json
+from knee_testbed import timeseries as timeseries_module
+from knee_testbed.output import CONFIG_FILE, check_out, provenance, staged_folder, write_json
 from knee_testbed.params import KneeParams, validate_fidelity
-from knee_testbed.render import VideoSettings
+from knee_testbed.run_inputs import (
+    command_line,
+    make_controller,
+    param_overrides,
+    resolve_duration,
+    resolve_params,
+    resolve_task_kwargs,
+    validate_seed,
+    video_settings,
+)
+from knee_testbed.timeseries import Recorder
+from knee_testbed.video.settings import VideoSettings
 
 ABSURD_ANGLE = math.pi
 """|knee angle| beyond this (rad) is a diverged simulation, not a knee."""
 
+
 ABSURD_SPEED = 1.0e3
 """|knee or motor velocity| beyond this (rad/s) is a diverged simulation."""
-
-PACKAGES: tuple[str, ...] = (
-    "knee-testbed",
-    "mujoco",
-    "dm-control",
-    "numpy",
-    "scipy",
-    "matplotlib",
-    "mediapy",
-    "imageio-ffmpeg",
-    "pillow",
-    "tqdm",
-)
-"""Distributions whose versions go into config.json."""
 
 
 @dataclasses.dataclass
 class Result:
-    """A run: its metrics, its timeseries (DESIGN.md's columns), its config and folder."""
+    """A run: its metrics, its timeseries (``knee_testbed.timeseries.COLUMNS``), its config and folder."""
 
     metrics: dict[str, Any]
     timeseries: dict[str, np.ndarray]
@@ -98,177 +92,6 @@ class Result:
         return "\n".join(lines)
 
 
-# ---------------------------------------------------------------------------
-# Configuration capture.
-
-
-def package_versions() -> dict[str, str | None]:
-    """Python, platform and the installed versions of the packages a run depends on."""
-    versions: dict[str, str | None] = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = None
-    versions["mujoco_library"] = mujoco.mj_versionString()
-    versions["platform"] = platform.platform()
-    return versions
-
-
-def source_revision() -> dict[str, Any] | None:
-    """The git commit of the source tree this package runs from, and whether it is modified."""
-    root = Path(__file__).resolve().parent.parent
-    if not (root / ".git").exists():
-        return None
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout.strip()
-        status = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return {"commit": commit, "modified": bool(status.strip())}
-
-
-def command_line(config: Mapping[str, Any]) -> str:
-    """The ``knee-testbed run`` command that repeats a run's config."""
-    words = [
-        "knee-testbed",
-        "run",
-        "--controller",
-        config["controller"],
-        "--task",
-        config["task"],
-        "--duration",
-        repr(config["duration"]),
-        "--fidelity",
-        config["fidelity"],
-        "--seed",
-        str(config["seed"]),
-    ]
-    defaults = dataclasses.asdict(KneeParams())
-    for key, value in config["params"].items():
-        if defaults.get(key) != value:
-            words += ["--set", f"{key}={value!r}"]
-    for key, value in config.get("gain_overrides", {}).items():
-        words += ["--gain", f"{key}={value!r}"]
-    if config.get("controller_params") is not None:
-        design = {**defaults, **config["controller_params"]}
-        for key, value in design.items():
-            if config["params"].get(key) != value:
-                words += ["--controller-set", f"{key}={value!r}"]
-    video = config.get("video")
-    if video is None:
-        words.append("--no-video")
-    else:
-        default = VideoSettings()
-        if video["fps"] != default.fps:
-            words += ["--fps", repr(video["fps"])]
-        if (video["width"], video["height"]) != (default.width, default.height):
-            words += ["--video-size", f"{video['width']}x{video['height']}"]
-    return shlex.join(words)
-
-
-# ---------------------------------------------------------------------------
-# Inputs.
-
-
-def resolve_params(params: KneeParams | Mapping[str, Any] | None) -> KneeParams:
-    """KneeParams from None (the defaults), a KneeParams, or a mapping of overrides."""
-    if params is None:
-        return KneeParams()
-    if isinstance(params, KneeParams):
-        return params
-    if isinstance(params, Mapping):
-        return KneeParams().replace(**dict(params))
-    raise ValueError(f"params: expected KneeParams or a mapping, got {type(params).__name__}")
-
-
-def resolve_duration(task: str, duration: float | None) -> float:
-    from knee_testbed.tasks import default_duration
-
-    if duration is None:
-        return float(default_duration(task))
-    if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating)):
-        raise ValueError(f"duration: expected seconds, got {duration!r}")
-    duration = float(duration)
-    if not math.isfinite(duration) or duration <= 0:
-        raise ValueError(f"duration: must be a positive number of seconds, got {duration:g}")
-    if duration > 1.0e5:
-        raise ValueError(f"duration: at most 100000 s, got {duration:g}")
-    return duration
-
-
-def make_controller(
-    controller: Any, params: KneeParams, gains: Mapping[str, Any] | None
-) -> tuple[Any, str, dict[str, float], dict[str, float]]:
-    """(policy, name, all gains, overridden gains) from a registry name or a policy object."""
-    import controllers
-
-    gains = dict(gains or {})
-    if isinstance(controller, str):
-        policy = controllers.make(controller, params, **gains)
-        return policy, controller, dict(policy.gains), gains
-    if not callable(controller):
-        raise ValueError(f"controller: expected a registry name or a policy, got {controller!r}")
-    if gains:
-        raise ValueError("gains: give gains to the controller object itself, not to run_experiment")
-    name = getattr(controller, "name", "") or type(controller).__name__
-    return controller, str(name), dict(getattr(controller, "gains", {}) or {}), {}
-
-
-def validate_seed(seed: Any) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
-    return int(seed)
-
-
-# ---------------------------------------------------------------------------
-# Output folders: complete or absent.
-
-
-def default_out(*parts: str) -> Path:
-    """``renders/<parts joined by ->-<date>-<time to the millisecond>`` under the current
-    folder, with a counter appended while that name (or a folder being written under it)
-    exists: two runs started together never share a default folder."""
-    now = datetime.datetime.now()
-    stem = "-".join([*parts, now.strftime("%Y%m%d-%H%M%S-") + f"{now.microsecond // 1000:03d}"])
-    renders = Path("renders")
-    taken = {p.name for p in renders.iterdir()} if renders.is_dir() else set()
-    name, counter = stem, 1
-    while name in taken or any(t.startswith(f".{name}.") for t in taken):
-        counter += 1
-        name = f"{stem}-{counter}"
-    return renders / name
-
-
-def write_timeseries(path: Path, series: Mapping[str, np.ndarray]) -> None:
-    """timeseries.csv: DESIGN.md's columns, floats with 10 significant digits."""
-    table = np.column_stack([np.asarray(series[name], dtype=float) for name in COLUMNS])
-    formats = ["%.10g"] * (len(COLUMNS) - 1) + ["%d"]
-    np.savetxt(path, table, fmt=formats, delimiter=",", header=",".join(COLUMNS), comments="")
-
-
-def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
-    """A timeseries.csv back as a dict of arrays."""
-    table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: table[:, i] for i, name in enumerate(COLUMNS)}
-
-
-# ---------------------------------------------------------------------------
-# The run.
-
-
 class _DivergenceError(Exception):
     def __init__(self, time: float, reason: str) -> None:
         super().__init__(reason)
@@ -287,23 +110,6 @@ def _check_state(physics: Any, time_now: float) -> None:
         raise _DivergenceError(time_now, f"speed above {ABSURD_SPEED:g} rad/s")
 
 
-def _overrides(params: KneeParams) -> dict[str, float]:
-    defaults = dataclasses.asdict(KneeParams())
-    return {
-        key: value for key, value in dataclasses.asdict(params).items() if defaults[key] != value
-    }
-
-
-def _video_settings(video: bool | VideoSettings | None) -> VideoSettings | None:
-    if video is None or video is False:
-        return None
-    if video is True:
-        return VideoSettings()
-    if isinstance(video, VideoSettings):
-        return video
-    raise ValueError(f"video: expected True, False or VideoSettings, got {video!r}")
-
-
 def run_experiment(
     controller: Any = "pid",
     task: str = "track_sine",
@@ -317,6 +123,7 @@ def run_experiment(
     task_kwargs: Mapping[str, Any] | None = None,
     out: str | Path | None = None,
     video: bool | VideoSettings = True,
+    timeseries: str = "csv",
     progress: bool = False,
     on_progress: Callable[[float], None] | None = None,
 ) -> Result:
@@ -328,58 +135,67 @@ def run_experiment(
     (default: the plant's own, ``params``): a robustness study gives the nominal ones
     here and the perturbed plant in ``params``. With
     ``out`` the run folder is written there (with ``video.mp4`` unless ``video`` is
-    False; a ``VideoSettings`` sets fps, size and quality). Bad input raises ValueError
-    before anything is simulated or written.
+    False; a ``VideoSettings`` sets fps, size and quality) and the timeseries as
+    ``timeseries.csv`` or, with ``timeseries="npz"``, ``timeseries.npz``. Bad input raises
+    ValueError before anything is simulated or written.
     """
     from knee_testbed.tasks import load, validate_task
 
     validate_task(task)
     validate_fidelity(fidelity)
-    duration = resolve_duration(task, duration)
+    if timeseries not in timeseries_module.FORMATS:
+        raise ValueError(
+            f"timeseries: choose one of {', '.join(timeseries_module.FORMATS)}, got {timeseries!r}"
+        )
     plant = resolve_params(params)
+    duration = resolve_duration(task, duration, plant.control_period)
     seed = validate_seed(seed)
     design = plant if controller_params is None else resolve_params(controller_params)
     policy, name, all_gains, gain_overrides = make_controller(controller, design, gains)
-    settings = _video_settings(video) if out is not None else None
-    try:
-        env = load(
-            task,
-            fidelity=fidelity,
-            params=plant,
-            seed=seed,
-            environment_kwargs={"time_limit": math.inf},
-            task_kwargs=dict(task_kwargs or {}),
-        )
-    except TypeError as error:  # an unknown task keyword
-        raise ValueError(f"task_kwargs: {error}") from None
+    settings = video_settings(video) if out is not None else None
+    task_kwargs = resolve_task_kwargs(task, task_kwargs)
+    env = load(
+        task,
+        fidelity=fidelity,
+        params=plant,
+        seed=seed,
+        environment_kwargs={"time_limit": math.inf},
+        task_kwargs=task_kwargs,
+    )
     config: dict[str, Any] = {
         "kind": "run",
         "controller": name,
         "gains": all_gains,
         "gain_overrides": gain_overrides,
         "task": task,
-        "task_kwargs": dict(task_kwargs or {}),
+        "task_kwargs": task_kwargs,
         "duration": duration,
         "fidelity": fidelity,
         "seed": seed,
         "params": dataclasses.asdict(plant),
-        "param_overrides": _overrides(plant),
-        "controller_params": None if controller_params is None else _overrides(design),
+        "param_overrides": param_overrides(plant),
+        "controller_params": None if controller_params is None else param_overrides(design),
         "video": settings.to_dict() if settings else None,
+        "timeseries": timeseries,
     }
-    config["command"] = command_line(config)
-    config.update(
-        versions=package_versions(),
-        source=source_revision(),
-        created=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-    )
+    if isinstance(controller, str):
+        config["command"] = command_line(config)
+    else:  # a Python object: no command line can rebuild it
+        origin = f"{type(controller).__module__}.{type(controller).__qualname__}"
+        config["command"] = None
+        config["python_policy"] = origin
+        config["rerun"] = (
+            f"the run used the Python policy {origin}; repeat it with"
+            " knee_testbed.rerun(folder, controller=<the same policy>)"
+        )
+    config.update(provenance("run"))
     if out is None:
         return _simulate(env, policy, name, duration, config, None, None, progress, on_progress)
     with staged_folder(out) as staging:
         result = _simulate(
             env, policy, name, duration, config, staging, settings, progress, on_progress
         )
-        _write_folder(result, staging)
+        _write_folder(result, staging, timeseries)
     result.path = check_out(out)
     return result
 
@@ -398,13 +214,16 @@ def _simulate(
     from dm_control.rl.control import PhysicsError
     from tqdm import tqdm
 
-    from knee_testbed.render import FrameInfo, VideoRecorder, frame_steps
+    from knee_testbed.video.frames import FrameInfo
+    from knee_testbed.video.recorder import VideoRecorder
+    from knee_testbed.video.settings import frame_steps
 
     physics, task = env.physics, env.task
     h = env.control_timestep()
     n = int(round(duration / h))
-    columns = {key: np.zeros(n) for key in COLUMNS}
+    table = Recorder(n, folder)
     play_velocity = np.zeros(n)
+    play_joints = physics.play_joints()
     mount = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_JOINT, "mount_play")
     play_dof = int(physics.model.jnt_dofadr[mount]) if mount >= 0 else -1
     gap = tuple(float(x) for x in physics.gap_ends("mount_play"))
@@ -435,29 +254,35 @@ def _simulate(
                 rows = k
                 break
             u = min(max(u_raw, -limit), limit)
-            reference = float(time_step.observation["reference"][0])
+            seen = time_step.observation
+            reference = float(seen["reference"][0])
             contact = physics.contact_side("mount_play")
-            columns["t"][k] = t
-            columns["reference"][k] = reference
-            columns["knee_angle"][k] = physics.knee_angle()
-            columns["motor_angle"][k] = physics.motor_angle()
-            columns["play_angle"][k] = physics.play_angle("mount_play")
-            columns["u"][k] = u
-            columns["knee_velocity"][k] = physics.knee_velocity()
-            columns["motor_velocity"][k] = physics.motor_velocity()
-            columns["contact"][k] = contact
+            knee_angle = physics.knee_angle()
+            play_angle = physics.play_angle("mount_play")
+            ends = [physics.gap_ends(joint) for joint in play_joints]
+            table.add(
+                (
+                    t,
+                    reference,
+                    knee_angle,
+                    physics.motor_angle(),
+                    play_angle,
+                    u,
+                    physics.knee_velocity(),
+                    physics.motor_velocity(),
+                    contact,
+                    float(seen["motor_angle"][0]),
+                    float(seen["knee_angle"][0]),
+                    float(seen["motor_velocity"][0]),
+                    float(seen["knee_velocity"][0]),
+                    sum(float(end[0]) for end in ends),
+                    sum(float(end[1]) for end in ends),
+                )
+            )
             if play_dof >= 0:
                 play_velocity[k] = physics.data.qvel[play_dof]
             if recorder is not None and recorder.due(k):
-                info = FrameInfo(
-                    t,
-                    reference,
-                    columns["knee_angle"][k],
-                    u,
-                    columns["play_angle"][k],
-                    gap,
-                    contact,
-                )
+                info = FrameInfo(t, reference, knee_angle, u, play_angle, gap, contact)
                 recorder.record(physics, info, k)
             start = time.perf_counter()
             try:
@@ -483,8 +308,8 @@ def _simulate(
         bar.close()
         if recorder is not None:
             recorder.close()
-    series = {key: values[:rows] for key, values in columns.items()}
-    series["contact"] = series["contact"].astype(np.int64)
+    series = table.columns()
+    table.discard_file()
     step = _step_spec(task)
     if divergence is None:
         metrics = metrics_module.compute_metrics(
@@ -523,50 +348,81 @@ def _step_spec(task: Any) -> tuple[float, float] | None:
     return None
 
 
-def _write_folder(result: Result, folder: Path) -> None:
-    from knee_testbed.report import plot_run
+def _write_folder(result: Result, folder: Path, timeseries: str) -> None:
+    from knee_testbed.reports.run_plots import plot_run
 
     write_json(folder / CONFIG_FILE, result.config)
     write_json(folder / "metrics.json", result.metrics)
-    write_timeseries(folder / "timeseries.csv", result.timeseries)
+    timeseries_module.write(folder, result.timeseries, timeseries)
     plot_run(result, folder / "plot.png")
 
 
 def load_result(folder: str | Path) -> Result:
-    """A run folder read back (config, metrics, timeseries)."""
+    """A run folder read back (config, metrics, timeseries: CSV or NPZ)."""
     folder = Path(folder)
-    config = json.loads((folder / CONFIG_FILE).read_text())
-    metrics = json.loads((folder / "metrics.json").read_text())
-    series = read_timeseries(folder / "timeseries.csv")
-    series["contact"] = series["contact"].astype(np.int64)
-    return Result(metrics=metrics, timeseries=series, config=config, path=folder)
+    try:
+        config = json.loads((folder / CONFIG_FILE).read_text())
+        metrics = json.loads((folder / "metrics.json").read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{folder}: not a run folder ({error})") from None
+    series = timeseries_module.read(timeseries_module.find(folder))
+    return Result(
+        metrics=metrics, timeseries=series, config=config, path=folder, gap_ends=_gap_ends(config)
+    )
+
+
+def _gap_ends(config: Mapping[str, Any]) -> tuple[float, float]:
+    """The mount play hinge's gap ends of a run, from the model its config builds."""
+    from knee_testbed.physics import KneePhysics
+
+    try:
+        physics = KneePhysics.from_params(KneeParams(**config["params"]), config["fidelity"])
+    except (KeyError, TypeError, ValueError):  # a config of another version: no gap lines
+        return (math.nan, math.nan)
+    low, high = physics.gap_ends("mount_play")
+    return (float(low), float(high))
 
 
 def rerun(
     config: str | Path | Mapping[str, Any],
     *,
+    controller: Any = None,
     out: str | Path | None = None,
     video: bool | VideoSettings | None = None,
     progress: bool = False,
 ) -> Result:
-    """Repeats a run from its config.json (or folder): same parameters, gains, seed."""
+    """Repeats a run from its config.json (or folder): same parameters, gains, seed.
+
+    A run of a Python policy (not a registry name) needs that policy again as ``controller``.
+    """
     if not isinstance(config, Mapping):
         path = Path(config)
-        config = json.loads((path / CONFIG_FILE if path.is_dir() else path).read_text())
+        try:
+            config = json.loads((path / CONFIG_FILE if path.is_dir() else path).read_text())
+        except (OSError, ValueError) as error:
+            raise ValueError(f"{path}: no readable {CONFIG_FILE} ({error})") from None
+    if config.get("kind", "run") != "run":
+        raise ValueError(f"rerun: the folder holds a {config.get('kind')!r}, not a run")
+    if controller is None:
+        if config.get("python_policy"):
+            raise ValueError(f"rerun: {config['rerun']}")
+        controller = config["controller"]
+    gains = config["gains"] if isinstance(controller, str) else None
     if video is None:
         video = VideoSettings(**config["video"]) if config.get("video") else False
     return run_experiment(
-        config["controller"],
+        controller,
         task=config["task"],
         duration=config["duration"],
         fidelity=config["fidelity"],
         params=KneeParams(**config["params"]),
         seed=config["seed"],
-        gains=config["gains"],
+        gains=gains,
         controller_params=config.get("controller_params"),
         task_kwargs=config.get("task_kwargs") or {},
         out=out,
         video=video,
+        timeseries=config.get("timeseries", "csv"),
         progress=progress,
     )
 

@@ -1,10 +1,13 @@
-"""A run's metrics (DESIGN.md's metrics.json keys) from its timeseries, plain numpy.
+"""A run's metrics (metrics.json's keys, units and sense in ``METRICS``) from its timeseries, plain numpy.
 
 The timeseries is sampled once per control step: row k holds the state at t_k, the
 command u_k computed from the observation at t_k and applied over [t_k, t_k + h), and
 the mount play hinge's contact state (-1 lower end, 0 inside the gap, +1 upper end).
 
 - ``rms_error``, ``max_abs_error``: of e = reference - knee angle, rad, over the whole run;
+- ``oscillation_rms``: RMS of e's part above ``OSCILLATION_CUTOFF_HZ`` (zero-phase
+  high-pass) over the second half of the run, rad: a sustained oscillation of the knee
+  about its reference (None for runs shorter than ``MIN_OSCILLATION_WINDOW`` s);
 - ``mean_abs_u`` (V) and ``saturation_fraction`` (share of steps with |u| at the limit);
 - ``gap_fraction``: share of steps with the mount play hinge strictly inside its gap;
 - ``gap_crossings``: traversals of the gap, from one end to the other;
@@ -22,42 +25,64 @@ Undefined values (never rising, never settling) are ``None``, which is ``null`` 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-COLUMNS: tuple[str, ...] = (
-    "t",
-    "reference",
-    "knee_angle",
-    "motor_angle",
-    "play_angle",
-    "u",
-    "knee_velocity",
-    "motor_velocity",
-    "contact",
-)
-"""timeseries.csv's columns, in order (DESIGN.md)."""
+from knee_testbed.step_metrics import step_metrics
 
-TRACKING_KEYS: tuple[str, ...] = (
-    "rms_error",
-    "max_abs_error",
-    "mean_abs_u",
-    "saturation_fraction",
-    "gap_fraction",
-    "gap_crossings",
-    "max_impact_speed",
+
+@dataclasses.dataclass(frozen=True)
+class Metric:
+    """One metrics.json key: its unit, whether it is an angle (reports show it in degrees)
+    and whether a lower value is better (reports mark the best run)."""
+
+    key: str
+    unit: str
+    is_angle: bool = False
+    lower_is_better: bool = False
+
+
+_TRACKING = (
+    Metric("rms_error", "rad", is_angle=True, lower_is_better=True),
+    Metric("max_abs_error", "rad", is_angle=True, lower_is_better=True),
+    Metric("oscillation_rms", "rad", is_angle=True, lower_is_better=True),
+    Metric("mean_abs_u", "V", lower_is_better=True),
+    Metric("saturation_fraction", "", lower_is_better=True),
+    Metric("gap_fraction", ""),
+    # Not "lower is better": a law that never crosses the gap on a reversing reference
+    # has stopped following it.
+    Metric("gap_crossings", ""),
+    Metric("max_impact_speed", "rad/s", lower_is_better=True),
 )
-TIMING_KEYS: tuple[str, ...] = ("sim_time", "wall_time", "realtime_factor")
-STEP_KEYS: tuple[str, ...] = (
-    "overshoot_pct",
-    "rise_time",
-    "settling_time",
-    "steady_state_error",
-    "limit_cycle_amplitude",
+_TIMING = (Metric("sim_time", "s"), Metric("wall_time", "s"), Metric("realtime_factor", ""))
+_STEP = (
+    Metric("overshoot_pct", "%", lower_is_better=True),
+    Metric("rise_time", "s", lower_is_better=True),
+    Metric("settling_time", "s", lower_is_better=True),
+    Metric("steady_state_error", "rad", is_angle=True),
+    Metric("limit_cycle_amplitude", "rad", is_angle=True, lower_is_better=True),
 )
+
+METRICS: dict[str, Metric] = {m.key: m for m in (*_TRACKING, *_TIMING, *_STEP)}
+"""Every metrics.json key of a run, in order: tracking, timing, then the step-task keys."""
+
+TRACKING_KEYS: tuple[str, ...] = tuple(m.key for m in _TRACKING)
+TIMING_KEYS: tuple[str, ...] = tuple(m.key for m in _TIMING)
+STEP_KEYS: tuple[str, ...] = tuple(m.key for m in _STEP)
+ANGLE_METRICS: frozenset[str] = frozenset(k for k, m in METRICS.items() if m.is_angle)
+"""Metrics in radians (reports show them in degrees too)."""
+LOWER_IS_BETTER: frozenset[str] = frozenset(k for k, m in METRICS.items() if m.lower_is_better)
+
+OSCILLATION_CUTOFF_HZ = 0.5
+"""Above this the error is oscillation, below it tracking: 30 x the default sine's 1/60 Hz,
+below the knee's 4 Hz limit cycles and the laws' kHz chatter."""
+
+MIN_OSCILLATION_WINDOW = 4.0
+"""The second half of the run must last this long (two periods of the cutoff), s."""
 
 SATURATION_TOLERANCE = 1e-6
 """|u| within this of the command limit counts as saturated (V)."""
@@ -79,6 +104,18 @@ def gap_crossings(contact: np.ndarray) -> int:
     return int(np.count_nonzero(np.diff(ends) != 0))
 
 
+def oscillation_rms(t: np.ndarray, error: np.ndarray) -> float | None:
+    """RMS of ``error`` above ``OSCILLATION_CUTOFF_HZ`` over the second half of the samples."""
+    from scipy.signal import butter, sosfiltfilt
+
+    half = error[error.size // 2 :]
+    if t.size < 2 or (t[-1] - t[0]) / 2 < MIN_OSCILLATION_WINDOW:
+        return None
+    rate = (t.size - 1) / (t[-1] - t[0])
+    highpass = butter(2, OSCILLATION_CUTOFF_HZ, btype="highpass", fs=rate, output="sos")
+    return float(np.sqrt(np.mean(sosfiltfilt(highpass, half) ** 2)))
+
+
 def impact_speeds(contact: np.ndarray, play_velocity: np.ndarray) -> np.ndarray:
     """|velocity| of the play hinge at the last sample inside the gap before each contact."""
     arrivals = np.flatnonzero((contact[1:] != 0) & (contact[:-1] == 0))
@@ -88,7 +125,7 @@ def impact_speeds(contact: np.ndarray, play_velocity: np.ndarray) -> np.ndarray:
 def tracking_metrics(
     series: Mapping[str, np.ndarray],
     *,
-    command_limit: float = 1.0,
+    command_limit: float,
     play_velocity: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The tracking, effort and gap metrics of a timeseries (see the module docstring)."""
@@ -109,37 +146,12 @@ def tracking_metrics(
     return {
         "rms_error": _clean(np.sqrt(np.mean(error**2))),
         "max_abs_error": _clean(np.max(np.abs(error))),
+        "oscillation_rms": _clean(oscillation_rms(t, error)),
         "mean_abs_u": _clean(np.mean(np.abs(u))),
         "saturation_fraction": _clean(np.mean(np.abs(u) >= command_limit - SATURATION_TOLERANCE)),
         "gap_fraction": _clean(np.mean(contact == 0)),
         "gap_crossings": gap_crossings(contact),
         "max_impact_speed": _clean(speeds.max()) if speeds.size else 0.0,
-    }
-
-
-def _fallback_step_metrics(t, y, target, *, step_time):
-    """Used only if knee_testbed.step_metrics is missing (it is the reference implementation)."""
-    keep = t >= step_time
-    t, y = t[keep], y[keep]
-    y0, span = float(y[0]), float(target) - float(y[0])
-    quarter = y[(3 * y.size) // 4 :]
-    progress = (y - y0) / span if span else np.zeros_like(y)
-    overshoot = max(0.0, float(progress.max()) - 1.0) * 100.0
-    reached = [np.flatnonzero(progress >= level) for level in (0.1, 0.9)]
-    rise = float(t[reached[1][0]] - t[reached[0][0]]) if reached[1].size else math.nan
-    outside = np.flatnonzero(np.abs(progress - 1.0) > 0.02)
-    if outside.size == 0:
-        settling = 0.0
-    elif outside[-1] == y.size - 1:
-        settling = math.nan
-    else:
-        settling = float(t[outside[-1] + 1]) - step_time
-    return {
-        "overshoot_pct": overshoot,
-        "rise_time": rise,
-        "settling_time": settling,
-        "steady_state_error": float(target) - float(np.mean(quarter)),
-        "limit_cycle_amplitude": float(np.ptp(quarter)),
     }
 
 
@@ -156,13 +168,9 @@ def step_response_metrics(
     initial = float(y[np.flatnonzero(after)[0]])
     if initial == target:
         return dict.fromkeys(STEP_KEYS)
-    try:
-        from knee_testbed.step_metrics import step_metrics
-    except ImportError:  # pragma: no cover - the module ships with the package
-        values = _fallback_step_metrics(t, y, target, step_time=step_time)
-    else:
-        values = step_metrics(t, y, target, initial=initial, step_time=step_time)
-    # DESIGN.md: the steady state and the limit cycle are over the last quarter of the *run*.
+    values = step_metrics(t, y, target, initial=initial, step_time=step_time)
+    # The steady state and the limit cycle are over the last quarter of the *run*, not of
+    # the time since the step.
     quarter = y[(3 * y.size) // 4 :]
     values["steady_state_error"] = float(target) - float(np.mean(quarter))
     values["limit_cycle_amplitude"] = float(np.ptp(quarter))
@@ -175,7 +183,7 @@ def compute_metrics(
     sim_time: float,
     wall_time: float,
     step: tuple[float, float] | None = None,
-    command_limit: float = 1.0,
+    command_limit: float,
     play_velocity: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """All metrics.json keys of a completed run; ``step`` = (target, step_time) for step tasks."""

@@ -87,6 +87,11 @@ class KneePhysics(dm_mujoco.Physics):
         self._actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "knee_motor")
         self._ctrl = self._raw_data.ctrl
 
+    @property
+    def contacts(self) -> GapContacts:
+        """The gap ends' contact law this model steps with (``knee_testbed.contact``)."""
+        return self._contacts
+
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps; a new MuJoCo warning raises ``PhysicsError``.
 

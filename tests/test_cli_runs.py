@@ -14,7 +14,7 @@ import pytest
 import controllers
 from knee_testbed.cli import main
 from knee_testbed.params import field_names
-from knee_testbed.render import video_info
+from knee_testbed.video.encode import video_info
 
 VIDEO = ["--fps", "10", "--video-size", "160x120"]
 UNSTABLE = [
@@ -184,6 +184,7 @@ def test_compare_writes_summary_plots_grid_video_and_report(tmp_path, capsys):
         assert (out / name).is_file(), name
     with (out / "summary.csv").open() as handle:
         rows = list(csv.DictReader(handle))
+    names.append("zero")  # the baseline of every comparison
     assert [row["controller"] for row in rows] == names
     for row, name in zip(rows, names, strict=True):
         metrics = json.loads((out / "runs" / name / "metrics.json").read_text())
@@ -213,7 +214,7 @@ def test_compare_in_parallel_matches_serial_and_quiet_prints_only_the_report(tmp
     ("args", "needle"),
     [
         (["--controllers", "pid,bang_bang"], "bang_bang"),
-        (["--controllers", ","], "no controller"),
+        (["--controllers", ","], "an empty name"),
         (["--gain", "zeta=1"], "zeta"),
         (["--gain", "robust_x.kp=1"], "robust_x"),
         (["--jobs", "0"], "jobs"),

@@ -12,18 +12,15 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import datetime
 import math
-import multiprocessing
 import os
 import shlex
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from knee_testbed.commands.run import add_common_arguments, parse_assignments, video_settings
+from knee_testbed.commands.arguments import add_common_arguments, parse_assignments, video_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -47,15 +44,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def resolve_controllers(text: str | None) -> list[str]:
-    """Registry names from ``a,b,c`` or ``all``; ValueError on unknown or empty lists."""
+    """Registry names from ``a,b,c`` or ``all``, with the zero baseline added last when it
+    is not named; ValueError on unknown, repeated or empty names."""
+    from knee_testbed.verdict import BASELINE
+
+    names = _named_controllers(text)
+    return names if BASELINE in names else [*names, BASELINE]
+
+
+def _named_controllers(text: str | None) -> list[str]:
     import controllers
 
-    if text is None or text.strip() in ("", "all"):
+    if text is None or text.strip() == "all":
         return list(controllers.REGISTRY)
     names: list[str] = []
     for name in (part.strip() for part in text.split(",")):
         if not name:
-            continue
+            raise ValueError(f"--controllers: an empty name in {text!r}")
         if name == "all":
             names += [n for n in controllers.REGISTRY if n not in names]
             continue
@@ -63,10 +68,9 @@ def resolve_controllers(text: str | None) -> list[str]:
             raise ValueError(
                 f"--controllers: unknown controller {name!r}; choose from {', '.join(controllers.REGISTRY)}"
             )
-        if name not in names:
-            names.append(name)
-    if not names:
-        raise ValueError("--controllers: no controller given")
+        if name in names:
+            raise ValueError(f"--controllers: {name!r} is given twice")
+        names.append(name)
     return names
 
 
@@ -93,8 +97,7 @@ def split_gains(gains: Mapping[str, float], names: Sequence[str]) -> dict[str, d
 
 
 def _run_one(kwargs: dict[str, Any]) -> Any:
-    """A pool worker: one run (its own process, its own GL context)."""
-    import knee_testbed  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+    """One run of the comparison (in a pool worker: its own process, its own GL context)."""
     from knee_testbed.experiment import run_experiment
 
     return run_experiment(**kwargs)
@@ -105,49 +108,62 @@ def default_jobs(n_runs: int) -> int:
 
 
 def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Any]:
-    """Runs the experiments (in a spawned pool when n_jobs > 1), results in input order."""
+    """Runs the experiments (on the testbed's process pool when n_jobs > 1), in input order."""
     from tqdm import tqdm
 
-    results: list[Any] = [None] * len(jobs)
-    bar = tqdm(total=len(jobs), desc="runs", unit="run", disable=not progress)
-    try:
-        if n_jobs <= 1:
-            from knee_testbed.experiment import run_experiment
+    from knee_testbed.executors import map_ordered
 
-            for index, kwargs in enumerate(jobs):
-                bar.set_postfix_str(kwargs["controller"])
-                results[index] = run_experiment(**kwargs)
-                bar.update()
-            return results
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=context) as pool:
-            futures = {pool.submit(_run_one, kwargs): index for index, kwargs in enumerate(jobs)}
-            for future in as_completed(futures):
-                index = futures[future]
-                results[index] = future.result()
-                bar.set_postfix_str(jobs[index]["controller"])
-                bar.update()
-        return results
-    finally:
-        bar.close()
+    with tqdm(total=len(jobs), desc="runs", unit="run", disable=not progress) as bar:
+
+        def done(index: int, _: Any) -> None:
+            bar.set_postfix_str(jobs[index]["controller"])
+            bar.update()
+
+        return map_ordered(_run_one, jobs, n_jobs, done=done)
 
 
-def write_summary(path: Path, results: Sequence[Any]) -> None:
-    """summary.csv: one row per controller, every metric (empty where undefined)."""
-    from knee_testbed.report import metric_keys
+def write_summary(
+    path: Path, results: Sequence[Any], verdicts: Mapping[str, tuple[str, str]]
+) -> None:
+    """summary.csv: one row per controller, its verdict, every metric (empty where undefined)."""
+    from knee_testbed.reports.compare_page import metric_keys
 
     keys = ["diverged", "diverged_at", *metric_keys(results)]
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["controller", *keys])
+        writer.writerow(["controller", "verdict", "verdict_reason", *keys])
         for result in results:
-            row = [result.controller]
+            row = [result.controller, *verdicts[result.controller]]
             for key in keys:
                 value = result.metrics.get(key)
                 row.append(
                     "" if value is None else (repr(value) if isinstance(value, float) else value)
                 )
             writer.writerow(row)
+
+
+TERMINAL_COLUMNS = (
+    ("rms_error", "RMS err (deg)", math.degrees(1.0)),
+    ("max_abs_error", "max err (deg)", math.degrees(1.0)),
+    ("oscillation_rms", "osc (deg)", math.degrees(1.0)),
+    ("mean_abs_u", "mean |u| (V)", 1.0),
+    ("gap_fraction", "in gap (%)", 100.0),
+)
+"""(metric, header, scale) of the table ``compare`` prints: angles in degrees."""
+
+
+def print_table(results: Sequence[Any], verdicts: Mapping[str, tuple[str, str]]) -> None:
+    """The comparison as a person reads it: degrees, units in the headers, the verdicts."""
+    print(
+        f"  {'controller':<17}" + "".join(f"{h:>15}" for _, h, _ in TERMINAL_COLUMNS) + "  verdict"
+    )
+    for result in results:
+        cells = ""
+        for key, _, scale in TERMINAL_COLUMNS:
+            value = result.metrics.get(key)
+            cells += f"{'-' if value is None else f'{value * scale:.3g}':>15}"
+        label, reason = verdicts[result.controller]
+        print(f"  {result.controller:<17}{cells}  {label} ({reason})")
 
 
 def _label(result: Any) -> str:
@@ -170,6 +186,10 @@ def compare_command(args: argparse.Namespace, names: Sequence[str]) -> str:
         words += ["--set", item]
     for item in args.gain or ():
         words += ["--gain", item]
+    for item in args.task_arg or ():
+        words += ["--task-arg", item]
+    if args.timeseries != "csv":
+        words += ["--timeseries", args.timeseries]
     if args.no_video:
         words.append("--no-video")
     return shlex.join(words)
@@ -177,27 +197,29 @@ def compare_command(args: argparse.Namespace, names: Sequence[str]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     import controllers
-    from knee_testbed.experiment import (
+    from knee_testbed.experiment import format_path
+    from knee_testbed.output import check_out, provenance, staged_folder, write_json
+    from knee_testbed.params import validate_fidelity
+    from knee_testbed.reports.compare_page import write_report
+    from knee_testbed.reports.run_plots import plot_comparison
+    from knee_testbed.run_inputs import (
         default_out,
-        format_path,
-        package_versions,
         resolve_duration,
         resolve_params,
-        source_revision,
+        resolve_task_kwargs,
         validate_seed,
     )
-    from knee_testbed.output import check_out, staged_folder, write_json
-    from knee_testbed.params import validate_fidelity
-    from knee_testbed.render import compose_grid
-    from knee_testbed.report import plot_comparison, write_report
     from knee_testbed.tasks import validate_task
+    from knee_testbed.verdict import verdicts
+    from knee_testbed.video.grid import compose_grid
 
     # Every input is checked here, before any process is spawned or any file written.
     names = resolve_controllers(args.controllers)
     validate_task(args.task)
+    task_kwargs = resolve_task_kwargs(args.task, parse_assignments(args.task_arg, "--task-arg"))
     validate_fidelity(args.fidelity)
-    duration = resolve_duration(args.task, args.duration)
     params = resolve_params(parse_assignments(args.set, "--set"))
+    duration = resolve_duration(args.task, args.duration, params.control_period)
     seed = validate_seed(args.seed)
     gains = split_gains(parse_assignments(args.gain, "--gain"), names)
     for name in names:
@@ -225,11 +247,14 @@ def run(args: argparse.Namespace) -> int:
                 gains=gains[name],
                 out=runs_dir / name,
                 video=video,
+                timeseries=args.timeseries,
+                task_kwargs=task_kwargs,
             )
             for name in names
         ]
         results = run_all(jobs, min(n_jobs, len(jobs)), progress)
-        write_summary(staging / "summary.csv", results)
+        judged = verdicts(results)
+        write_summary(staging / "summary.csv", results, judged)
         plot_comparison(results, staging / "comparison.png")
         if video:
             compose_grid(
@@ -240,7 +265,7 @@ def run(args: argparse.Namespace) -> int:
                 n_frames=max(int(r.metrics.get("video_frames") or 0) for r in results),
             )
         config = {
-            "kind": "compare",
+            **provenance("compare"),
             "controllers": names,
             "task": args.task,
             "duration": duration,
@@ -251,9 +276,6 @@ def run(args: argparse.Namespace) -> int:
             "video": video.to_dict() if video else None,
             "runs": {result.controller: f"runs/{result.controller}" for result in results},
             "command": compare_command(args, names),
-            "versions": package_versions(),
-            "source": source_revision(),
-            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         }
         write_json(staging / "config.json", config)
         write_report(
@@ -262,6 +284,7 @@ def run(args: argparse.Namespace) -> int:
             config,
             title=f"knee-testbed: {', '.join(names)} on {args.task}",
             comparison_video="comparison.mp4" if video else None,
+            verdicts=judged,
         )
     for result in results:
         result.path = target / "runs" / result.controller
@@ -269,19 +292,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{len(results)} runs of {duration:g} s on {args.task} in {time.perf_counter() - start:.1f} s"
         )
-        with (target / "summary.csv").open() as handle:
-            rows = list(csv.reader(handle))
-        header = rows[0]
-        wanted = [
-            header.index(k) for k in ("rms_error", "max_abs_error", "mean_abs_u", "gap_fraction")
-        ]
-        print(f"  {'controller':<16}" + "".join(f"{header[i]:>15}" for i in wanted) + "  status")
-        for row, result in zip(rows[1:], results, strict=True):
-            cells = "".join(f"{(f'{float(row[i]):.4g}' if row[i] else '-'):>15}" for i in wanted)
-            status = (
-                f"diverged at {result.metrics['diverged_at']:.3g} s" if result.diverged else "ok"
-            )
-            print(f"  {row[0]:<16}{cells}  {status}")
+        print_table(results, judged)
         print(f"wrote {format_path(target)}")
     print(f"report: {format_path(target / 'report.html')}")
     return 0
