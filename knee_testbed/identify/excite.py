@@ -1,0 +1,123 @@
+"""An identification experiment: slow motor sweeps across the gap in both directions.
+
+As one measures the play of a robot's joint by hand: with the shank hanging, the motor
+is driven along a triangle of angle (down, up, down) at a constant speed, each leg long
+enough to cross the whole gap and lift the shank ``lift_deg`` beyond it. The sweep
+needs only the nominal gap (``KneeParams.total_gap_deg``, to size the legs, with
+``margin`` for an error in it), and the motor follows it under a PD servo on the motor
+encoder alone. Each end of the gap is met twice, once on the way out and once on the way
+back, which the motor-only estimate needs (both directions of motion at each end).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from knee_testbed.identify.encoders import from_encoders
+from knee_testbed.identify.estimate import GapEstimate
+from knee_testbed.identify.motor import from_motor
+from knee_testbed.params import KneeParams
+from knee_testbed.tasks import load
+
+SERVO_KP = 20.0
+"""Motor-angle servo gain, V/rad: 200 N m/rad against the free motor's 0.058 kg m^2."""
+
+SERVO_KD = 0.5
+"""Motor-rate servo gain, V s/rad: about critical damping of the free motor."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Excitation:
+    """The estimate, the simulated time the experiment took (s), its log, and the
+    environment it ran on (whose physics and task hold the true gap, for checking)."""
+
+    estimate: GapEstimate
+    duration: float
+    log: dict[str, np.ndarray]
+    environment: Any
+    settings: dict[str, Any]
+
+
+def sweep_reference(
+    t: np.ndarray, amplitude: float, speed: float, turn: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Motor angle (from the start) and rate of the sweep 0 -> -A -> +A -> -A at times t.
+
+    A triangle of angle whose corners are rounded: the rate reverses linearly over
+    ``turn`` s instead of at once, which would set the carried shank ringing.
+    """
+    leg = amplitude / speed
+    h = float(t[1] - t[0])
+    square = np.where(t < leg, -speed, np.where(t < 3 * leg, speed, -speed))
+    square[t >= 5 * leg] = 0.0
+    width = max(1, int(round(turn / h)))
+    rate = np.convolve(np.r_[np.full(width, -speed), square], np.ones(width) / width)[
+        width : width + len(t)
+    ]
+    angle = np.r_[0.0, np.cumsum(0.5 * (rate[1:] + rate[:-1])) * h]
+    return angle, rate
+
+
+def excite(
+    fidelity: str = "full",
+    *,
+    params: KneeParams | None = None,
+    seed: int = 0,
+    motor_only: bool = False,
+    speed: float = 0.6,
+    turn: float = 0.3,
+    lift_deg: float = 20.0,
+    margin: float = 1.15,
+) -> Excitation:
+    """Runs the sweep on ``knee_testbed.load("hold", ...)`` and identifies the gap.
+
+    ``speed`` (rad/s) is the motor's sweep rate, ``turn`` (s) how long each reversal
+    takes; ``params`` the plant's (and nominal)
+    parameters. The log holds ``t``, ``u``, ``motor_encoder``, ``knee_encoder``.
+    """
+    params = params or KneeParams()
+    if not (speed > 0 and lift_deg > 0 and margin >= 1):
+        raise ValueError("excite: speed and lift_deg must be positive, margin at least 1")
+    amplitude = math.radians(margin * params.total_gap_deg + lift_deg)
+    duration = 5 * amplitude / speed + turn
+    env = load(
+        "hold",
+        fidelity=fidelity,
+        params=params,
+        seed=seed,
+        task_kwargs={"angle_deg": 0.0},
+        environment_kwargs={"time_limit": duration},
+    )
+    step = env.reset()
+    start = float(step.observation["motor_angle"][0])
+    h = env.control_timestep()
+    angles, rates = sweep_reference(np.arange(0.0, duration + h, h), amplitude, speed, turn)
+    rows = []
+    while not step.last():
+        t = len(rows) * h
+        motor = float(step.observation["motor_angle"][0])
+        rate = float(step.observation["motor_velocity"][0])
+        knee = float(step.observation["knee_angle"][0])
+        target, target_rate = start + angles[len(rows)], rates[len(rows)]
+        u = SERVO_KP * (target - motor) + SERVO_KD * (target_rate - rate)
+        u = min(max(u, -1.0), 1.0)
+        rows.append((t, u, motor, knee))
+        step = env.step(np.array([u]))
+    t, u, motor, knee = (np.array(column) for column in zip(*rows, strict=True))
+    log = {"t": t, "u": u, "motor_encoder": motor, "knee_encoder": knee}
+    estimate = from_motor(t, u, motor, params) if motor_only else from_encoders(t, motor, knee)
+    settings = {
+        "fidelity": fidelity,
+        "seed": seed,
+        "motor_only": motor_only,
+        "speed": speed,
+        "turn": turn,
+        "lift_deg": lift_deg,
+        "margin": margin,
+        "params": dataclasses.asdict(params),
+    }
+    return Excitation(estimate, float(t[-1] + h), log, env, settings)

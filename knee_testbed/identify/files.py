@@ -1,0 +1,195 @@
+"""Gap identification of a run folder: read its timeseries, write identified.json and .png.
+
+The log is the folder's ``timeseries.csv``: columns ``t`` (s), ``u`` (V), and the encoder
+readings the controller saw, ``motor_encoder`` and ``knee_encoder`` (rad; on ``full``
+quantised). The motor-only estimate reads ``t``, ``u`` and ``motor_encoder`` alone.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from knee_testbed.identify.encoders import from_encoders
+from knee_testbed.identify.estimate import GapEstimate
+from knee_testbed.identify.excite import Excitation
+from knee_testbed.identify.motor import from_motor
+from knee_testbed.output import (  # the manifest's writer tag: output.py's own
+    _WRITER,
+    MANIFEST_FILE,
+    MANIFEST_FORMAT,
+    foreign_entry,
+    staged_folder,
+    write_json,
+    write_manifest,
+)
+from knee_testbed.params import KneeParams
+
+TIMESERIES_FILE = "timeseries.csv"
+IDENTIFIED_JSON = "identified.json"
+IDENTIFIED_PNG = "identified.png"
+
+BOTH_ENCODERS: tuple[str, ...] = ("t", "motor_encoder", "knee_encoder")
+MOTOR_ONLY: tuple[str, ...] = ("t", "u", "motor_encoder")
+
+
+def read_log(folder: str | Path, columns: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The named columns of ``folder/timeseries.csv``; ValueError naming what is missing."""
+    path = Path(folder) / TIMESERIES_FILE
+    if not path.is_file():
+        raise ValueError(f"{folder}: no {TIMESERIES_FILE} in this folder")
+    with open(path) as handle:
+        header = handle.readline().strip().split(",")
+    missing = [name for name in columns if name not in header]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
+            " (a log from before the encoder readings were recorded?)"
+        )
+    try:
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as error:
+        raise ValueError(f"{path}: not a numeric table ({error})") from None
+    if table.shape[0] < 3:
+        raise ValueError(f"{path}: fewer than 3 samples")
+    return {name: table[:, header.index(name)] for name in columns}
+
+
+def identify_folder(
+    folder: str | Path, *, motor_only: bool = False, params: KneeParams | None = None
+) -> tuple[GapEstimate, dict[str, np.ndarray]]:
+    """The gap estimate of a run folder and the log it came from.
+
+    ``params`` are the nominal drive parameters of the motor-only estimate.
+    """
+    if motor_only:
+        log = read_log(folder, MOTOR_ONLY)
+        return from_motor(log["t"], log["u"], log["motor_encoder"], params), log
+    log = read_log(folder, BOTH_ENCODERS)
+    return from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"]), log
+
+
+def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: str | Path) -> None:
+    """identified.json and identified.png into ``folder``, each complete or absent.
+
+    An existing identified.* is replaced only when the folder's manifest (the testbed's)
+    lists it unchanged. Afterwards the manifest lists the two files: in a folder the
+    testbed wrote whole it is rewritten over every file; in any other folder it gets (or
+    keeps) entries for these two only, so a later identification may replace them and
+    nothing else of the folder counts as the testbed's.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: not a folder")
+    manifest = _testbed_manifest(folder)
+    if manifest is None and (folder / MANIFEST_FILE).exists():
+        raise ValueError(f"{folder / MANIFEST_FILE}: exists and was not written by the testbed")
+    for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
+        if (folder / name).exists() and not _listed_unchanged(folder, name, manifest):
+            raise ValueError(f"{folder / name}: exists and was not written by the testbed")
+    whole = manifest is not None and foreign_entry(folder) is None
+    figure = plot_identified(estimate, log)
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".identify-") as staging:
+        staging_path = Path(staging)
+        write_json(staging_path / IDENTIFIED_JSON, estimate.to_json())
+        figure.savefig(staging_path / IDENTIFIED_PNG, dpi=110)
+        for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
+            os.replace(staging_path / name, folder / name)
+    if whole:
+        write_manifest(folder)
+        return
+    manifest = manifest or {"written_by": _WRITER, "format": MANIFEST_FORMAT, "files": {}}
+    for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
+        manifest["files"][name] = {
+            "bytes": (folder / name).stat().st_size,
+            "sha256": _sha256(folder / name),
+        }
+    write_json(folder / MANIFEST_FILE, manifest)
+
+
+def _testbed_manifest(folder: Path) -> dict | None:
+    try:
+        manifest = json.loads((folder / MANIFEST_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    ok = isinstance(manifest, dict) and manifest.get("written_by") == _WRITER
+    return manifest if ok and isinstance(manifest.get("files"), dict) else None
+
+
+def _listed_unchanged(folder: Path, name: str, manifest: dict | None) -> bool:
+    entry = (manifest or {}).get("files", {}).get(name)
+    path = folder / name
+    return (
+        isinstance(entry, dict)
+        and path.is_file()
+        and entry.get("bytes") == path.stat().st_size
+        and entry.get("sha256") == _sha256(path)
+    )
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def save_excitation(result: Excitation, out: str | Path) -> Path:
+    """A new folder ``out`` (replaced only if the testbed wrote it) with the experiment's
+    log (timeseries.csv: t, u, motor_encoder, knee_encoder), identified.json (plus the
+    experiment's settings and simulated duration) and identified.png."""
+    with staged_folder(out) as folder:
+        columns = ("t", "u", "motor_encoder", "knee_encoder")
+        table = np.column_stack([result.log[name] for name in columns])
+        np.savetxt(
+            folder / TIMESERIES_FILE,
+            table,
+            fmt="%.10g",
+            delimiter=",",
+            header=",".join(columns),
+            comments="",
+        )
+        data = result.estimate.to_json()
+        data["excitation"] = {"duration_s": result.duration, **result.settings}
+        write_json(folder / IDENTIFIED_JSON, data)
+        plot_identified(result.estimate, result.log).savefig(folder / IDENTIFIED_PNG, dpi=110)
+    return Path(out).resolve()
+
+
+def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure:
+    """Motor minus knee encoder with the estimated band; for a motor-only log the motor
+    encoder, the band being the motor angles at which each end holds the shank level."""
+    figure = Figure(figsize=(9.0, 6.0), layout="constrained")
+    axes, width_axes = figure.subplots(2, 1, sharex=True, height_ratios=(2, 1))
+    t = log["t"]
+    centre = sum(estimate.ends_deg) / 2
+    upper = centre + estimate.gap_deg / 2
+    lower = centre - estimate.gap_deg / 2
+    if "knee_encoder" in log:
+        axes.plot(t, np.degrees(log["motor_encoder"] - log["knee_encoder"]), lw=0.6, color="C0")
+        axes.set_ylabel("motor - knee encoder, deg")
+        label = "psi"
+    else:
+        axes.plot(t, np.degrees(log["motor_encoder"]), lw=0.6, color="C0")
+        axes.set_ylabel("motor encoder, deg")
+        label = "motor angle"
+    axes.fill_between(estimate.t, lower, upper, color="C1", alpha=0.2, lw=0)
+    axes.plot(estimate.t, upper, color="C1", lw=1.0, label="estimated gap ends")
+    axes.plot(estimate.t, lower, color="C1", lw=1.0)
+    axes.set_title(
+        f"{label} and the identified dead zone ({estimate.method}): "
+        f"{estimate.total_gap_deg:.3f} ± {estimate.total_gap_std_deg:.3f} deg, "
+        f"{estimate.crossings} crossings"
+    )
+    axes.legend(loc="upper right", fontsize="small")
+    width_axes.plot(estimate.t, estimate.gap_deg, color="C1", lw=1.2, label="over time")
+    width_axes.axhline(estimate.total_gap_deg, color="k", lw=0.8, ls="--", label="whole run")
+    width_axes.set_ylabel("total gap, deg")
+    width_axes.set_xlabel("t, s")
+    width_axes.legend(loc="upper right", fontsize="small")
+    for each in (axes, width_axes):
+        each.grid(True, alpha=0.3)
+    return figure
