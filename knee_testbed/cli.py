@@ -40,6 +40,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "knee_testbed.commands.sweep_report",
         "a sweep's heat maps, line plots and robustness table in report.html",
     ),
+    "identify": (
+        "knee_testbed.commands.identify",
+        "the gap from a run's encoder log (--motor-only), or from a designed sweep (--excite)",
+    ),
     "model": (
         "knee_testbed.commands.model",
         "the compiled MJCF as the testbed builds it (--xml OUT.xml)",
