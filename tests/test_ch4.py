@@ -107,8 +107,12 @@ def test_findings_cover_each_conclusion_with_a_verdict(chapter):
         "zero_crossing_oscillation",
         "neural_jitter",
         "optimal_sensitivity",
+        "gap_identification",
     ]
     for f in metrics["findings"]:
+        if f["id"] == "gap_identification":  # the thesis's blocker, answered or not
+            assert f["verdict"] in ("answered", "not answered")
+            continue
         assert f["verdict"] in ("reproduced", "partly reproduced", "not reproduced")
         assert f["claim"] in text and f["criterion"] in text
     for needle in ("friction", "Robust control beats adaptive", "jitter", "gap estimate"):
@@ -252,6 +256,24 @@ def test_optimal_sensitivity_verdict_follows_the_criterion(at_1, at_105, at_11, 
             kw["late_max_deg"] = 2 * kw.get("rms_deg", 1.0)
     runs = [_outcome(optimal_key(r), **kw) for r, kw in zip(GAP_RATIOS, kwargs, strict=True)]
     assert _findings(runs)["optimal_sensitivity"]["verdict"] == verdict
+
+
+@pytest.mark.parametrize(
+    ("identified", "verdict"),
+    [
+        ({"rms_deg": 0.35}, "answered"),  # within 1.5x of the exact gap's 0.3
+        ({"rms_deg": 0.5}, "not answered"),
+        ({"rms_deg": 0.3, "signals": {"knee_osc_rms_deg": 2.0}}, "not answered"),
+        ({"diverged": True}, "not answered"),
+    ],
+)
+def test_gap_identification_verdict_follows_the_criterion(identified, verdict):
+    from knee_testbed.thesis.ch4.runs import OPTIMAL_FIDELITY, ThesisRun
+
+    runs = [_outcome(optimal_key(r), rms_deg=0.3 if r == 1.0 else 3.0) for r in GAP_RATIOS]
+    key = ThesisRun("optimal_identified", OPTIMAL_FIDELITY, 1.0).key
+    runs.append(_outcome(key, **identified))
+    assert _findings(runs)["gap_identification"]["verdict"] == verdict
 
 
 def test_a_diverged_run_is_reported_as_diverged_in_the_table():

@@ -6,7 +6,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from knee_testbed.thesis.ch4.criteria import WORKS, OutcomeView, nominal_params
-from knee_testbed.thesis.ch4.findings_gap import finding_optimal, finding_zero_crossing_oscillation
+from knee_testbed.thesis.ch4.findings_gap import (
+    finding_gap_identification,
+    finding_optimal,
+    finding_zero_crossing_oscillation,
+)
 from knee_testbed.thesis.ch4.findings_tracking import (
     finding_neural_jitter,
     finding_pid_friction,
@@ -37,6 +41,8 @@ def build_findings(outcomes: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
         findings.append(finding_neural_jitter(v))
     if gap_gain_name() is not None:
         findings.append(finding_optimal(v))
+        if "optimal_identified" in controllers.REGISTRY:
+            findings.append(finding_gap_identification(v))
     return findings
 
 

@@ -142,3 +142,54 @@ def finding_zero_crossing_oscillation(v: OutcomeView) -> dict[str, str]:
         "verdict": verdict,
         "mechanism": " ".join(mechanism),
     }
+
+
+IDENTIFIED_RATIO = 1.5
+"""The identified law "answers" sec. 4.4.1 if its RMS error is within this of the exact gap's."""
+
+
+def finding_gap_identification(v: OutcomeView) -> dict[str, str]:
+    """Sec. 4.4.1: the optimal law was not run on the robot for want of the exact gap."""
+    from knee_testbed.thesis.ch4.runs import ThesisRun
+
+    exact, wrong = optimal_key(1.0), optimal_key(GAP_RATIOS[-1])
+    identified = ThesisRun("optimal_identified", OPTIMAL_FIDELITY, 1.0).key
+    on_full = (
+        ThesisRun("optimal", "full", 1.0).key,
+        ThesisRun("optimal_identified", "full", 1.0).key,
+    )
+    within = v.rms_deg(identified) <= IDENTIFIED_RATIO * v.rms_deg(exact)
+    calm = v.signal(identified, "knee_osc_rms_deg") < VAGUE_OSCILLATION_DEG * 10
+    verdict = (
+        "answered"
+        if v.has(identified) and within and calm and not v.diverged(identified)
+        else "not answered"
+    )
+    start = default_gain("optimal_identified", "initial_gap_ratio")
+    measured = (
+        f"On `{OPTIMAL_FIDELITY}`: exact gap {v.summary(exact)}; fixed C/c = {GAP_RATIOS[-1]:g} "
+        f"{v.summary(wrong)}; identified online from C/c = {_fmt(start)} {v.summary(identified)}. "
+        f"On `full` (drifting mesh gap): exact {v.summary(on_full[0])}; identified {v.summary(on_full[1])}."
+    )
+    return {
+        "id": "gap_identification",
+        "claim": "The optimal controller could not be run on the robot because the exact backlash "
+        "gap is not known (sec. 4.4.1); identification (sec. 2.2, refs [23]-[25]) is the way to it",
+        "criterion": (
+            f"The law that identifies the gap online from the encoders, starting {_fmt(start)} x "
+            f"the nominal gap, tracks within {IDENTIFIED_RATIO:g}x the RMS error of the exact gap on "
+            f"`{OPTIMAL_FIDELITY}` with no sustained oscillation (knee above "
+            f"{OSCILLATION_CUTOFF_HZ:g} Hz under {VAGUE_OSCILLATION_DEG * 10:g} deg RMS): answered; "
+            "otherwise not answered."
+        ),
+        "measured": measured,
+        "verdict": verdict,
+        "mechanism": (
+            "controllers/optimal_identified.py estimates both contact ends from the steady "
+            "motor-minus-knee encoder angle while the motor drives against them (a Kalman "
+            "filter of the two ends as random walks, the load's deflection regressed out) and "
+            "hands the estimate to the gap traversal; until both ends are seen it traverses to "
+            "0.8 of its initial estimate. Overestimates are what break the fixed law; an "
+            "underestimate of the gap only slows the traversal."
+        ),
+    }
