@@ -65,13 +65,39 @@ def _watch_parent(parent: int) -> None:
             os._exit(1)
 
 
-def _init_worker(parent: int) -> None:
+_progress: Any = None
+"""Where ``report_progress`` sends to: the parent's queue in a pool worker, its callback inline."""
+
+
+def report_progress(message: Any) -> None:
+    """Tells the process that started the work how a payload is getting on (a picklable
+    message; nothing happens when nobody listens)."""
+    if _progress is None:
+        return
+    if callable(_progress):
+        _progress(message)
+    else:
+        _progress.put(message)
+
+
+def _init_worker(parent: int, progress: Any = None) -> None:
+    global _progress
+    _progress = progress
     _headless_environment()
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     with contextlib.suppress(Exception):  # warm up: the first run then costs what the others do
         import controllers  # noqa: F401
         import knee_testbed.experiment  # noqa: F401
         import knee_testbed.reports.run_plots  # noqa: F401
+
+
+_DONE = "knee-testbed: no more progress"
+
+
+def _drain(queue: Any, progress: Callable[[Any], None]) -> None:
+    while (message := queue.get()) != _DONE:
+        with contextlib.suppress(Exception):  # a display problem never stops the work
+            progress(message)
 
 
 class Executor(abc.ABC):
@@ -115,7 +141,9 @@ class InlineExecutor(Executor):
 class LocalPool(Executor):
     """A pool of ``workers`` spawned processes on this machine."""
 
-    def __init__(self, workers: int | None = None) -> None:
+    def __init__(
+        self, workers: int | None = None, progress: Callable[[Any], None] | None = None
+    ) -> None:
         if workers is None:
             workers = default_workers()
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -123,6 +151,10 @@ class LocalPool(Executor):
         self.workers = workers
         self.description = f"a local pool of {workers} worker{'s' if workers > 1 else ''}"
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._queue: Any = None
+        if progress is not None:  # the workers' report_progress messages, read by a thread
+            self._queue = multiprocessing.get_context("spawn").Queue()
+            threading.Thread(target=_drain, args=(self._queue, progress), daemon=True).start()
 
     def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
         _headless_environment()
@@ -130,7 +162,7 @@ class LocalPool(Executor):
             max_workers=self.workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_init_worker,
-            initargs=(os.getpid(),),
+            initargs=(os.getpid(), self._queue),
         )
 
     def map_unordered(
@@ -183,6 +215,9 @@ class LocalPool(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+        if self._queue is not None:
+            self._queue.put(_DONE)
+            self._queue = None
 
     def terminate(self) -> None:
         """Stops the workers now, runs in flight abandoned (their folders stay absent)."""
@@ -418,14 +453,18 @@ def map_ordered(
     workers: int,
     *,
     done: Callable[[int, Any], None] | None = None,
+    progress: Callable[[Any], None] | None = None,
 ) -> list[Any]:
     """``fn`` over ``payloads``, here (``workers`` <= 1) or on a ``LocalPool``; the results
-    in input order, the first failure raised; ``done(index, result)`` as each finishes."""
+    in input order, the first failure raised; ``done(index, result)`` as each finishes;
+    ``progress(message)`` for each ``report_progress(message)`` the runs make."""
+    global _progress
     items = [(str(index), payload) for index, payload in enumerate(payloads)]
     if workers <= 1 or len(items) <= 1:
         executor: Executor = InlineExecutor()
+        _progress = progress
     else:
-        executor = LocalPool(min(workers, len(items)))
+        executor = LocalPool(min(workers, len(items)), progress=progress)
     results: list[Any] = [None] * len(items)
     with executor:
         for key, result in executor.map_unordered(fn, items):
@@ -434,4 +473,6 @@ def map_ordered(
             results[int(key)] = result
             if done is not None:
                 done(int(key), result)
+    if workers <= 1 or len(items) <= 1:
+        _progress = None
     return results

@@ -15,6 +15,7 @@ import dataclasses
 import math
 import os
 import shlex
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -110,10 +111,13 @@ def split_gains(gains: Mapping[str, float], names: Sequence[str]) -> dict[str, d
 
 
 def _run_one(kwargs: dict[str, Any]) -> Any:
-    """One run of the comparison (in a pool worker: its own process, its own GL context)."""
+    """One run of the comparison (in a pool worker: its own process, its own GL context),
+    reporting its simulated time every simulated second."""
+    from knee_testbed.executors import report_progress
     from knee_testbed.experiment import run_experiment
 
-    return run_experiment(**kwargs)
+    label = f"{kwargs['controller']}/{kwargs['seed']}"
+    return run_experiment(**kwargs, on_progress=lambda t: report_progress((label, t)))
 
 
 def default_jobs(n_runs: int) -> int:
@@ -126,13 +130,32 @@ def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Any
 
     from knee_testbed.executors import map_ordered
 
-    with tqdm(total=len(jobs), desc="runs", unit="run", disable=not progress) as bar:
+    total = round(sum(job["duration"] for job in jobs), 3)
+    reached: dict[str, float] = {}
+    finished: list[str] = []
+    lock = threading.Lock()
+    with tqdm(
+        total=total, desc="runs (simulated s, video included)", unit="s", disable=not progress
+    ) as bar:
+
+        def advance(message: tuple[str, float]) -> None:
+            label, t = message
+            with lock:  # the pool's messages come on a thread of their own
+                if t <= reached.get(label, 0.0):
+                    return
+                bar.update(round(t - reached.get(label, 0.0), 3))
+                reached[label] = t
+                bar.set_postfix_str(f"{len(finished)}/{len(jobs)} runs done, {label} at {t:.0f} s")
 
         def done(index: int, _: Any) -> None:
-            bar.set_postfix_str(jobs[index]["controller"])
-            bar.update()
+            job = jobs[index]
+            label = f"{job['controller']}/{job['seed']}"
+            finished.append(label)
+            advance((label, float(job["duration"])))
 
-        return map_ordered(_run_one, jobs, n_jobs, done=done)
+        return map_ordered(
+            _run_one, jobs, n_jobs, done=done, progress=advance if progress else None
+        )
 
 
 def write_summary(

@@ -19,7 +19,7 @@ def build_findings(
     control_rate: float,
     step: float,
 ) -> list[dict[str, str]]:
-    """The thesis's claims (and the brief's quick-simulation numbers) against this run."""
+    """The thesis's claims about its Figs. 3.8-3.12 against this run."""
     nb, bl = cases["pid_no_backlash"], cases["pid_backlash"]
     cb, cn = cases["compensated_backlash"], cases["compensated_no_backlash"]
     cont = analysis["continuous"]
@@ -52,7 +52,7 @@ def build_findings(
     raw = extra["pid_raw_derivative"]
     raw_1k = extra["pid_raw_derivative_1khz"]
     add(
-        "Brief: 19.7 % overshoot, 0.28 s rise time with N = 100; a raw derivative diverged",
+        "Expected from a quick simulation of this loop: 19.7 % overshoot, 0.28 s rise time with N = 100; a raw derivative diverged",
         "confirmed (the divergence is a sampling effect)",
         f"N = 100: {_fmt(nb['overshoot_pct'])} %, {_fmt(nb['rise_time'])} s. Raw derivative at "
         f"{control_rate:g} Hz: diverged = {raw['diverged']}, overshoot {_fmt(raw['overshoot_pct'])} %; "
@@ -75,7 +75,7 @@ def build_findings(
         + ". It is the filtered derivative's fast loop (Kd/T_f = 120 V/rad) that the gap destabilises.",
     )
     add(
-        "Brief: about 0.8 rad peak-to-peak oscillation with backlash",
+        "Expected from a quick simulation of this loop: about 0.8 rad peak-to-peak oscillation with backlash",
         "confirmed" if 0.6 < bl["limit_cycle_amplitude"] < 1.0 else "refuted",
         f"{_fmt(bl['limit_cycle_amplitude'])} rad at {control_rate:g} Hz (it grows at lower rates: see "
         "extra_cases.pid_backlash_1khz).",
@@ -123,7 +123,7 @@ def build_findings(
         f"not P. {margin}{meets}",
     )
     add(
-        "Brief: the compensated loop diverged (thousands of volts); the inner loop P Q has about 6 deg "
+        "Expected from a quick simulation of this loop: the compensated loop diverged (thousands of volts); the inner loop P Q has about 6 deg "
         "of phase margin near 3.3 krad/s",
         "partly confirmed",
         f"At {control_rate:g} Hz the loop does not diverge but settles into a bounded limit cycle of "
