@@ -15,7 +15,6 @@ import math
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
@@ -334,13 +333,3 @@ def build_model(
     """The compiled knee model for ``params`` at ``fidelity``."""
     params = params or KneeParams()
     return compile_model(build_spec(params, fidelity), params, fidelity)
-
-
-def joint_qpos_index(model: mujoco.MjModel, name: str) -> int | None:
-    joint_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-    return None if joint_id < 0 else int(model.jnt_qposadr[joint_id])
-
-
-def gap_ends(model: mujoco.MjModel, name: str) -> np.ndarray:
-    joint_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-    return model.jnt_range[joint_id].copy()

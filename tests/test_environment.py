@@ -42,7 +42,7 @@ def test_observations_match_spec_and_share_no_memory(task, fidelity):
             assert 0.0 <= time_step.reward <= 1.0
         previous = observation
         time_step = env.step(next(actions))
-    for key in (
+    for key in (  # the public names, typed on purpose: renaming one must fail here
         "motor_angle",
         "knee_angle",
         "motor_velocity",
