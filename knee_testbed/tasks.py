@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import base
-from dm_control.utils import rewards
 
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 from knee_testbed.physics import KneePhysics
@@ -24,6 +23,20 @@ TASKS: tuple[str, ...] = ("track_sine", "step", "hold")
 
 _TOLERANCE = math.radians(1.0)
 """Tracking error (rad) that earns the full reward."""
+
+
+_MARGIN = 10 * _TOLERANCE
+_GAUSSIAN_SCALE = math.sqrt(-2.0 * math.log(0.1))
+
+
+def tracking_reward(error: float) -> float:
+    """dm_control's ``rewards.tolerance(error, bounds=(-1 deg, 1 deg), margin=10 deg,
+    sigmoid="gaussian")`` (1 inside the bounds, 0.1 at the margin), on one float: the
+    general function costs about 20 us a call, a third of a control step's physics."""
+    distance = (abs(error) - _TOLERANCE) / _MARGIN
+    if distance <= 0.0:
+        return 1.0
+    return math.exp(-0.5 * (distance * _GAUSSIAN_SCALE) ** 2)
 
 
 class KneeTask(base.Task):
@@ -131,14 +144,7 @@ class KneeTask(base.Task):
         return obs
 
     def get_reward(self, physics: KneePhysics) -> float:
-        error = self._true_knee - self.reference(physics.time())[0]
-        if -_TOLERANCE <= error <= _TOLERANCE:
-            return 1.0  # what rewards.tolerance returns inside its bounds, without its cost
-        return float(
-            rewards.tolerance(
-                error, bounds=(-_TOLERANCE, _TOLERANCE), margin=10 * _TOLERANCE, sigmoid="gaussian"
-            )
-        )
+        return tracking_reward(self._true_knee - self.reference(physics.time())[0])
 
 
 OBSERVATION_KEYS: tuple[str, ...] = (

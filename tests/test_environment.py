@@ -296,3 +296,16 @@ def test_the_cli_refuses_an_unstable_plant_in_one_line(tmp_path, capsys, setting
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("knee-testbed: error: "), lines
     assert not out.exists()
+
+
+def test_the_reward_is_dm_controls_gaussian_tolerance():
+    from dm_control.utils import rewards
+
+    from knee_testbed.tasks import tracking_reward
+
+    tolerance = np.radians(1.0)
+    for error in np.radians(np.linspace(-40, 40, 4001)):
+        expected = rewards.tolerance(
+            error, bounds=(-tolerance, tolerance), margin=10 * tolerance, sigmoid="gaussian"
+        )
+        assert tracking_reward(float(error)) == pytest.approx(float(expected), rel=1e-12, abs=1e-15)
