@@ -3,13 +3,12 @@ problem, exit status 2, no traceback, nothing written, and no waiting for ever."
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+from console import console
 
 RUN = ["run", "--duration", "0.2", "--no-video", "--quiet"]
 VIDEO_RUN = ["run", "--duration", "0.2", "--quiet"]
@@ -60,14 +59,7 @@ def snapshot(folder: Path) -> list[str]:
 
 
 def run_cli(args: list[str], cwd: Path, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "knee_testbed", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=timeout,
-        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
-    )
+    return console(*args, cwd=cwd, timeout=timeout)
 
 
 @pytest.mark.parametrize("case", list(CASES))

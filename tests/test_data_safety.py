@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from console import console
 
 from knee_testbed import output
 
@@ -23,16 +24,8 @@ COMMANDS = {
 }
 
 
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    return subprocess.run(
-        [sys.executable, "-m", "knee_testbed", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        env=env,
-        timeout=300,
-    )
+def cli(*args: str, cwd) -> subprocess.CompletedProcess[str]:
+    return console(*args, cwd=cwd)
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:

@@ -4,27 +4,19 @@ alone, the designed sweep, and the refusals (one line, exit 2)."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from console import console
 
 import knee_testbed
 from knee_testbed import timeseries
 
 
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "knee_testbed", "identify", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
-    )
+def cli(*args: str, cwd) -> subprocess.CompletedProcess[str]:
+    return console("identify", *args, cwd=cwd)
 
 
 @pytest.fixture(scope="module")

@@ -3,13 +3,12 @@ and a file it did not write (or one edited since) is never replaced."""
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
 
 import mujoco
 import numpy as np
 import pytest
+from console import console
 
 from knee_testbed.model import build_model
 from knee_testbed.params import FIDELITIES, KneeParams
@@ -19,14 +18,7 @@ FIELDS = ("jnt_range", "jnt_limited", "dof_damping", "dof_armature", "dof_fricti
 
 
 def cli(*args: str, cwd) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "knee_testbed", "model", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=120,
-        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
-    )
+    return console("model", *args, cwd=cwd)
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)

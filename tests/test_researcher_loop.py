@@ -5,13 +5,12 @@ what the controller saw in the timeseries, ``list --columns``."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from console import console
 
 import knee_testbed
 from knee_testbed import timeseries
@@ -20,15 +19,8 @@ from knee_testbed.timeseries import COLUMNS
 QUICK = ["--duration", "1", "--no-video", "--quiet"]
 
 
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "knee_testbed", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
-    )
+def cli(*args: str, cwd) -> subprocess.CompletedProcess[str]:
+    return console(*args, cwd=cwd)
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
