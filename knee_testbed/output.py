@@ -248,7 +248,10 @@ def staged_folder(out: str | Path) -> Iterator[Path]:
     created: list[Path] = []
     try:
         for folder in reversed(_missing_parents(target)):
-            folder.mkdir()
+            try:
+                folder.mkdir()
+            except FileExistsError:  # another writer made it meanwhile: it is not ours to remove
+                continue
             created.append(folder)
         staging = _make_staging(target, "partial")
     except OSError as error:

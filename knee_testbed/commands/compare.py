@@ -329,6 +329,9 @@ def run(args: argparse.Namespace) -> int:
     with staged_folder(target) as staging:
         runs_dir = staging / "runs"
         runs_dir.mkdir()
+        if len(seeds) > 1:  # each controller's folder of seeds, before the runs race to make it
+            for name in names:
+                (runs_dir / name).mkdir()
         jobs = [
             dict(
                 controller=name,
