@@ -56,7 +56,7 @@ INTEGER_COLUMNS: frozenset[str] = frozenset({"contact"})
 
 FORMATS: tuple[str, ...] = ("csv", "npz")
 """File formats of a run's timeseries: ``timeseries.csv`` (text, 10 significant digits) or
-``timeseries.npz`` (numpy's zip of float64 arrays, exact, about a third of the size)."""
+``timeseries.npz`` (numpy's zip of float64 arrays: exact, about 70 % of the CSV's size)."""
 
 FLUSH_ROWS = 1 << 16
 """Rows recorded between two releases of a file-backed table's written pages."""
