@@ -45,7 +45,8 @@ MANIFEST_FILE = "manifest.json"
 """Every output folder's list of what the testbed wrote into it."""
 
 MANIFEST_FORMAT = 1
-_WRITER = "knee-testbed"
+WRITER = "knee-testbed"
+"""The manifest's ``written_by``: folders and files the testbed may replace."""
 
 
 def to_jsonable(value: Any) -> Any:
@@ -72,7 +73,8 @@ def write_json(path: Path, data: Any) -> None:
 # The manifest.
 
 
-def _sha256(path: Path) -> str:
+def file_digest(path: Path) -> str:
+    """The SHA-256 of a file, as manifests record it."""
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
@@ -110,13 +112,24 @@ def write_manifest(folder: Path) -> None:
     """``folder/manifest.json``: every file under ``folder`` with its size and SHA-256."""
     files, _, _ = _walk(folder)
     entries = {
-        rel: {"bytes": (folder / rel).stat().st_size, "sha256": _sha256(folder / rel)}
+        rel: {"bytes": (folder / rel).stat().st_size, "sha256": file_digest(folder / rel)}
         for rel in files
         if rel != MANIFEST_FILE
     }
     write_json(
-        folder / MANIFEST_FILE, {"written_by": _WRITER, "format": MANIFEST_FORMAT, "files": entries}
+        folder / MANIFEST_FILE, {"written_by": WRITER, "format": MANIFEST_FORMAT, "files": entries}
     )
+
+
+def read_manifest(folder: Path) -> dict[str, Any] | None:
+    """``folder``'s manifest if it is the testbed's (with its ``files`` table), else None."""
+    try:
+        manifest = json.loads((folder / MANIFEST_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(manifest, dict) or manifest.get("written_by") != WRITER:
+        return None
+    return manifest if isinstance(manifest.get("files"), dict) else None
 
 
 def foreign_entry(folder: Path) -> str | None:
@@ -124,15 +137,10 @@ def foreign_entry(folder: Path) -> str | None:
     files, folders, others = _walk(folder)
     if not files and not folders and not others:
         return None
-    try:
-        manifest = json.loads((folder / MANIFEST_FILE).read_text())
-        listed = manifest["files"] if manifest.get("written_by") == _WRITER else None
-        if not isinstance(listed, dict):
-            listed = None
-    except (OSError, ValueError, TypeError, AttributeError, KeyError):
-        listed = None
-    if listed is None:
+    manifest = read_manifest(folder)
+    if manifest is None:
         return f"it holds no {MANIFEST_FILE} of the testbed's"
+    listed = manifest["files"]
     if others:
         return f"{others[0]!r} is a link or special file the testbed did not write"
     for rel in files:
@@ -142,7 +150,7 @@ def foreign_entry(folder: Path) -> str | None:
         if not isinstance(entry, dict):
             return f"{rel!r} is not a file the testbed wrote"
         path = folder / rel
-        if path.stat().st_size != entry.get("bytes") or _sha256(path) != entry.get("sha256"):
+        if path.stat().st_size != entry.get("bytes") or file_digest(path) != entry.get("sha256"):
             return f"{rel!r} was changed after the testbed wrote it"
     parents = {Path(rel).parent.as_posix() for rel in listed}
     for rel in folders:

@@ -7,8 +7,6 @@ quantised). The motor-only estimate reads ``t``, ``u`` and ``motor_encoder`` alo
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import tempfile
 from pathlib import Path
@@ -20,11 +18,13 @@ from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.excite import Excitation
 from knee_testbed.identify.motor import from_motor
-from knee_testbed.output import (  # the manifest's writer tag: output.py's own
-    _WRITER,
+from knee_testbed.output import (
     MANIFEST_FILE,
     MANIFEST_FORMAT,
+    WRITER,
+    file_digest,
     foreign_entry,
+    read_manifest,
     staged_folder,
     write_json,
     write_manifest,
@@ -87,7 +87,7 @@ def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: 
     folder = Path(folder)
     if not folder.is_dir():
         raise ValueError(f"{folder}: not a folder")
-    manifest = _testbed_manifest(folder)
+    manifest = read_manifest(folder)
     if manifest is None and (folder / MANIFEST_FILE).exists():
         raise ValueError(f"{folder / MANIFEST_FILE}: exists and was not written by the testbed")
     for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
@@ -104,22 +104,13 @@ def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: 
     if whole:
         write_manifest(folder)
         return
-    manifest = manifest or {"written_by": _WRITER, "format": MANIFEST_FORMAT, "files": {}}
+    manifest = manifest or {"written_by": WRITER, "format": MANIFEST_FORMAT, "files": {}}
     for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
         manifest["files"][name] = {
             "bytes": (folder / name).stat().st_size,
-            "sha256": _sha256(folder / name),
+            "sha256": file_digest(folder / name),
         }
     write_json(folder / MANIFEST_FILE, manifest)
-
-
-def _testbed_manifest(folder: Path) -> dict | None:
-    try:
-        manifest = json.loads((folder / MANIFEST_FILE).read_text())
-    except (OSError, ValueError):
-        return None
-    ok = isinstance(manifest, dict) and manifest.get("written_by") == _WRITER
-    return manifest if ok and isinstance(manifest.get("files"), dict) else None
 
 
 def _listed_unchanged(folder: Path, name: str, manifest: dict | None) -> bool:
@@ -129,12 +120,8 @@ def _listed_unchanged(folder: Path, name: str, manifest: dict | None) -> bool:
         isinstance(entry, dict)
         and path.is_file()
         and entry.get("bytes") == path.stat().st_size
-        and entry.get("sha256") == _sha256(path)
+        and entry.get("sha256") == file_digest(path)
     )
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def save_excitation(result: Excitation, out: str | Path) -> Path:
