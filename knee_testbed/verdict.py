@@ -35,8 +35,6 @@ BASELINE_MARGIN = 0.9
 BASELINE = "zero"
 """The law every comparison includes, and the one ``no better than 0 V`` measures against."""
 
-VERDICTS = ("works", "poor tracking", "sustained oscillation", "no better than 0 V", "diverged")
-
 
 def verdict(
     metrics: Mapping[str, Any], *, reference_peak: float, baseline_rms: float | None
@@ -66,15 +64,27 @@ def verdict(
     return "works", f"RMS {rms_deg:.2f} deg <= {acceptable:.2f} deg acceptable"
 
 
-def verdicts(results: Sequence[Any]) -> dict[str, tuple[str, str]]:
+def verdicts(
+    results: Sequence[Any], across: Mapping[str, Mapping[str, Any]] | None = None
+) -> dict[str, tuple[str, str]]:
     """Controller name -> (verdict, reason) for the runs of one comparison (``Result``s),
-    each measured against the comparison's zero-command run when it has one."""
-    baseline = next((r for r in results if r.controller == BASELINE and not r.diverged), None)
-    baseline_rms = None if baseline is None else baseline.metrics.get("rms_error")
+    each measured against the comparison's zero-command run when it has one; with
+    ``across`` (``spread.spread`` over seeds) each verdict is on the mean over the seeds."""
+    from knee_testbed.spread import mean_metrics
+
+    def metrics_of(result: Any) -> Mapping[str, Any]:
+        return result.metrics if across is None else mean_metrics(across[result.controller])
+
+    baseline = next((r for r in results if r.controller == BASELINE), None)
+    base = None if baseline is None else metrics_of(baseline)
+    baseline_rms = None if base is None or base.get("diverged") else base.get("rms_error")
     out = {}
     for result in results:
         reference = result.timeseries.get("reference")
         peak = float(np.max(np.abs(reference))) if reference is not None and len(reference) else 0.0
         rms = None if result.controller == BASELINE else baseline_rms
-        out[result.controller] = verdict(result.metrics, reference_peak=peak, baseline_rms=rms)
+        label, reason = verdict(metrics_of(result), reference_peak=peak, baseline_rms=rms)
+        if across is not None:
+            reason = f"mean of {across[result.controller]['runs']} seeds: {reason}"
+        out[result.controller] = (label, reason)
     return out

@@ -188,26 +188,6 @@ TERMINAL_COLUMNS = (
 """(metric, header, scale) of the table ``compare`` prints: angles in degrees."""
 
 
-def seeds_verdicts(
-    across: Mapping[str, Mapping[str, Any]], results: Sequence[Any]
-) -> dict[str, tuple[str, str]]:
-    """Each controller's verdict on its mean over the seeds (against the zero run's mean)."""
-    import numpy as np
-
-    from knee_testbed.spread import mean_metrics
-    from knee_testbed.verdict import BASELINE, verdict
-
-    baseline = mean_metrics(across[BASELINE]).get("rms_error") if BASELINE in across else None
-    judged = {}
-    for result in results:
-        row = across[result.controller]
-        peak = float(np.max(np.abs(result.timeseries["reference"])))
-        rms = None if result.controller == BASELINE else baseline
-        label, reason = verdict(mean_metrics(row), reference_peak=peak, baseline_rms=rms)
-        judged[result.controller] = (label, f"mean of {row['runs']} seeds: {reason}")
-    return judged
-
-
 def write_spread(
     path: Path, across: Mapping[str, Mapping[str, Any]], verdicts: Mapping[str, tuple[str, str]]
 ) -> None:
@@ -355,7 +335,7 @@ def run(args: argparse.Namespace) -> int:
         across = None
         if len(seeds) > 1:
             across = spread(every_run)
-            judged = seeds_verdicts(across, results)
+            judged = verdicts(results, across)
             write_spread(staging / "summary_seeds.csv", across, judged)
         write_summary(staging / "summary.csv", results, judged)
         plot_comparison(results, staging / "comparison.png")
