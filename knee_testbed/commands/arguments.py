@@ -144,7 +144,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
         "--timeseries",
         choices=("csv", "npz"),
         default="csv",
-        help="timeseries.csv (text, default) or timeseries.npz (exact float64, about 70 % of the CSV's size)",
+        help="timeseries.csv (text, default) or timeseries.npz (exact float64, about 70 %% of the CSV's size)",
     )
     parser.add_argument("--fps", type=float, default=25.0, help="video frame rate (default 25)")
     parser.add_argument(
