@@ -38,6 +38,36 @@ def test_a_run_folder_gets_its_gap_within_the_target(optimal_run, motor_only):
     assert (optimal_run / "identified.png").is_file()
 
 
+def test_a_limit_cycle_run_is_measured_from_its_strikes(tmp_path):
+    """PID at the thesis's gains on ``ideal``: psi strikes both ends and never rests;
+    the folder's config.json says the ends are rigid."""
+    out = tmp_path / "pid"
+    knee_testbed.run_experiment("pid", fidelity="ideal", duration=5.0, out=out, video=False)
+    done = cli(str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    identified = json.loads((out / "identified.json").read_text())
+    series = timeseries.read(out / "timeseries.csv")
+    truth = np.degrees(np.mean(series["gap_high"] - series["gap_low"]))
+    assert identified["method"] == "struck_ends"
+    assert abs(identified["total_gap_deg"] - truth) < 0.1
+
+
+def test_an_npz_run_folder_is_identified(tmp_path):
+    out = tmp_path / "npz"
+    knee_testbed.run_experiment(
+        "optimal",
+        fidelity="ideal",
+        duration=15.0,
+        out=out,
+        video=False,
+        timeseries="npz",
+        task_kwargs={"amplitude_deg": 30.0, "period": 12.0},
+    )
+    done = cli(str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert json.loads((out / "identified.json").read_text())["method"] == "contact_ends"
+
+
 def test_the_sweep_experiment_writes_its_folder(tmp_path):
     done = cli(str(tmp_path / "sweep"), "--excite", "--fidelity", "ideal", cwd=tmp_path)
     assert done.returncode == 0, done.stderr

@@ -11,6 +11,7 @@ from knee_testbed.identify.excite import Excitation, excite
 from knee_testbed.identify.files import (
     identify_folder,
     read_log,
+    rigid_ends,
     save_excitation,
     write_identified,
 )
@@ -24,6 +25,7 @@ __all__ = [
     "from_motor",
     "identify_folder",
     "read_log",
+    "rigid_ends",
     "save_excitation",
     "write_identified",
 ]

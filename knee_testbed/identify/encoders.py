@@ -22,6 +22,11 @@ Drift: with the fitted load terms removed, each sample in contact gives the posi
 of its end. The centre of the dead zone is taken as fixed and each end as moving out
 by the same amount, as the ``full`` model's mesh gap does (both flanks of a loosening
 mesh); a sample then gives the width 2 |end - centre| at its time.
+
+A log that strikes the ends without resting against both (a limit cycle) is measured
+from its strikes instead (``knee_testbed.identify.strikes``, method ``struck_ends``):
+an impact model fitted to each strike puts the end where the contact force starts, and
+each strike gives a width, 2 |end - centre|, at its time.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import math
 import numpy as np
 
 from knee_testbed.identify.estimate import (
+    MIN_CROSSINGS,
     GapEstimate,
     derivatives,
     phases,
@@ -40,8 +46,10 @@ from knee_testbed.identify.estimate import (
     sample_period,
     summarise,
 )
+from knee_testbed.identify.strikes import find_strikes
 
 METHOD = "contact_ends"
+STRUCK_METHOD = "struck_ends"
 
 DWELL_S = 0.05
 """psi must have stayed within STEADY_DEG for this long (s) to count as contact."""
@@ -56,11 +64,15 @@ ACCELERATION_WINDOW_S = 0.05
 """Savitzky-Golay window for the motor's acceleration, s."""
 
 
-def from_encoders(t: np.ndarray, motor: np.ndarray, knee: np.ndarray) -> GapEstimate:
+def from_encoders(
+    t: np.ndarray, motor: np.ndarray, knee: np.ndarray, *, rigid_ends: bool = False
+) -> GapEstimate:
     """The dead-zone width from logged encoder angles (rad) at times t (s).
 
-    ValueError if the arrays differ in length, are not finite, or the run does not
-    cross the gap twice.
+    Resting contacts at both ends are used when the log has them, else its strikes;
+    ``rigid_ends``: the gap ends are rigid stops (the ``ideal`` model), so a strike's
+    apex is its end. ValueError if the arrays differ in length, are not finite, or the
+    run does not cross the gap twice.
     """
     t, motor, knee = (np.asarray(a, dtype=float) for a in (t, motor, knee))
     if not (len(t) == len(motor) == len(knee)):
@@ -69,30 +81,67 @@ def from_encoders(t: np.ndarray, motor: np.ndarray, knee: np.ndarray) -> GapEsti
         raise ValueError("log: the encoder columns hold non-finite values (a diverged run?)")
     h = sample_period(t)
     psi = motor - knee
-    steady = rolling_span(psi, max(3, int(round(DWELL_S / h)))) <= math.radians(STEADY_DEG)
     try:
-        if steady.sum() < 10:
-            require_crossings([], "log")
-        high, low = np.quantile(psi[steady], [0.995, 0.005])
-        if high - low < 0.5 * float(np.ptp(np.quantile(psi, [0.001, 0.999]))):
-            raise ValueError(
-                "log: the run never crosses the gap twice (steady contact at one end only)"
-            )
-        band = END_BAND * (high - low) / 2
-        _check_reaches_the_extremes(psi, high, low, band)
-        side = np.zeros(len(psi), dtype=int)
-        side[steady & (psi >= high - band)] = 1
-        side[steady & (psi <= low + band)] = -1
-        crossings = require_crossings([s for _, _, s in phases(side)], "log")
+        return _from_rests(t, motor, knee, psi, h)
     except ValueError as error:
-        swings = _swings(psi)
-        if swings >= 2 and "inside the range" not in str(error):
-            raise ValueError(
-                f"log: psi swings across the gap {swings} times but rests against both ends"
-                f" (steady within {STEADY_DEG} deg for {DWELL_S} s) fewer than twice: the ends"
-                " are only struck, never driven against (a limit cycle?)"
-            ) from None
-        raise error
+        rests_error = error
+    if _swings(psi) < MIN_CROSSINGS:
+        raise rests_error
+    try:
+        return _from_strikes(t, psi, rigid_ends)
+    except ValueError:
+        if "inside the range" in str(rests_error):
+            raise rests_error from None
+        raise
+
+
+def _from_strikes(t: np.ndarray, psi: np.ndarray, rigid_ends: bool) -> GapEstimate:
+    """The estimate from the strikes at both ends (module docstring)."""
+    strikes = find_strikes(t, psi, rigid=rigid_ends)
+    sides = [strike.side for strike in strikes]
+    crossings = sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
+    if crossings < MIN_CROSSINGS:
+        raise ValueError(
+            f"log: the run never crosses the gap twice: psi swings {_swings(psi)} times"
+            " between the outer parts of its range but neither rests against"
+            f" both ends (steady within {STEADY_DEG} deg for {DWELL_S} s) nor strikes them"
+            f" (an impact fitted at each end) with {MIN_CROSSINGS} crossings between them"
+            f" (found {crossings})"
+        )
+    upper = float(np.median([s.end for s in strikes if s.side > 0]))
+    lower = float(np.median([s.end for s in strikes if s.side < 0]))
+    centre = (upper + lower) / 2
+    widths = np.array([2.0 * abs(s.end - centre) for s in strikes])
+    return summarise(
+        STRUCK_METHOD,
+        t,
+        np.array([s.t for s in strikes]),
+        widths,
+        list(widths),
+        (lower, upper),
+        sum(s.samples for s in strikes),
+        crossings,
+    )
+
+
+def _from_rests(
+    t: np.ndarray, motor: np.ndarray, knee: np.ndarray, psi: np.ndarray, h: float
+) -> GapEstimate:
+    """The estimate from resting contacts at both ends (module docstring)."""
+    steady = rolling_span(psi, max(3, int(round(DWELL_S / h)))) <= math.radians(STEADY_DEG)
+    if steady.sum() < 10:
+        require_crossings([], "log")
+    high, low = np.quantile(psi[steady], [0.995, 0.005])
+    if high - low < 0.5 * float(np.ptp(np.quantile(psi, [0.001, 0.999]))):
+        raise ValueError(
+            "log: the run never crosses the gap twice (steady contact at one end only)"
+        )
+    band = END_BAND * (high - low) / 2
+    _check_reaches_the_extremes(psi, high, low, band)
+    side = np.zeros(len(psi), dtype=int)
+    side[steady & (psi >= high - band)] = 1
+    side[steady & (psi <= low + band)] = -1
+    crossings = require_crossings([s for _, _, s in phases(side)], "log")
 
     _, acceleration = derivatives(motor, h, ACCELERATION_WINDOW_S)
     used = np.flatnonzero(side)

@@ -20,7 +20,7 @@ import numpy as np
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.motor import from_motor
-from knee_testbed.params import KneeParams
+from knee_testbed.params import KneeParams, fidelity_features
 from knee_testbed.tasks import load
 
 SERVO_KP = 20.0
@@ -109,7 +109,11 @@ def excite(
         step = env.step(np.array([u]))
     t, u, motor, knee = (np.array(column) for column in zip(*rows, strict=True))
     log = {"t": t, "u": u, "motor_encoder": motor, "knee_encoder": knee}
-    estimate = from_motor(t, u, motor, params) if motor_only else from_encoders(t, motor, knee)
+    if motor_only:
+        estimate = from_motor(t, u, motor, params)
+    else:
+        rigid = not fidelity_features(fidelity).elastic_gap_ends
+        estimate = from_encoders(t, motor, knee, rigid_ends=rigid)
     settings = {
         "fidelity": fidelity,
         "seed": seed,

@@ -1,12 +1,15 @@
 """Gap identification of a run folder: read its timeseries, write identified.json and .png.
 
-The log is the folder's ``timeseries.csv``: columns ``t`` (s), ``u`` (V), and the encoder
-readings the controller saw, ``motor_encoder`` and ``knee_encoder`` (rad; on ``full``
-quantised). The motor-only estimate reads ``t``, ``u`` and ``motor_encoder`` alone.
+The log is the folder's timeseries (``timeseries.csv`` or ``.npz``): columns ``t`` (s),
+``u`` (V), and the encoder readings the controller saw, ``motor_encoder`` and
+``knee_encoder`` (rad; on ``full`` quantised). The motor-only estimate reads ``t``, ``u``
+and ``motor_encoder`` alone. The kind of gap end (rigid on ``ideal``, elastic otherwise)
+comes from the folder's ``config.json`` when it names a fidelity.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -14,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from knee_testbed import timeseries
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.excite import Excitation
@@ -29,7 +33,7 @@ from knee_testbed.output import (
     write_json,
     write_manifest,
 )
-from knee_testbed.params import KneeParams
+from knee_testbed.params import FIDELITY_TABLE, KneeParams
 
 TIMESERIES_FILE = "timeseries.csv"
 IDENTIFIED_JSON = "identified.json"
@@ -40,25 +44,29 @@ MOTOR_ONLY: tuple[str, ...] = ("t", "u", "motor_encoder")
 
 
 def read_log(folder: str | Path, columns: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """The named columns of ``folder/timeseries.csv``; ValueError naming what is missing."""
-    path = Path(folder) / TIMESERIES_FILE
-    if not path.is_file():
-        raise ValueError(f"{folder}: no {TIMESERIES_FILE} in this folder")
-    with open(path) as handle:
-        header = handle.readline().strip().split(",")
-    missing = [name for name in columns if name not in header]
+    """The named columns of the folder's timeseries; ValueError naming what is missing."""
+    path = timeseries.find(folder)
+    series = timeseries.read(path)
+    missing = [name for name in columns if name not in series]
     if missing:
         raise ValueError(
             f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
             " (a log from before the encoder readings were recorded?)"
         )
-    try:
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except ValueError as error:
-        raise ValueError(f"{path}: not a numeric table ({error})") from None
-    if table.shape[0] < 3:
+    if len(series[columns[0]]) < 3:
         raise ValueError(f"{path}: fewer than 3 samples")
-    return {name: table[:, header.index(name)] for name in columns}
+    return {name: series[name] for name in columns}
+
+
+def rigid_ends(folder: str | Path) -> bool:
+    """Whether the run's gap ends are rigid stops: its config.json names a fidelity
+    without elastic gap ends (``ideal``). False when the folder does not say."""
+    try:
+        config = json.loads((Path(folder) / "config.json").read_text())
+    except (OSError, ValueError):
+        return False
+    fidelity = FIDELITY_TABLE.get(config.get("fidelity")) if isinstance(config, dict) else None
+    return fidelity is not None and not fidelity.elastic_gap_ends
 
 
 def identify_folder(
@@ -72,7 +80,8 @@ def identify_folder(
         log = read_log(folder, MOTOR_ONLY)
         return from_motor(log["t"], log["u"], log["motor_encoder"], params), log
     log = read_log(folder, BOTH_ENCODERS)
-    return from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"]), log
+    rigid = rigid_ends(folder)
+    return from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"], rigid_ends=rigid), log
 
 
 def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: str | Path) -> None:
