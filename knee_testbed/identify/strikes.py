@@ -62,7 +62,7 @@ FREE_S = 0.008
 """Free flight either side of the contact in each window, s."""
 
 MAX_STRIKES = 60
-"""Strikes fitted per end, spread evenly over the log (the fit costs about 0.1 s each)."""
+"""Strikes fitted per end, spread evenly over the log (about 0.05 s per fit: 3-6 s for a 20 s limit-cycle log)."""
 
 GLOBAL_STRIKES = 12
 """Strikes per end whose free k and d set the medians the final fits use."""
