@@ -42,7 +42,6 @@ def true_width_deg(log: dict) -> float | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from knee_testbed import timeseries
     from knee_testbed.experiment import format_path
     from knee_testbed.identify import excite, identify_folder, save_excitation, write_identified
     from knee_testbed.params import validate_fidelity
@@ -56,7 +55,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         estimate, log = identify_folder(args.folder, motor_only=args.motor_only)
         write_identified(estimate, log, args.folder)
-        log = timeseries.read(timeseries.find(args.folder))  # the truth, if it was recorded
     print(estimate.summary())
     truth = true_width_deg(log)
     if truth is not None:

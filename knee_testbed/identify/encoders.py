@@ -38,6 +38,7 @@ import numpy as np
 from knee_testbed.identify.estimate import (
     MIN_CROSSINGS,
     GapEstimate,
+    count_crossings,
     derivatives,
     phases,
     require_crossings,
@@ -85,24 +86,25 @@ def from_encoders(
         return _from_rests(t, motor, knee, psi, h)
     except ValueError as error:
         rests_error = error
-    if _swings(psi) < MIN_CROSSINGS:
+    swings = _swings(psi)
+    if swings < MIN_CROSSINGS:
         raise rests_error
     try:
-        return _from_strikes(t, psi, rigid_ends)
+        return _from_strikes(t, psi, rigid_ends, swings)
     except ValueError:
         if "inside the range" in str(rests_error):
             raise rests_error from None
         raise
 
 
-def _from_strikes(t: np.ndarray, psi: np.ndarray, rigid_ends: bool) -> GapEstimate:
-    """The estimate from the strikes at both ends (module docstring)."""
+def _from_strikes(t: np.ndarray, psi: np.ndarray, rigid_ends: bool, swings: int) -> GapEstimate:
+    """The estimate from the strikes at both ends (module docstring); ``swings`` is
+    ``_swings(psi)``, for the message."""
     strikes = find_strikes(t, psi, rigid=rigid_ends)
-    sides = [strike.side for strike in strikes]
-    crossings = sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
+    crossings = count_crossings([strike.side for strike in strikes])
     if crossings < MIN_CROSSINGS:
         raise ValueError(
-            f"log: the run never crosses the gap twice: psi swings {_swings(psi)} times"
+            f"log: the run never crosses the gap twice: psi swings {swings} times"
             " between the outer parts of its range but neither rests against"
             f" both ends (steady within {STEADY_DEG} deg for {DWELL_S} s) nor strikes them"
             f" (an impact fitted at each end) with {MIN_CROSSINGS} crossings between them"
@@ -179,8 +181,7 @@ def _swings(psi: np.ndarray) -> int:
     if high - low <= 0:
         return 0
     side = np.where(psi >= high - band, 1, np.where(psi <= low + band, -1, 0))
-    sides = [s for _, _, s in phases(side)]
-    return sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
+    return count_crossings([s for _, _, s in phases(side)])
 
 
 def _check_reaches_the_extremes(psi: np.ndarray, high: float, low: float, band: float) -> None:

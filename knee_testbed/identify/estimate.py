@@ -121,9 +121,14 @@ def robust_lstsq(rows: np.ndarray, y: np.ndarray, floor: float) -> tuple[np.ndar
     return coefficients, keep
 
 
+def count_crossings(sides: list[int]) -> int:
+    """Gap crossings in a sequence of contact sides (+1, -1): changes of side."""
+    return sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
+
+
 def require_crossings(sides: list[int], what: str) -> int:
     """Number of gap crossings in a sequence of phase sides; ValueError below MIN_CROSSINGS."""
-    crossings = sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
+    crossings = count_crossings(sides)
     if crossings < MIN_CROSSINGS:
         raise ValueError(
             f"{what}: the run never crosses the gap twice (found {crossings} crossing"

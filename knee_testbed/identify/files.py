@@ -41,10 +41,14 @@ IDENTIFIED_PNG = "identified.png"
 
 BOTH_ENCODERS: tuple[str, ...] = ("t", "motor_encoder", "knee_encoder")
 MOTOR_ONLY: tuple[str, ...] = ("t", "u", "motor_encoder")
+TRUTH: tuple[str, ...] = ("gap_low", "gap_high")
 
 
-def read_log(folder: str | Path, columns: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """The named columns of the folder's timeseries; ValueError naming what is missing."""
+def read_log(
+    folder: str | Path, columns: tuple[str, ...], optional: tuple[str, ...] = ()
+) -> dict[str, np.ndarray]:
+    """The named columns of the folder's timeseries, and those of ``optional`` it holds;
+    ValueError naming what is missing."""
     path = timeseries.find(folder)
     series = timeseries.read(path)
     missing = [name for name in columns if name not in series]
@@ -55,7 +59,7 @@ def read_log(folder: str | Path, columns: tuple[str, ...]) -> dict[str, np.ndarr
         )
     if len(series[columns[0]]) < 3:
         raise ValueError(f"{path}: fewer than 3 samples")
-    return {name: series[name] for name in columns}
+    return {name: series[name] for name in (*columns, *optional) if name in series}
 
 
 def rigid_ends(folder: str | Path) -> bool:
@@ -72,14 +76,15 @@ def rigid_ends(folder: str | Path) -> bool:
 def identify_folder(
     folder: str | Path, *, motor_only: bool = False, params: KneeParams | None = None
 ) -> tuple[GapEstimate, dict[str, np.ndarray]]:
-    """The gap estimate of a run folder and the log it came from.
+    """The gap estimate of a run folder and the log it came from (with the simulator's
+    gap ends in force, ``TRUTH``, where the log recorded them).
 
     ``params`` are the nominal drive parameters of the motor-only estimate.
     """
     if motor_only:
-        log = read_log(folder, MOTOR_ONLY)
+        log = read_log(folder, MOTOR_ONLY, TRUTH)
         return from_motor(log["t"], log["u"], log["motor_encoder"], params), log
-    log = read_log(folder, BOTH_ENCODERS)
+    log = read_log(folder, BOTH_ENCODERS, TRUTH)
     rigid = rigid_ends(folder)
     return from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"], rigid_ends=rigid), log
 
