@@ -93,8 +93,8 @@ def _lend_light_inertia(spec: mujoco.MjSpec, params: KneeParams, gaps: dict[str,
     and only the light parts' own rattle is slowed.
     """
     real = _drive_inertias()
-    light = [body for body, hinge in LIGHT_BODY_HINGES.items() if hinge in gaps]
-    extra = {body: LIGHT_STAGE_INERTIA - real[body] for body in light}
+    extra = _lent_inertia(gaps, real)
+    light = list(extra)
     motor_extra = extra.get("motor_shaft", 0.0)
     load_extra = extra.get("coupling_pipe", 0.0) + extra.get("knee_gear", 0.0)
     shank_about_com = params.shank_mass * params.shank_gyration_radius**2
@@ -114,6 +114,32 @@ def _lend_light_inertia(spec: mujoco.MjSpec, params: KneeParams, gaps: dict[str,
     spec.body("shank").inertia = [i_com, i_com, 0.1 * shank_about_com]
     for body in light:
         spec.body(body).inertia = [LIGHT_STAGE_INERTIA] * 3
+
+
+def _lent_inertia(gaps: dict[str, float], real: dict[str, float]) -> dict[str, float]:
+    """The inertia each light body gets on top of its own (``_lend_light_inertia``)."""
+    light = [body for body, hinge in LIGHT_BODY_HINGES.items() if hinge in gaps]
+    return {body: LIGHT_STAGE_INERTIA - real[body] for body in light}
+
+
+def chain_inertias(params: KneeParams, fidelity: str | Fidelity) -> tuple[float, float, float]:
+    """Inertia about the knee axis (kg m^2) of the drive train's three parts as
+    ``build_spec`` builds them: the motor side of the gaps (armature, rotor and gearhead
+    shaft: the gearhead's own gap is closed while the motor pushes), the parts between
+    the last gap and the shank flex (socket and knee gear), and the shank beyond the
+    flex. Without a flex hinge the parts between turn with the shank and count with it.
+    """
+    features = fidelity_features(fidelity)
+    gaps = fidelity_gaps(params, features)
+    real = _drive_inertias()
+    extra = {} if features.lumped_play else _lent_inertia(gaps, real)
+    motor_side = params.motor_armature + real["rotor"] + real["motor_shaft"]
+    lent = extra.get("coupling_pipe", 0.0) + extra.get("knee_gear", 0.0)
+    between = real["coupling_pipe"] + real["knee_gear"] + lent
+    shank = params.shank_inertia_about_knee - lent
+    if not features.shank_flex:
+        return motor_side, 0.0, shank + between
+    return motor_side, between, shank
 
 
 def half_gap_rad(total_gap_deg: float) -> float:

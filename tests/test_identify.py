@@ -22,7 +22,7 @@ from knee_testbed.identify import (
     from_encoders,
     from_motor,
     identify_folder,
-    rigid_ends,
+    run_model,
     save_excitation,
     write_identified,
 )
@@ -245,12 +245,10 @@ def test_a_run_that_never_crosses_the_gap_is_refused(tmp_path, motor_only):
 
 
 STRUCK = {
-    # fidelity: (law, task_kwargs, tolerance in deg)
-    "ideal": ("pid", None, 0.1),
-    "sandwiched": ("pid", FAST_SINE, 0.1),
-    # Measured -0.25 deg on this log (issue target 0.2): the one-spring impact model
-    # does not follow the full chain's three stages and flexing shank exactly.
-    "full": ("pid", None, 0.3),
+    # fidelity: (law, task_kwargs)
+    "ideal": ("pid", None),
+    "sandwiched": ("pid", FAST_SINE),
+    "full": ("pid", None),
 }
 
 
@@ -258,58 +256,77 @@ STRUCK = {
 def struck_logs() -> dict[str, dict[str, np.ndarray]]:
     """5 s limit cycles of PID at the thesis's gains: psi strikes both ends and leaves,
     never resting against them."""
-    return {f: simulate(law, f, 5.0, task_kwargs=kw) for f, (law, kw, _) in STRUCK.items()}
+    return {f: simulate(law, f, 5.0, task_kwargs=kw) for f, (law, kw) in STRUCK.items()}
+
+
+def from_strikes(log, **kwargs):
+    return from_encoders(
+        log["t"], log["motor_encoder"], log["knee_encoder"], command=log["u"], **kwargs
+    )
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_a_log_that_only_strikes_the_ends_is_measured_from_its_strikes(struck_logs, fidelity):
     log = struck_logs[fidelity]
     psi = log["motor_encoder"] - log["knee_encoder"]
-    rigid = fidelity == "ideal"
-    estimate = from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"], rigid_ends=rigid)
+    estimate = from_strikes(log, fidelity=fidelity)
     truth = true_mean_deg(log)
     assert estimate.method == "struck_ends" and estimate.crossings >= 10
-    assert estimate.total_gap_deg == pytest.approx(truth, abs=STRUCK[fidelity][2])
-    if not rigid:
+    assert estimate.total_gap_deg == pytest.approx(truth, abs=0.1)
+    if fidelity != "ideal":
         # psi's extremes include the contacts' deflection: 0.7 deg on sandwiched, 3.5 on
         # full. An estimator that took them would fail the tolerance above.
-        assert math.degrees(np.ptp(psi)) - truth > 2 * STRUCK[fidelity][2]
+        assert math.degrees(np.ptp(psi)) - truth > 0.2
 
 
-def test_a_strike_s_end_is_its_apex_only_on_rigid_ends(struck_logs):
-    """On ``sandwiched`` the apexes lie past the ends: taken as rigid, the gap comes out
-    too wide by the contacts' deflection."""
-    log = struck_logs["sandwiched"]
-    args = (log["t"], log["motor_encoder"], log["knee_encoder"])
-    elastic = from_encoders(*args).total_gap_deg
-    rigid = from_encoders(*args, rigid_ends=True).total_gap_deg
-    assert rigid - elastic > 0.3
+def test_a_strike_is_measured_with_the_drive_train_of_its_run(struck_logs):
+    """The chain the strikes are fitted with decides the ends. With a flex 10 % stiffer
+    than the run's the ``full`` log misses the gap (+0.24 deg measured); taken as one
+    spring with no flex (``sandwiched``) its strikes fit no better than a cubic, and
+    neither do the ``sandwiched`` log's taken as rigid stops: refused, not measured."""
+    full, sandwiched = struck_logs["full"], struck_logs["sandwiched"]
+    stiffer = KneeParams(shank_stiffness=1650.0)
+    assert from_strikes(full, params=stiffer).total_gap_deg - true_mean_deg(full) > 0.15
+    for log, fidelity in ((full, "sandwiched"), (sandwiched, "ideal")):
+        with pytest.raises(ValueError, match="nor strikes them"):
+            from_strikes(log, fidelity=fidelity)
 
 
-def test_a_folder_s_fidelity_sets_the_kind_of_gap_end(tmp_path, struck_logs):
+def test_strikes_need_the_command(struck_logs):
+    log = struck_logs["ideal"]
+    with pytest.raises(ValueError, match="command, which the log does not hold"):
+        from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"])
+
+
+def test_a_folder_s_config_sets_the_drive_train(tmp_path, struck_logs):
     log = struck_logs["ideal"]
     write_log(tmp_path, log)
-    (tmp_path / "config.json").write_text(json.dumps({"fidelity": "ideal"}))
-    assert rigid_ends(tmp_path)
+    config = tmp_path / "config.json"
+    config.write_text(json.dumps({"fidelity": "ideal", "params": {"shank_stiffness": 900.0}}))
+    assert run_model(tmp_path) == (KneeParams(shank_stiffness=900.0), "ideal")
     estimate, _ = identify_folder(tmp_path)
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
-    (tmp_path / "config.json").write_text(json.dumps({"fidelity": "full"}))
-    assert not rigid_ends(tmp_path)
-    (tmp_path / "config.json").write_text("not json")
-    assert not rigid_ends(tmp_path)
+    config.write_text("not json")
+    assert run_model(tmp_path) == (KneeParams(), "full")
+    config.write_text(json.dumps({"fidelity": "rubber"}))
+    with pytest.raises(ValueError, match="unknown fidelity 'rubber'"):
+        run_model(tmp_path)
+    config.write_text(json.dumps({"params": {"shank_stiffness": -1.0}}))
+    with pytest.raises(ValueError, match="config.json: params: shank_stiffness"):
+        run_model(tmp_path)
 
 
 def test_strikes_at_one_end_only_are_refused():
     """The adaptive law on ``full`` after 3 s: psi strikes the upper end and turns round
     inside the gap, never reaching the lower end."""
     log = simulate("adaptive", "full", 6.0)
-    late = log["t"] >= 3.0
+    late = {name: column[log["t"] >= 3.0] for name, column in log.items()}
     with pytest.raises(ValueError, match="never crosses the gap twice"):
-        from_encoders(log["t"][late], log["motor_encoder"][late], log["knee_encoder"][late])
+        from_strikes(late)
     # The whole 6 s: psi swings across most of the gap early on but stops short of the
     # lower end (its two excursions there are turns inside the gap, not strikes).
     with pytest.raises(ValueError, match="never crosses the gap twice.*nor strikes them"):
-        from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"])
+        from_strikes(log)
 
 
 def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():

@@ -11,7 +11,7 @@ from knee_testbed.identify.excite import Excitation, excite
 from knee_testbed.identify.files import (
     identify_folder,
     read_log,
-    rigid_ends,
+    run_model,
     save_excitation,
     write_identified,
 )
@@ -25,7 +25,7 @@ __all__ = [
     "from_motor",
     "identify_folder",
     "read_log",
-    "rigid_ends",
+    "run_model",
     "save_excitation",
     "write_identified",
 ]

@@ -25,8 +25,13 @@ mesh); a sample then gives the width 2 |end - centre| at its time.
 
 A log that strikes the ends without resting against both (a limit cycle) is measured
 from its strikes instead (``knee_testbed.identify.strikes``, method ``struck_ends``):
-an impact model fitted to each strike puts the end where the contact force starts, and
-each strike gives a width, 2 |end - centre|, at its time.
+the drive train's nominal chain fitted to each strike puts the end where the contact
+force starts. The gap is the distance between the medians of the two ends' strikes,
+and each strike gives a width, 2 |end - centre|, at its time. Strikes whose end lies
+off the others' (a robust fit of the ends with a smooth drift in time, a Legendre
+polynomial) give none. An end whose strikes lie further inside the range psi covers
+than their own apexes (``REACH_DEPTHS`` times the deepest) is no end: those turning
+points are inside the gap, and the log is refused.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from knee_testbed.identify.estimate import (
     GapEstimate,
     count_crossings,
     derivatives,
+    drive_acceleration,
     phases,
     require_crossings,
     robust_lstsq,
@@ -47,7 +53,8 @@ from knee_testbed.identify.estimate import (
     sample_period,
     summarise,
 )
-from knee_testbed.identify.strikes import find_strikes
+from knee_testbed.identify.strikes import ImpactChain, Strike, find_strikes
+from knee_testbed.params import Fidelity, KneeParams
 
 METHOD = "contact_ends"
 STRUCK_METHOD = "struck_ends"
@@ -61,25 +68,46 @@ STEADY_DEG = 0.1
 END_BAND = 0.15
 """A steady sample is at an end if within this fraction of the half gap of the extreme."""
 
+REACH_DEPTHS = 1.5
+"""psi may run past an end by at most this many times its strikes' deepest apex (plus
+STEADY_DEG): where it goes further, the 'strikes' are turning points inside the gap."""
+
+DRIFT_KNOT_S = 5.0
+DRIFT_DEGREE_MAX = 12
+"""The drift term of the strikes' outlier fit: a Legendre polynomial in time of one degree
+per DRIFT_KNOT_S of log, at most DRIFT_DEGREE_MAX (the drift's correlation time on
+``full`` is 40 s)."""
+
 ACCELERATION_WINDOW_S = 0.05
 """Savitzky-Golay window for the motor's acceleration, s."""
 
 
 def from_encoders(
-    t: np.ndarray, motor: np.ndarray, knee: np.ndarray, *, rigid_ends: bool = False
+    t: np.ndarray,
+    motor: np.ndarray,
+    knee: np.ndarray,
+    *,
+    command: np.ndarray | None = None,
+    fidelity: str | Fidelity = "full",
+    params: KneeParams | None = None,
 ) -> GapEstimate:
     """The dead-zone width from logged encoder angles (rad) at times t (s).
 
-    Resting contacts at both ends are used when the log has them, else its strikes;
-    ``rigid_ends``: the gap ends are rigid stops (the ``ideal`` model), so a strike's
-    apex is its end. ValueError if the arrays differ in length, are not finite, or the
-    run does not cross the gap twice.
+    Resting contacts at both ends are used when the log has them, else its strikes,
+    which need the ``command`` (V, applied from each sample on) and the nominal drive
+    train: that of ``params`` at ``fidelity``, the model the run was made on. ValueError
+    if the arrays differ in length, are not finite, or the run does not cross the gap
+    twice.
     """
     t, motor, knee = (np.asarray(a, dtype=float) for a in (t, motor, knee))
     if not (len(t) == len(motor) == len(knee)):
         raise ValueError("log: t, motor and knee encoder columns differ in length")
     if not (np.all(np.isfinite(motor)) and np.all(np.isfinite(knee))):
         raise ValueError("log: the encoder columns hold non-finite values (a diverged run?)")
+    if command is not None:
+        command = np.asarray(command, dtype=float)
+        if len(command) != len(t) or not np.all(np.isfinite(command)):
+            raise ValueError("log: the command column differs in length or is not finite")
     h = sample_period(t)
     psi = motor - knee
     try:
@@ -89,18 +117,29 @@ def from_encoders(
     swings = _swings(psi)
     if swings < MIN_CROSSINGS:
         raise rests_error
+    if command is None:
+        raise ValueError(
+            f"{rests_error}; its strikes (psi swings {swings} times) are measured with"
+            " the command, which the log does not hold (column u)"
+        ) from None
+    params = params or KneeParams()
+    drive = drive_acceleration(t, command, motor, params)
     try:
-        return _from_strikes(t, psi, rigid_ends, swings)
-    except ValueError:
-        if "inside the range" in str(rests_error):
+        return _from_strikes(t, psi, drive, ImpactChain.of(params, fidelity), swings)
+    except ValueError as error:
+        # Ends only struck and never rested at, yet no strikes found at both: the rests'
+        # message names the end that is only struck.
+        if "inside the range" in str(rests_error) and "turning points" not in str(error):
             raise rests_error from None
         raise
 
 
-def _from_strikes(t: np.ndarray, psi: np.ndarray, rigid_ends: bool, swings: int) -> GapEstimate:
+def _from_strikes(
+    t: np.ndarray, psi: np.ndarray, drive: np.ndarray, chain: ImpactChain, swings: int
+) -> GapEstimate:
     """The estimate from the strikes at both ends (module docstring); ``swings`` is
     ``_swings(psi)``, for the message."""
-    strikes = find_strikes(t, psi, rigid=rigid_ends)
+    strikes = find_strikes(t, psi, drive, chain)
     crossings = count_crossings([strike.side for strike in strikes])
     if crossings < MIN_CROSSINGS:
         raise ValueError(
@@ -110,20 +149,59 @@ def _from_strikes(t: np.ndarray, psi: np.ndarray, rigid_ends: bool, swings: int)
             f" (an impact fitted at each end) with {MIN_CROSSINGS} crossings between them"
             f" (found {crossings})"
         )
-    upper = float(np.median([s.end for s in strikes if s.side > 0]))
-    lower = float(np.median([s.end for s in strikes if s.side < 0]))
+    ends = np.array([strike.end for strike in strikes])
+    keep = _consistent(strikes)
+    sides = np.array([strike.side for strike in strikes])
+    lower, upper = (
+        float(np.median(ends[keep & (sides < 0)])),
+        float(np.median(ends[keep & (sides > 0)])),
+    )
+    _check_strikes_reach_the_extremes(psi, strikes, keep, lower, upper)
     centre = (upper + lower) / 2
-    widths = np.array([2.0 * abs(s.end - centre) for s in strikes])
+    widths = 2.0 * np.abs(ends[keep] - centre)
+    times = np.array([strike.t for strike in strikes])[keep]
     return summarise(
         STRUCK_METHOD,
         t,
-        np.array([s.t for s in strikes]),
+        times,
         widths,
         list(widths),
         (lower, upper),
-        sum(s.samples for s in strikes),
+        sum(strike.samples for strike, kept in zip(strikes, keep, strict=True) if kept),
         crossings,
     )
+
+
+def _consistent(strikes: list[Strike]) -> np.ndarray:
+    """The mask of the strikes whose ends agree with the others' (module docstring)."""
+    ends = np.array([strike.end for strike in strikes])
+    sides = np.array([strike.side for strike in strikes], dtype=float)
+    times = np.array([strike.t for strike in strikes])
+    span = max(float(np.ptp(times)), 1e-9)
+    degree = int(min(DRIFT_DEGREE_MAX, math.ceil(span / DRIFT_KNOT_S)))
+    drift = np.polynomial.legendre.legvander(2 * (times - times.min()) / span - 1, degree)
+    rows = np.column_stack([sides > 0, sides < 0, drift[:, 1:]]).astype(float)
+    _, keep = robust_lstsq(rows, sides * ends, floor=math.radians(STEADY_DEG))
+    for side in (1, -1):
+        if not np.any(keep & (sides == side)):
+            keep |= sides == side
+    return keep
+
+
+def _check_strikes_reach_the_extremes(
+    psi: np.ndarray, strikes: list[Strike], keep: np.ndarray, lower: float, upper: float
+) -> None:
+    """ValueError if psi runs past an end further than its strikes do (module docstring)."""
+    top, bottom = np.quantile(psi, [0.999, 0.001])
+    for name, side, end, extreme in (("upper", 1, upper, top), ("lower", -1, lower, bottom)):
+        depth = max(s.depth for s, k in zip(strikes, keep, strict=True) if k and s.side == side)
+        beyond = side * (extreme - end)
+        if beyond > REACH_DEPTHS * depth + math.radians(STEADY_DEG):
+            raise ValueError(
+                f"log: the turning points fitted as strikes at the {name} end"
+                f" ({math.degrees(end):.2f} deg) lie inside the range psi covers (to"
+                f" {math.degrees(extreme):.2f} deg): the run never reaches that end"
+            )
 
 
 def _from_rests(

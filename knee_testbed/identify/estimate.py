@@ -17,6 +17,9 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 from scipy.signal import savgol_filter
 
+from knee_testbed.model import nominal_damping
+from knee_testbed.params import KneeParams
+
 SERIES_STEP = 0.1
 """Sampling period of the estimate's time series, s."""
 
@@ -83,6 +86,31 @@ def derivatives(x: np.ndarray, h: float, window_s: float) -> tuple[np.ndarray, n
     rate = savgol_filter(x, window, 2, deriv=1, delta=h, mode="interp")
     acceleration = savgol_filter(x, window, 2, deriv=2, delta=h, mode="interp")
     return rate, acceleration
+
+
+def load_torque(
+    u: np.ndarray, rate: np.ndarray, acceleration: np.ndarray, params: KneeParams
+) -> np.ndarray:
+    """r = K u - D theta_m' - J_m theta_m'', N m, with the nominal drive of ``params``:
+    the torque the motor passes on to the rest of the chain."""
+    # J_m: the reflected rotor; the light parts before the first gap add a few per cent,
+    # which matter little where the estimators look.
+    return (
+        params.torque_at_1v * u
+        - nominal_damping(params) * rate
+        - params.motor_armature * acceleration
+    )
+
+
+def drive_acceleration(
+    t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneeParams
+) -> np.ndarray:
+    """(K u - D theta_m') / J_m over each sample interval, rad/s^2: the acceleration the
+    command (V, applied from each sample on) and the motor's damping give the free motor,
+    with the motor encoder's mean rate over the interval."""
+    rate = np.diff(motor) / np.diff(t)
+    rate = np.r_[rate, rate[-1]]
+    return load_torque(u, rate, np.zeros_like(rate), params) / params.motor_armature
 
 
 def rolling_span(x: np.ndarray, width: int) -> np.ndarray:

@@ -20,7 +20,7 @@ import numpy as np
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.motor import from_motor
-from knee_testbed.params import KneeParams, fidelity_features
+from knee_testbed.params import KneeParams
 from knee_testbed.tasks import load
 
 SERVO_KP = 20.0
@@ -112,8 +112,7 @@ def excite(
     if motor_only:
         estimate = from_motor(t, u, motor, params)
     else:
-        rigid = not fidelity_features(fidelity).elastic_gap_ends
-        estimate = from_encoders(t, motor, knee, rigid_ends=rigid)
+        estimate = from_encoders(t, motor, knee, command=u, fidelity=fidelity, params=params)
     settings = {
         "fidelity": fidelity,
         "seed": seed,

@@ -1,10 +1,11 @@
 """Gap identification of a run folder: read its timeseries, write identified.json and .png.
 
 The log is the folder's timeseries (``timeseries.csv`` or ``.npz``): columns ``t`` (s),
-``u`` (V), and the encoder readings the controller saw, ``motor_encoder`` and
+``u`` (V, optional for the two-encoder estimate), and the encoder readings the controller saw, ``motor_encoder`` and
 ``knee_encoder`` (rad; on ``full`` quantised). The motor-only estimate reads ``t``, ``u``
-and ``motor_encoder`` alone. The kind of gap end (rigid on ``ideal``, elastic otherwise)
-comes from the folder's ``config.json`` when it names a fidelity.
+and ``motor_encoder`` alone. The nominal drive train the estimates use (the motor's
+drive, and for strikes the chain of inertias, gap-end springs and shank flex) is that
+of the run's ``config.json``: its fidelity and parameters.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ from knee_testbed.output import (
 )
 from knee_testbed.params import FIDELITY_TABLE, KneeParams
 
+DEFAULT_FIDELITY = "full"
+
 TIMESERIES_FILE = "timeseries.csv"
 IDENTIFIED_JSON = "identified.json"
 IDENTIFIED_PNG = "identified.png"
@@ -62,15 +65,28 @@ def read_log(
     return {name: series[name] for name in (*columns, *optional) if name in series}
 
 
-def rigid_ends(folder: str | Path) -> bool:
-    """Whether the run's gap ends are rigid stops: its config.json names a fidelity
-    without elastic gap ends (``ideal``). False when the folder does not say."""
+def run_model(folder: str | Path) -> tuple[KneeParams, str]:
+    """The parameters and fidelity the run was made with, from its config.json; the
+    defaults (``full``) when the folder does not say. ValueError if it names an unknown
+    fidelity or invalid parameters."""
     try:
         config = json.loads((Path(folder) / "config.json").read_text())
     except (OSError, ValueError):
-        return False
-    fidelity = FIDELITY_TABLE.get(config.get("fidelity")) if isinstance(config, dict) else None
-    return fidelity is not None and not fidelity.elastic_gap_ends
+        return KneeParams(), DEFAULT_FIDELITY
+    if not isinstance(config, dict):
+        return KneeParams(), DEFAULT_FIDELITY
+    where = Path(folder) / "config.json"
+    fidelity = config.get("fidelity", DEFAULT_FIDELITY)
+    if fidelity not in FIDELITY_TABLE:
+        raise ValueError(f"{where}: unknown fidelity {fidelity!r}")
+    values = config.get("params") or {}
+    try:
+        params = KneeParams(**values) if isinstance(values, dict) else None
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{where}: params: {error}") from None
+    if params is None:
+        raise ValueError(f"{where}: params is not a table of parameters")
+    return params, fidelity
 
 
 def identify_folder(
@@ -79,14 +95,25 @@ def identify_folder(
     """The gap estimate of a run folder and the log it came from (with the simulator's
     gap ends in force, ``TRUTH``, where the log recorded them).
 
-    ``params`` are the nominal drive parameters of the motor-only estimate.
+    The estimates take the drive's part of the motion with the nominal drive train:
+    ``params`` if given, else the run's own (``run_model``); the gaps are never read
+    from them.
     """
+    run_params, fidelity = run_model(folder)
+    params = params or run_params
     if motor_only:
         log = read_log(folder, MOTOR_ONLY, TRUTH)
         return from_motor(log["t"], log["u"], log["motor_encoder"], params), log
-    log = read_log(folder, BOTH_ENCODERS, TRUTH)
-    rigid = rigid_ends(folder)
-    return from_encoders(log["t"], log["motor_encoder"], log["knee_encoder"], rigid_ends=rigid), log
+    log = read_log(folder, BOTH_ENCODERS, ("u", *TRUTH))
+    estimate = from_encoders(
+        log["t"],
+        log["motor_encoder"],
+        log["knee_encoder"],
+        command=log.get("u"),
+        fidelity=fidelity,
+        params=params,
+    )
+    return estimate, log
 
 
 def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: str | Path) -> None:

@@ -42,13 +42,13 @@ from scipy.ndimage import label
 from knee_testbed.identify.estimate import (
     GapEstimate,
     derivatives,
+    load_torque,
     phases,
     require_crossings,
     robust_lstsq,
     sample_period,
     summarise,
 )
-from knee_testbed.model import nominal_damping
 from knee_testbed.params import KneeParams
 
 METHOD = "motor_load"
@@ -73,17 +73,6 @@ deg; on ``ideal`` and ``sandwiched`` the error stays below 0.01 deg either way."
 
 MOVING_RATE = 0.01
 """|theta_m'| below this (rad/s) is no motion: the dry friction's sign is unknown."""
-
-
-def load_torque(u: np.ndarray, rate: np.ndarray, acceleration: np.ndarray, params: KneeParams):
-    """r = K u - D theta_m' - J_m theta_m'', N m, with the nominal drive of ``params``."""
-    # J_m: the reflected rotor; the light parts before the first gap add a few per cent,
-    # which matter little where the fit looks (the motor calm, carrying the leg).
-    return (
-        params.torque_at_1v * u
-        - nominal_damping(params) * rate
-        - params.motor_armature * acceleration
-    )
 
 
 def from_motor(

@@ -1,37 +1,46 @@
-"""Gap ends from strikes: psi's sharp reversals at the ends, fitted with an impact model.
+"""Gap ends from strikes: psi's sharp reversals at the ends, fitted with the drive train.
 
 A limit cycle drives the two sides across the gap and back without resting at an end:
 psi = motor - knee encoder runs into an end, the contact decelerates it within a few
-milliseconds (4 ms on ``sandwiched``, about 20 ms on ``full``, where the shank's flex is in
+milliseconds (4 ms on ``sandwiched``, about 25 ms on ``full``, where the shank's flex is in
 series) and it leaves. Its extreme lies past the end by the contact's deflection (up to
-1.7 deg on ``full`` for the PID limit cycle), so the extremes overstate the gap. Relative
-to an end c, with y = s (psi - c) (s = +1 at the upper end), the two sides move as one
-relative coordinate:
+1.7 deg on ``full`` for the PID limit cycle), so the extremes overstate the gap. Each strike
+is fitted instead with the drive train it compresses (``ImpactChain``, the nominal
+parameters of the model), relative to an end c and with s = +1 at the upper end:
 
-    y'' = a0 + a1 (t - t0) - k y - clip(d y', -k y, k y)    for y > 0 (in contact)
-    y'' = a0 + a1 (t - t0)                                  for y <= 0
+    y'' = f(t) - F / J_m - (F - G) / J_l        motor against the parts between (y = s psi - c - x)
+    x'' = (F - G) / J_l - G / J_s - g(t)        those parts against the shank (x: the flex)
+    F = ElastoBacklash(y) of the gap ends in series,  G = k_f x + d_f x'
 
-the ElastoBacklash law of the model's elastic gap ends (``knee_testbed.backlash``) per
-unit reduced inertia (k = K / mu, d = D / mu), and a0 + a1 (t - t0) the relative
-acceleration the drive and gravity give the free sides, taken as linear over the tens of
-milliseconds of a strike. The force is zero at y = 0, so c is where the end lies at zero
-load: what the resting contacts measure. The model is integrated at a tenth of the log's
-sample period and fitted by least squares to the samples around each apex (c, the state
-at the window's start, a0, a1, and first k and d too).
+with f = s drive(t) what the command and the motor's damping give the motor,
+(K u - D theta_m') / J_m, known from the log (``estimate.drive_acceleration``), and
+g(t) = g0 + g1 (t - t0) what gravity gives the shank, taken as linear over the tens of
+milliseconds of a strike. Without a flex (``sandwiched``) the parts between turn with
+the shank and the chain is one ElastoBacklash spring between J_m and J_s. F is zero at
+y = 0, so c is where the end lies at zero load: what the resting contacts measure. The
+fit (c, the state at the window's start, g0, g1) integrates the chain at a tenth of the
+log's sample period; on ``full`` it leaves 0.013 deg RMS, the knee encoder's
+quantisation (0.045 deg / sqrt 12).
+
+Why the whole chain: with one spring for it, stiffness and damping fitted to the
+strikes, the ends of ``full`` came out 0.03-0.13 deg inside the truth (PID, robust and
+neural limit cycles), with a bias that changed with the strikes' speed; the light
+parts (5e-3 kg m^2 set moving at the first touch) and the flex's damper (load from
+the first touch) are what one spring cannot take. The drive term matters as much: the
+controllers reverse the command during the strike they react to, a step of
+2 K / J_m = 345 rad/s^2 against the contact's 450 rad/s^2. What the chain's nominal
+values cost when they are wrong was measured on ``full`` (robust and neural logs):
+flex stiffness 10 % off moves each end by 0.07-0.12 deg, the gap ends' stiffness
+doubled or halved by 0.05-0.15 deg, the motor's inertia 5 % off by 0.03-0.05 deg,
+the shank's 10 % off by under 0.02 deg.
+
+Rigid gap ends (``ideal``: MuJoCo limits, critically damped) are a plastic stop: at
+y = 0 the two sides move together until the free motion would part them.
 
 Not every turning point near an end is a strike: the motor turns round inside the gap,
-friction stops the shank. A candidate counts as a strike when the impact model fits it
-``STRIKE_EVIDENCE`` times better than a smooth cubic in time and puts at least two samples
-in contact. k and d are first fitted per strike, then fixed at each end's median and
-the ends refitted (fewer free parameters, less scatter).
-
-Rigid gap ends (``ideal``: MuJoCo limits, a stop within a fraction of a millisecond)
-deflect by a hundredth of a degree: there the end is the apex itself. The elastic model
-does not describe such a stop (it put the ends of ``ideal`` 0.3-0.5 deg inside); it
-still decides which turning points are strikes. A Kelvin-Voigt law (damping from the
-first contact) and a plastic stop were tried as alternatives chosen by the residual: on
-``full`` they fitted some ends better with the end 0.7-0.8 deg off, so the law is not
-chosen from the data but from the kind of gap end (``rigid``).
+friction stops the shank. A candidate counts as a strike when the chain fits it
+``STRIKE_EVIDENCE`` times better than a smooth cubic in time, runs into the end inside
+the window and puts at least two samples in contact.
 """
 
 from __future__ import annotations
@@ -43,6 +52,9 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d
 from scipy.optimize import least_squares
 
+from knee_testbed.model import chain_inertias, fidelity_gaps
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+
 APEX_ORDER_S = 0.01
 """A candidate apex is the largest s psi within this many seconds either side."""
 
@@ -50,71 +62,106 @@ CANDIDATE_BAND = 0.25
 """Candidates lie within this fraction of psi's range of the extreme at their end."""
 
 STRIKE_EVIDENCE = 2.0
-"""RMS residual of a smooth cubic over that of the impact model for a strike."""
+"""RMS residual of a smooth cubic over that of the chain's fit for a strike."""
 
 SUBSTEPS = 10
-"""Integration steps of the impact model per log sample."""
-
-WINDOW_PERIODS = 1.0
-"""Window either side of the apex: this many contact durations pi / sqrt(k) plus FREE_S."""
+"""Integration steps of the chain per log sample."""
 
 FREE_S = 0.008
 """Free flight either side of the contact in each window, s."""
 
 MAX_STRIKES = 60
-"""Strikes fitted per end, spread evenly over the log (about 0.05 s per fit: 3-6 s for a 20 s limit-cycle log)."""
+"""Strikes fitted per end, spread evenly over the log (a few hundredths of a second per
+fit: 3-6 s for a 20 s limit-cycle log)."""
 
-GLOBAL_STRIKES = 12
-"""Strikes per end whose free k and d set the medians the final fits use."""
 
-STIFFNESS_BOUNDS = (1e2, 1e8)
-"""Bounds of k (1/s^2); the upper keeps k (dt / SUBSTEPS)^2 well below 4 at 1 kHz."""
+@dataclasses.dataclass(frozen=True)
+class ImpactChain:
+    """The drive train a strike compresses (kg m^2, N m/rad, N m s/rad).
+
+    ``motor_inertia``: the motor side of the gaps; ``between_inertia``: the parts between
+    the last gap and the shank flex; ``shank_inertia``: the shank beyond the flex (or all
+    of the load side without one); the gap ends in series (``contact_*``); the shank
+    flex (``flex_stiffness`` 0: none); ``rigid``: the gap ends are rigid stops.
+    """
+
+    motor_inertia: float
+    between_inertia: float
+    shank_inertia: float
+    contact_stiffness: float
+    contact_damping: float
+    flex_stiffness: float
+    flex_damping: float
+    rigid: bool
+
+    @classmethod
+    def of(cls, params: KneeParams, fidelity: str | Fidelity) -> ImpactChain:
+        """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``."""
+        features = fidelity_features(fidelity)
+        stages = max(1, len(fidelity_gaps(params, features)))
+        motor, between, shank = chain_inertias(params, features)
+        return cls(
+            motor_inertia=motor,
+            between_inertia=between,
+            shank_inertia=shank,
+            contact_stiffness=params.contact_stiffness / stages,
+            contact_damping=params.contact_damping / stages,
+            flex_stiffness=params.shank_stiffness if features.shank_flex else 0.0,
+            flex_damping=params.shank_damping if features.shank_flex else 0.0,
+            rigid=not features.elastic_gap_ends,
+        )
+
+    def contact_time(self) -> float:
+        """Half a period of the contact's oscillation (s); 0 for rigid ends."""
+        if self.rigid:
+            return 0.0
+        stiffness = self.contact_stiffness
+        if self.flex_stiffness > 0:
+            stiffness = 1.0 / (1.0 / stiffness + 1.0 / self.flex_stiffness)
+        load = self.between_inertia + self.shank_inertia
+        return math.pi / math.sqrt(stiffness * (1.0 / self.motor_inertia + 1.0 / load))
 
 
 @dataclasses.dataclass(frozen=True)
 class Strike:
     """One fitted strike: time of the apex (s), end (+1 upper, -1 lower), the end's
-    position c in psi (rad), the samples fitted, and the fit's RMS residual (rad)."""
+    position c in psi (rad), how far past it the apex lies (rad), the samples fitted,
+    and the fit's RMS residual (rad)."""
 
     t: float
     side: int
     end: float
+    depth: float
     samples: int
     rms: float
 
 
-def find_strikes(t: np.ndarray, psi: np.ndarray, *, rigid: bool = False) -> list[Strike]:
+def find_strikes(
+    t: np.ndarray, psi: np.ndarray, drive: np.ndarray, chain: ImpactChain
+) -> list[Strike]:
     """The strikes of a log at either end (module docstring), in time order.
 
-    ``rigid``: the gap ends are rigid stops, and each strike's end is its apex.
+    ``drive``: the acceleration (rad/s^2) the command and the motor's damping give the
+    motor over each sample interval (``estimate.drive_acceleration``).
     """
+    drive = np.asarray(drive, dtype=float)
     h = float(np.median(np.diff(t)))
     strikes: list[Strike] = []
-    top, bottom = np.quantile(psi, [0.999, 0.001])
-    band = CANDIDATE_BAND * (top - bottom)
-    if band <= 0:
-        return strikes
-    for side, extreme in ((1, top), (-1, -bottom)):
+    for side in (1, -1):
         y = side * psi
-        order = max(2, int(round(APEX_ORDER_S / h)))
-        apex = np.flatnonzero(
-            (y == maximum_filter1d(y, 2 * order + 1, mode="nearest")) & (y >= extreme - band)
-        )
-        apex = apex[(apex > 2 * order) & (apex < len(y) - 2 * order)]
-        if len(apex) == 0:
-            continue
-        apex = apex[np.r_[True, np.diff(apex) > order]]
-        guess = _stiffness_guess(y, apex, h)
-        first = [_fit(t, y, i, h, guess) for i in _spread(apex, GLOBAL_STRIKES)]
-        good = [fit for fit in first if fit is not None and _is_strike(fit)]
-        if not good:
-            continue
-        contact = (_log_median([f.k for f in good]), _log_median([f.d for f in good]))
-        for i in _spread(apex, MAX_STRIKES):
-            fit = _fit(t, y, i, h, contact[0], fixed=contact)
+        for i in _spread(_candidates(y, h), MAX_STRIKES):
+            fit = _fit(t, y, side * drive, i, h, chain)
             if fit is not None and _is_strike(fit):
-                end = float(y[i]) if rigid else fit.end
-                strikes.append(Strike(float(t[i]), side, side * end, fit.samples, fit.rms))
+                strikes.append(
+                    Strike(
+                        float(t[i]),
+                        side,
+                        side * fit.end,
+                        float(y[i]) - fit.end,
+                        fit.samples,
+                        fit.rms,
+                    )
+                )
     strikes.sort(key=lambda strike: strike.t)
     return strikes
 
@@ -124,14 +171,23 @@ class _Fit:
     end: float
     rms: float
     cubic_rms: float
-    k: float
-    d: float
+    struck: bool
     in_contact: int
     samples: int
 
 
-def _log_median(values: list[float]) -> float:
-    return float(np.exp(np.median(np.log(values))))
+def _candidates(y: np.ndarray, h: float) -> np.ndarray:
+    """Indices of the apexes that may be strikes at the end y runs into."""
+    top, bottom = np.quantile(y, [0.999, 0.001])
+    order = max(2, int(round(APEX_ORDER_S / h)))
+    apex = np.flatnonzero(
+        (y == maximum_filter1d(y, 2 * order + 1, mode="nearest"))
+        & (y >= top - CANDIDATE_BAND * (top - bottom))
+    )
+    apex = apex[(apex > 2 * order) & (apex < len(y) - 2 * order)]
+    if len(apex) == 0 or top <= bottom:
+        return apex[:0]
+    return apex[np.r_[True, np.diff(apex) > order]]
 
 
 def _spread(index: np.ndarray, count: int) -> np.ndarray:
@@ -141,77 +197,90 @@ def _spread(index: np.ndarray, count: int) -> np.ndarray:
     return index[np.round(np.linspace(0, len(index) - 1, count)).astype(int)]
 
 
-def _stiffness_guess(y: np.ndarray, apex: np.ndarray, h: float) -> float:
-    """k from the apexes' curvature: y'' ~ -v omega at the apex of a strike at speed v."""
-    span = max(2, int(round(0.004 / h)))
-    rates, curvatures = [], []
-    for i in apex[:50]:
-        rates.append(abs(y[i] - y[i - span]) / (span * h))
-        curvatures.append(abs(y[i + 1] - 2 * y[i] + y[i - 1]) / h**2)
-    omega = np.median(curvatures) / max(np.median(rates), 1e-6)
-    return float(np.clip(omega**2, *STIFFNESS_BOUNDS))
-
-
 def _simulate(
-    times: np.ndarray, y0: float, v0: float, a0: float, a1: float, k: float, d: float
-) -> np.ndarray:
-    """y at ``times`` (from times[0]) of the impact model (module docstring),
-    semi-implicit Euler at a SUBSTEPS-th of the sample period."""
-    dt = (times[1] - times[0]) / SUBSTEPS
-    steps = int(math.ceil((times[-1] - times[0]) / dt)) + 1
-    out = np.empty(steps + 1)
-    y, v = y0, v0
-    out[0] = y
-    for n in range(steps):
-        a = a0 + a1 * n * dt
-        if y > 0.0:
-            spring = k * y
-            a -= spring + min(max(d * v, -spring), spring)
-        v += a * dt
-        y += v * dt
-        out[n + 1] = y
-    return np.interp(times, times[0] + dt * np.arange(steps + 1), out)
+    samples: int,
+    h: float,
+    drive: np.ndarray,
+    y0: float,
+    v0: float,
+    g0: float,
+    g1: float,
+    chain: ImpactChain,
+) -> tuple[np.ndarray, bool]:
+    """s psi - c at ``samples`` samples h apart of the chain (module docstring), started
+    free with the flex relaxed, semi-implicit Euler at h / SUBSTEPS; and whether it ran
+    into the end. ``drive`` holds over each sample interval."""
+    dt = h / SUBSTEPS
+    out = np.empty(samples)
+    out[0] = y0
+    y, v, x, w = y0, v0, 0.0, 0.0
+    struck, stuck = False, False
+    inverse_motor = 1.0 / chain.motor_inertia
+    flexes = chain.flex_stiffness > 0
+    inverse_between = 1.0 / chain.between_inertia if flexes else 0.0
+    inverse_shank = 1.0 / chain.shank_inertia
+    k, d = chain.contact_stiffness, chain.contact_damping
+    for n in range((samples - 1) * SUBSTEPS):
+        free = drive[n // SUBSTEPS] - (g0 + g1 * n * dt)
+        if chain.rigid:
+            # Plastic stop: together while the free motion pushes them into the end.
+            if stuck and free > 0.0:
+                a = 0.0
+            else:
+                stuck = False
+                a = free
+            v += a * dt
+            if y + v * dt > 0.0 and not stuck:
+                struck, stuck, v, y = True, True, 0.0, 0.0
+            else:
+                y += v * dt
+        else:
+            force = 0.0
+            if y > 0.0:
+                spring = k * y
+                force = spring + min(max(d * v, -spring), spring)
+            if flexes:
+                flex = chain.flex_stiffness * x + chain.flex_damping * w
+                a = drive[n // SUBSTEPS] - force * inverse_motor - (force - flex) * inverse_between
+                b = (force - flex) * inverse_between - flex * inverse_shank + g0 + g1 * n * dt
+                w += b * dt
+                x += w * dt
+            else:
+                a = free - force * (inverse_motor + inverse_shank)
+            v += a * dt
+            struck = struck or y <= 0.0 < y + v * dt
+            y += v * dt
+        if (n + 1) % SUBSTEPS == 0:
+            out[(n + 1) // SUBSTEPS] = y + x
+    return out, struck
 
 
 def _fit(
-    t: np.ndarray,
-    y: np.ndarray,
-    apex: int,
-    h: float,
-    k_guess: float,
-    fixed: tuple[float, float] | None = None,
+    t: np.ndarray, y: np.ndarray, drive: np.ndarray, apex: int, h: float, chain: ImpactChain
 ) -> _Fit | None:
-    """The impact model fitted around ``apex`` (k and d free unless ``fixed``), or None
-    if the window leaves the log or the fit fails."""
-    half = int(math.ceil((WINDOW_PERIODS * math.pi / math.sqrt(k_guess) + FREE_S) / h))
+    """The chain fitted around ``apex``, or None if the window leaves the log or the fit
+    fails."""
+    half = int(math.ceil((chain.contact_time() + FREE_S) / h))
     lo, hi = apex - half, apex + half + 1
     if lo < 0 or hi > len(y):
         return None
-    tt, yy = t[lo:hi] - t[lo], y[lo:hi]
+    tt, yy, ff = t[lo:hi] - t[lo], y[lo:hi], drive[lo:hi]
     cubic = np.polynomial.polynomial.polyfit(tt, yy, 3)
     cubic_rms = float(np.sqrt(np.mean((np.polynomial.polynomial.polyval(tt, cubic) - yy) ** 2)))
     rate0 = (yy[2] - yy[0]) / (2 * h)
-    omega = math.sqrt(k_guess)
-    # Start with the end half the undamped penetration v / omega below the apex.
-    x0 = [float(yy.max()) - max(abs(rate0), 1e-3) / omega / 2, 0.0, rate0, 0.0, 0.0]
+    # Start with the end half the contact's sweep at the entry speed below the apex.
+    depth = 0.25 * abs(rate0) * chain.contact_time()
+    x0 = [float(yy.max()) - depth, 0.0, rate0, 0.0, 0.0]
     scale = [1e-3, 1e-3, 1.0, 100.0, 1e4]
-    bounds: tuple = (-np.inf, np.inf)
-    if fixed is None:
-        x0 += [math.log(k_guess), math.log(0.3 * omega)]
-        scale += [1.0, 1.0]
-        bounds = (
-            [-np.inf] * 5 + [math.log(STIFFNESS_BOUNDS[0]), math.log(1e-3)],
-            [np.inf] * 5 + [math.log(STIFFNESS_BOUNDS[1]), math.log(1e5)],
-        )
 
-    def contact(p: np.ndarray) -> tuple[float, float]:
-        return fixed if fixed is not None else (math.exp(p[5]), math.exp(p[6]))
+    def simulate(p: np.ndarray) -> tuple[np.ndarray, bool]:
+        return _simulate(len(yy), h, ff, yy[0] - p[0] + p[1], p[2], p[3], p[4], chain)
 
     def residual(p: np.ndarray) -> np.ndarray:
-        return _simulate(tt, yy[0] - p[0] + p[1], p[2], p[3], p[4], *contact(p)) + p[0] - yy
+        return simulate(p)[0] + p[0] - yy
 
     try:
-        solution = least_squares(residual, x0, x_scale=scale, bounds=bounds, max_nfev=400)
+        solution = least_squares(residual, x0, x_scale=scale, max_nfev=300)
     except ValueError:
         return None
     end = float(solution.x[0])
@@ -219,12 +288,13 @@ def _fit(
         end=end,
         rms=float(np.sqrt(np.mean(solution.fun**2))),
         cubic_rms=cubic_rms,
-        k=contact(solution.x)[0],
-        d=contact(solution.x)[1],
-        in_contact=int(np.sum(yy > end)),
+        struck=simulate(solution.x)[1],
+        in_contact=int(np.sum(yy >= end)),
         samples=len(yy),
     )
 
 
 def _is_strike(fit: _Fit) -> bool:
-    return fit.in_contact >= 2 and fit.cubic_rms > STRIKE_EVIDENCE * fit.rms
+    """The chain explains the turning point (module docstring), running into the end
+    inside the window."""
+    return fit.struck and fit.in_contact >= 2 and fit.cubic_rms > STRIKE_EVIDENCE * fit.rms
