@@ -281,15 +281,33 @@ def test_a_log_that_only_strikes_the_ends_is_measured_from_its_strikes(struck_lo
 
 def test_a_strike_is_measured_with_the_drive_train_of_its_run(struck_logs):
     """The chain the strikes are fitted with decides the ends. With a flex 10 % stiffer
-    than the run's the ``full`` log misses the gap (+0.24 deg measured); taken as one
-    spring with no flex (``sandwiched``) its strikes fit no better than a cubic, and
-    neither do the ``sandwiched`` log's taken as rigid stops: refused, not measured."""
+    than the run's the ``full`` log misses the gap (+0.24 deg measured), taken as one
+    spring with no flex (``sandwiched``) by 3 deg; the ``sandwiched`` log's strikes
+    taken as rigid stops fit no better than free motion: refused, not measured."""
     full, sandwiched = struck_logs["full"], struck_logs["sandwiched"]
     stiffer = KneeParams(shank_stiffness=1650.0)
     assert from_strikes(full, params=stiffer).total_gap_deg - true_mean_deg(full) > 0.15
-    for log, fidelity in ((full, "sandwiched"), (sandwiched, "ideal")):
-        with pytest.raises(ValueError, match="nor strikes them"):
-            from_strikes(log, fidelity=fidelity)
+    assert from_strikes(full, fidelity="sandwiched").total_gap_deg - true_mean_deg(full) > 1.0
+    with pytest.raises(ValueError, match="nor strikes them"):
+        from_strikes(sandwiched, fidelity="ideal")
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_motor_only_measures_a_limit_cycle_from_its_strikes(struck_logs, fidelity):
+    """No output sensor: the knee angle comes from the drive train's momentum, its start
+    fitted to the strikes. It follows the knee encoder (to its quantisation on ``full``)
+    and gives the gap well inside the 0.5 deg target (-0.03 to 0.00 measured)."""
+    log = struck_logs[fidelity]
+    estimate = from_motor(log["t"], log["u"], log["motor_encoder"], fidelity=fidelity)
+    assert estimate.method == "motor_strikes" and estimate.crossings >= 10
+    assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
+    knee_error = estimate.psi - (log["motor_encoder"] - log["knee_encoder"])
+    assert math.degrees(np.std(knee_error)) < 0.05
+    # The momentum needs the drive train's friction: the full log taken without it
+    # (sandwiched) drifts by degrees.
+    if fidelity == "full":
+        wrong = from_motor(log["t"], log["u"], log["motor_encoder"], fidelity="sandwiched")
+        assert abs(wrong.total_gap_deg - true_mean_deg(log)) > 1.0
 
 
 def test_strikes_need_the_command(struck_logs):
@@ -327,6 +345,9 @@ def test_strikes_at_one_end_only_are_refused():
     # lower end (its two excursions there are turns inside the gap, not strikes).
     with pytest.raises(ValueError, match="never crosses the gap twice.*nor strikes them"):
         from_strikes(log)
+    for part in (late, log):
+        with pytest.raises(ValueError, match="never crosses the gap twice"):
+            from_motor(part["t"], part["u"], part["motor_encoder"])
 
 
 def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():

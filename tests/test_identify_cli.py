@@ -40,16 +40,18 @@ def test_a_run_folder_gets_its_gap_within_the_target(optimal_run, motor_only):
 
 def test_a_limit_cycle_run_is_measured_from_its_strikes(tmp_path):
     """PID at the thesis's gains on ``ideal``: psi strikes both ends and never rests;
-    the folder's config.json says the ends are rigid."""
+    the folder's config.json says the ends are rigid. With both encoders and with the
+    motor encoder alone."""
     out = tmp_path / "pid"
     knee_testbed.run_experiment("pid", fidelity="ideal", duration=5.0, out=out, video=False)
-    done = cli(str(out), cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
-    identified = json.loads((out / "identified.json").read_text())
     series = timeseries.read(out / "timeseries.csv")
     truth = np.degrees(np.mean(series["gap_high"] - series["gap_low"]))
-    assert identified["method"] == "struck_ends"
-    assert abs(identified["total_gap_deg"] - truth) < 0.1
+    for flags, method in (([], "struck_ends"), (["--motor-only"], "motor_strikes")):
+        done = cli(str(out), *flags, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        identified = json.loads((out / "identified.json").read_text())
+        assert identified["method"] == method
+        assert abs(identified["total_gap_deg"] - truth) < 0.1
 
 
 def test_an_npz_run_folder_is_identified(tmp_path):

@@ -45,6 +45,7 @@ from knee_testbed.identify.estimate import (
     GapEstimate,
     count_crossings,
     derivatives,
+    drift_basis,
     drive_acceleration,
     phases,
     require_crossings,
@@ -71,12 +72,6 @@ END_BAND = 0.15
 REACH_DEPTHS = 1.5
 """psi may run past an end by at most this many times its strikes' deepest apex (plus
 STEADY_DEG): where it goes further, the 'strikes' are turning points inside the gap."""
-
-DRIFT_KNOT_S = 5.0
-DRIFT_DEGREE_MAX = 12
-"""The drift term of the strikes' outlier fit: a Legendre polynomial in time of one degree
-per DRIFT_KNOT_S of log, at most DRIFT_DEGREE_MAX (the drift's correlation time on
-``full`` is 40 s)."""
 
 ACCELERATION_WINDOW_S = 0.05
 """Savitzky-Golay window for the motor's acceleration, s."""
@@ -114,18 +109,18 @@ def from_encoders(
         return _from_rests(t, motor, knee, psi, h)
     except ValueError as error:
         rests_error = error
-    swings = _swings(psi)
-    if swings < MIN_CROSSINGS:
+    swung = swings(psi)
+    if swung < MIN_CROSSINGS:
         raise rests_error
     if command is None:
         raise ValueError(
-            f"{rests_error}; its strikes (psi swings {swings} times) are measured with"
+            f"{rests_error}; its strikes (psi swings {swung} times) are measured with"
             " the command, which the log does not hold (column u)"
         ) from None
     params = params or KneeParams()
     drive = drive_acceleration(t, command, motor, params)
     try:
-        return _from_strikes(t, psi, drive, ImpactChain.of(params, fidelity), swings)
+        return _from_strikes(t, psi, drive, ImpactChain.of(params, fidelity), swung)
     except ValueError as error:
         # Ends only struck and never rested at, yet no strikes found at both: the rests'
         # message names the end that is only struck.
@@ -135,15 +130,22 @@ def from_encoders(
 
 
 def _from_strikes(
-    t: np.ndarray, psi: np.ndarray, drive: np.ndarray, chain: ImpactChain, swings: int
+    t: np.ndarray, psi: np.ndarray, drive: np.ndarray, chain: ImpactChain, swung: int
 ) -> GapEstimate:
-    """The estimate from the strikes at both ends (module docstring); ``swings`` is
-    ``_swings(psi)``, for the message."""
-    strikes = find_strikes(t, psi, drive, chain)
+    """The estimate from the strikes at both ends (module docstring); ``swung`` is
+    ``swings(psi)``, for the message."""
+    return estimate_from_strikes(t, psi, find_strikes(t, psi, drive, chain), swung)
+
+
+def estimate_from_strikes(
+    t: np.ndarray, psi: np.ndarray, strikes: list[Strike], swung: int
+) -> GapEstimate:
+    """The estimate of a log's strikes (module docstring); ``swung`` (``swings(psi)``)
+    for the message."""
     crossings = count_crossings([strike.side for strike in strikes])
     if crossings < MIN_CROSSINGS:
         raise ValueError(
-            f"log: the run never crosses the gap twice: psi swings {swings} times"
+            f"log: the run never crosses the gap twice: psi swings {swung} times"
             " between the outer parts of its range but neither rests against"
             f" both ends (steady within {STEADY_DEG} deg for {DWELL_S} s) nor strikes them"
             f" (an impact fitted at each end) with {MIN_CROSSINGS} crossings between them"
@@ -176,11 +178,8 @@ def _consistent(strikes: list[Strike]) -> np.ndarray:
     """The mask of the strikes whose ends agree with the others' (module docstring)."""
     ends = np.array([strike.end for strike in strikes])
     sides = np.array([strike.side for strike in strikes], dtype=float)
-    times = np.array([strike.t for strike in strikes])
-    span = max(float(np.ptp(times)), 1e-9)
-    degree = int(min(DRIFT_DEGREE_MAX, math.ceil(span / DRIFT_KNOT_S)))
-    drift = np.polynomial.legendre.legvander(2 * (times - times.min()) / span - 1, degree)
-    rows = np.column_stack([sides > 0, sides < 0, drift[:, 1:]]).astype(float)
+    drift = drift_basis(np.array([strike.t for strike in strikes]))
+    rows = np.column_stack([sides > 0, sides < 0, drift]).astype(float)
     _, keep = robust_lstsq(rows, sides * ends, floor=math.radians(STEADY_DEG))
     for side in (1, -1):
         if not np.any(keep & (sides == side)):
@@ -252,7 +251,7 @@ def _from_rests(
     )
 
 
-def _swings(psi: np.ndarray) -> int:
+def swings(psi: np.ndarray) -> int:
     """Moves of psi between the outer END_BAND parts of its range, steady or not."""
     high, low = np.quantile(psi, [0.999, 0.001])
     band = END_BAND * (high - low) / 2

@@ -26,6 +26,12 @@ SERIES_STEP = 0.1
 SERIES_SMOOTHING = 1.0
 """Standard deviation of the Gaussian kernel that smooths the time series, s."""
 
+DRIFT_KNOT_S = 5.0
+DRIFT_DEGREE_MAX = 12
+"""The smooth drift term of the strikes' fits: a Legendre polynomial in time of one degree
+per DRIFT_KNOT_S of log, at most DRIFT_DEGREE_MAX (the drift's correlation time on
+``full`` is 40 s)."""
+
 MIN_CROSSINGS = 2
 """Gap crossings a log must contain (contact phases at alternating ends, less one)."""
 
@@ -50,6 +56,9 @@ class GapEstimate:
     ends_deg: tuple[float, float]
     t: np.ndarray
     gap_deg: np.ndarray
+    psi: np.ndarray | None = None
+    """Motor minus knee angle (rad, per log sample) the ends are measured in, where the
+    estimate reconstructed it rather than read it (motor-only strikes)."""
 
     def summary(self) -> str:
         """One line for a terminal."""
@@ -147,6 +156,14 @@ def robust_lstsq(rows: np.ndarray, y: np.ndarray, floor: float) -> tuple[np.ndar
         sigma = 1.4826 * float(np.median(np.abs(residual[keep])))
         keep = np.abs(residual) <= max(4.0 * sigma, floor)
     return coefficients, keep
+
+
+def drift_basis(times: np.ndarray) -> np.ndarray:
+    """Columns of a smooth function of time without its constant (DRIFT_KNOT_S)."""
+    span = max(float(np.ptp(times)), 1e-9)
+    degree = int(min(DRIFT_DEGREE_MAX, math.ceil(span / DRIFT_KNOT_S)))
+    scaled = 2 * (times - times.min()) / span - 1
+    return np.polynomial.legendre.legvander(scaled, degree)[:, 1:]
 
 
 def count_crossings(sides: list[int]) -> int:

@@ -110,7 +110,7 @@ def excite(
     t, u, motor, knee = (np.array(column) for column in zip(*rows, strict=True))
     log = {"t": t, "u": u, "motor_encoder": motor, "knee_encoder": knee}
     if motor_only:
-        estimate = from_motor(t, u, motor, params)
+        estimate = from_motor(t, u, motor, params, fidelity)
     else:
         estimate = from_encoders(t, motor, knee, command=u, fidelity=fidelity, params=params)
     settings = {

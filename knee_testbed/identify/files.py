@@ -103,7 +103,7 @@ def identify_folder(
     params = params or run_params
     if motor_only:
         log = read_log(folder, MOTOR_ONLY, TRUTH)
-        return from_motor(log["t"], log["u"], log["motor_encoder"], params), log
+        return from_motor(log["t"], log["u"], log["motor_encoder"], params, fidelity), log
     log = read_log(folder, BOTH_ENCODERS, ("u", *TRUTH))
     estimate = from_encoders(
         log["t"],
@@ -189,14 +189,19 @@ def save_excitation(result: Excitation, out: str | Path) -> Path:
 
 def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure:
     """Motor minus knee encoder with the estimated band; for a motor-only log the motor
-    encoder, the band being the motor angles at which each end holds the shank level."""
+    encoder, the band being the motor angles at which each end holds the shank level, or
+    (motor-only strikes) motor minus the reconstructed knee."""
     figure = Figure(figsize=(9.0, 6.0), layout="constrained")
     axes, width_axes = figure.subplots(2, 1, sharex=True, height_ratios=(2, 1))
     t = log["t"]
     centre = sum(estimate.ends_deg) / 2
     upper = centre + estimate.gap_deg / 2
     lower = centre - estimate.gap_deg / 2
-    if "knee_encoder" in log:
+    if estimate.psi is not None:
+        axes.plot(t, np.degrees(estimate.psi), lw=0.6, color="C0")
+        axes.set_ylabel("motor encoder - knee from momentum, deg")
+        label = "psi (knee reconstructed)"
+    elif "knee_encoder" in log:
         axes.plot(t, np.degrees(log["motor_encoder"] - log["knee_encoder"]), lw=0.6, color="C0")
         axes.set_ylabel("motor - knee encoder, deg")
         label = "psi"

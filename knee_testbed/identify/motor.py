@@ -30,18 +30,33 @@ near the hanging shank (``NEAR_LEVEL_DEG``): over a span of knee angles away fro
 sin and cos are nearly collinear, and on ``full`` (dry friction, a compliant shank) an
 extrapolated zero drifts off (the optimal law on a 6 s sine leaves contact 5.3 deg up:
 0.6 deg error).
+
+A log whose ends are only struck (a limit cycle) has no such calm contact phases. There
+the knee angle is reconstructed from the drive train's angular momentum
+(``knee_testbed.identify.shank``), and the strikes of motor minus that angle are fitted
+as with both encoders (``knee_testbed.identify.strikes``, method ``motor_strikes``). The
+reconstruction's start (the knee's angle and the train's momentum at the log's first
+sample) is unknown; it moves every strike's end by its sensitivity at that strike's
+time, so it is fitted with the two ends (and their symmetric drift) to the strikes'
+ends, and the knee angle corrected by it before the ends are taken.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from scipy.ndimage import label
 
+from knee_testbed.identify.encoders import STEADY_DEG, estimate_from_strikes, swings
 from knee_testbed.identify.estimate import (
+    MIN_CROSSINGS,
     GapEstimate,
+    count_crossings,
     derivatives,
+    drift_basis,
+    drive_acceleration,
     load_torque,
     phases,
     require_crossings,
@@ -49,9 +64,12 @@ from knee_testbed.identify.estimate import (
     sample_period,
     summarise,
 )
-from knee_testbed.params import KneeParams
+from knee_testbed.identify.shank import knee_from_motor
+from knee_testbed.identify.strikes import ImpactChain, find_strikes
+from knee_testbed.params import Fidelity, KneeParams
 
 METHOD = "motor_load"
+STRUCK_METHOD = "motor_strikes"
 
 DERIVATIVE_WINDOW_S = 0.03
 """Savitzky-Golay window for the motor encoder's rate and acceleration, s."""
@@ -76,13 +94,18 @@ MOVING_RATE = 0.01
 
 
 def from_motor(
-    t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneeParams | None = None
+    t: np.ndarray,
+    u: np.ndarray,
+    motor: np.ndarray,
+    params: KneeParams | None = None,
+    fidelity: str | Fidelity = "full",
 ) -> GapEstimate:
     """The dead-zone width from the command u (V, applied from each sample on) and the
-    motor encoder (rad); ``params`` are the nominal drive parameters.
+    motor encoder (rad); ``params`` and ``fidelity`` give the nominal drive train.
 
-    ValueError if the arrays differ in length, are not finite, or the run does not cross
-    the gap twice under load.
+    Loaded contacts at both ends are used when the log has them, else its strikes, on
+    the knee angle the drive train's momentum gives (module docstring). ValueError if
+    the arrays differ in length, are not finite, or the run does not cross the gap twice.
     """
     params = params or KneeParams()
     t, u, motor = (np.asarray(a, dtype=float) for a in (t, u, motor))
@@ -90,6 +113,49 @@ def from_motor(
         raise ValueError("log: t, u and motor encoder columns differ in length")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(motor))):
         raise ValueError("log: the command or motor encoder holds non-finite values")
+    try:
+        return _from_loads(t, u, motor, params)
+    except ValueError as error:
+        loads_error = error
+    knee, per_angle, per_momentum = knee_from_motor(t, u, motor, params, fidelity)
+    psi = motor - knee
+    swung = swings(psi)
+    if swung < MIN_CROSSINGS:
+        raise loads_error
+    strikes = find_strikes(
+        t, psi, drive_acceleration(t, u, motor, params), ImpactChain.of(params, fidelity)
+    )
+    if count_crossings([strike.side for strike in strikes]) < MIN_CROSSINGS:
+        raise loads_error
+    # Fit the unknown start: the strikes' ends move with it (per_angle, per_momentum at
+    # their times), with the drift as the ends' only other change.
+    sides = np.array([strike.side for strike in strikes], dtype=float)
+    index = np.searchsorted(t, [strike.t for strike in strikes])
+    times = t[index]
+    rows = np.column_stack(
+        [
+            sides > 0,
+            sides < 0,
+            per_angle[index],
+            per_momentum[index],
+            sides[:, None] * drift_basis(times),
+        ]
+    ).astype(float)
+    ends = np.array([strike.end for strike in strikes])
+    coefficients, _ = robust_lstsq(rows, ends, floor=math.radians(STEADY_DEG))
+    start = coefficients[2:4]
+    psi = psi - per_angle * start[0] - per_momentum * start[1]
+    moved = ends - rows[:, 2:4] @ start
+    strikes = [
+        dataclasses.replace(strike, end=float(end))
+        for strike, end in zip(strikes, moved, strict=True)
+    ]
+    estimate = estimate_from_strikes(t, psi, strikes, swung)
+    return dataclasses.replace(estimate, method=STRUCK_METHOD, psi=psi)
+
+
+def _from_loads(t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneeParams) -> GapEstimate:
+    """The estimate from loaded contacts at both ends (module docstring)."""
     h = sample_period(t)
     rate, acceleration = derivatives(motor, h, DERIVATIVE_WINDOW_S)
     # u_k acts over [t_k, t_k + h): at t_k the command in force is the mean of u_{k-1}, u_k.

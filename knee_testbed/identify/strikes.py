@@ -37,10 +37,11 @@ the shank's 10 % off by under 0.02 deg.
 Rigid gap ends (``ideal``: MuJoCo limits, critically damped) are a plastic stop: at
 y = 0 the two sides move together until the free motion would part them.
 
-Not every turning point near an end is a strike: the motor turns round inside the gap,
-friction stops the shank. A candidate counts as a strike when the chain fits it
-``STRIKE_EVIDENCE`` times better than a smooth cubic in time, runs into the end inside
-the window and puts at least two samples in contact.
+Not every turning point near an end is a strike: the controller turns the motor round
+inside the gap, friction stops the shank. A candidate counts as a strike when the chain
+fits it ``STRIKE_EVIDENCE`` times better than the best motion without contact (the
+logged drive plus a cubic in time; ``RESIDUAL_FLOOR_DEG``), runs into the end inside the window and puts at
+least two samples in contact.
 """
 
 from __future__ import annotations
@@ -62,7 +63,14 @@ CANDIDATE_BAND = 0.25
 """Candidates lie within this fraction of psi's range of the extreme at their end."""
 
 STRIKE_EVIDENCE = 2.0
-"""RMS residual of a smooth cubic over that of the chain's fit for a strike."""
+"""RMS residual of the best free motion over that of the chain's fit for a strike."""
+
+RESIDUAL_FLOOR_DEG = 0.013
+"""The chain's residual counts as at least this (deg RMS: the knee encoder's quantisation,
+0.045 deg / sqrt 12) in STRIKE_EVIDENCE: on a smooth psi (exact sensors, or the knee
+reconstructed from the motor) a turning point inside the gap fits free motion within
+0.003 deg and the chain a little better, where a strike leaves free motion 0.05 deg
+RMS or more away."""
 
 SUBSTEPS = 10
 """Integration steps of the chain per log sample."""
@@ -170,7 +178,7 @@ def find_strikes(
 class _Fit:
     end: float
     rms: float
-    cubic_rms: float
+    free_rms: float
     struck: bool
     in_contact: int
     samples: int
@@ -265,8 +273,7 @@ def _fit(
     if lo < 0 or hi > len(y):
         return None
     tt, yy, ff = t[lo:hi] - t[lo], y[lo:hi], drive[lo:hi]
-    cubic = np.polynomial.polynomial.polyfit(tt, yy, 3)
-    cubic_rms = float(np.sqrt(np.mean((np.polynomial.polynomial.polyval(tt, cubic) - yy) ** 2)))
+    free_rms = _free_flight_rms(tt, yy, ff, h)
     rate0 = (yy[2] - yy[0]) / (2 * h)
     # Start with the end half the contact's sweep at the entry speed below the apex.
     depth = 0.25 * abs(rate0) * chain.contact_time()
@@ -287,14 +294,27 @@ def _fit(
     return _Fit(
         end=end,
         rms=float(np.sqrt(np.mean(solution.fun**2))),
-        cubic_rms=cubic_rms,
+        free_rms=free_rms,
         struck=simulate(solution.x)[1],
         in_contact=int(np.sum(yy >= end)),
         samples=len(yy),
     )
 
 
+def _free_flight_rms(tt: np.ndarray, yy: np.ndarray, drive: np.ndarray, h: float) -> float:
+    """RMS residual of the best motion without contact: the drive's double integral (as
+    ``_simulate`` integrates it) plus a cubic in time (start, speed, and gravity's
+    linear change)."""
+    dt = h / SUBSTEPS
+    rate = np.cumsum(np.repeat(drive[:-1], SUBSTEPS)) * dt
+    driven = np.r_[0.0, (np.cumsum(rate) * dt)[SUBSTEPS - 1 :: SUBSTEPS]]
+    rows = np.vander(tt, 4)
+    coefficients = np.linalg.lstsq(rows, yy - driven, rcond=None)[0]
+    return float(np.sqrt(np.mean((rows @ coefficients + driven - yy) ** 2)))
+
+
 def _is_strike(fit: _Fit) -> bool:
     """The chain explains the turning point (module docstring), running into the end
     inside the window."""
-    return fit.struck and fit.in_contact >= 2 and fit.cubic_rms > STRIKE_EVIDENCE * fit.rms
+    misfit = max(fit.rms, math.radians(RESIDUAL_FLOOR_DEG))
+    return fit.struck and fit.in_contact >= 2 and fit.free_rms > STRIKE_EVIDENCE * misfit

@@ -1,0 +1,77 @@
+"""The knee angle from the command and the motor encoder: the drive train's momentum.
+
+With no output sensor the shank's angle is not measured, but the whole drive train's
+angular momentum about the knee is known: every torque inside it (the gap ends'
+contacts, the mount's friction, the shank flex) acts on two of its parts and cancels,
+and what is left comes from outside,
+
+    J_m theta_m'' + J_l q'' = K u - D theta_m' - F_g sign(theta_m') - m g l sin q
+
+(J_m the motor side, J_l everything beyond the first gap: the light parts and the shank;
+K u the drive, D the motor's damping and F_g the gearhead's dry friction, both to the
+frame; gravity on the shank). Integrated forward with theta_m from the encoder, it gives
+q, the knee angle the knee encoder would read, from its value and the momentum at the
+log's start. Those two are not known: ``knee_from_motor`` starts from the shank hanging
+at rest and returns how q moves per unit change of each (its sensitivities), for the
+caller to fit them (``knee_testbed.identify.motor``: the strikes must lie at two fixed
+ends). A wrong start swings q at the pendulum's period, 1.3 s, so it cannot pass for
+the gap's ends or their slow drift.
+
+Measured against the knee encoder with the start fitted (20 s PID, robust and neural
+limit cycles, seed 1): 0.02 deg RMS on ``full``, 0.005 on ``sandwiched``. The friction
+counts only while the motor moves (above ``MOVING_RATE``): held, it is unknown, and a
+log that rests long would drift.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from knee_testbed.model import chain_inertias, nominal_damping
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+
+MOVING_RATE = 1e-3
+"""|theta_m'| below this (rad/s) is the motor held: its dry friction is not counted."""
+
+START_STEP = 1e-3
+"""Change of the start (rad, N m s) by which the sensitivities are taken."""
+
+
+def knee_from_motor(
+    t: np.ndarray,
+    u: np.ndarray,
+    motor: np.ndarray,
+    params: KneeParams,
+    fidelity: str | Fidelity,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The knee angle (rad) at each sample from the command (V, applied from each sample
+    on) and the motor encoder (rad), started from the shank hanging at rest; and its
+    change per rad of the start angle and per N m s of the start momentum."""
+    features = fidelity_features(fidelity)
+    motor_side, between, shank = chain_inertias(params, features)
+    h = np.diff(t)
+    rate = np.r_[np.diff(motor) / h, 0.0]
+    friction = params.gearhead_friction if features.dry_friction else 0.0
+    outside = (
+        params.torque_at_1v * np.asarray(u, dtype=float)
+        - nominal_damping(params) * rate
+        - friction * np.sign(rate) * (np.abs(rate) > MOVING_RATE)
+    )
+    load = between + shank
+    weight = params.shank_mass * params.gravity * params.leg_length
+    momentum = motor_side * rate[0]
+
+    def integrate(q0: float, p0: float) -> np.ndarray:
+        q = np.empty(len(t))
+        q[0], p = q0, p0
+        for k in range(len(t) - 1):
+            p += h[k] * (outside[k] - weight * math.sin(q[k]))
+            q[k + 1] = q[k] + (h[k] * p - motor_side * (motor[k + 1] - motor[k])) / load
+        return q
+
+    base = integrate(0.0, momentum)
+    per_angle = (integrate(START_STEP, momentum) - base) / START_STEP
+    per_momentum = (integrate(0.0, momentum + START_STEP) - base) / START_STEP
+    return base, per_angle, per_momentum
