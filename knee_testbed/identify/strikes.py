@@ -8,8 +8,8 @@ series) and it leaves. Its extreme lies past the end by the contact's deflection
 is fitted instead with the drive train it compresses (``ImpactChain``, the nominal
 parameters of the model), relative to an end c and with s = +1 at the upper end:
 
-    y'' = f(t) - F / J_m - (F - G) / J_l        motor against the parts between (y = s psi - c - x)
-    x'' = (F - G) / J_l - G / J_s - g(t)        those parts against the shank (x: the flex)
+    y'' = f(t) - F / J_m - (F - G) / J_b     motor against the parts between (y = s psi - c - x)
+    x'' = (F - G) / J_b - G / J_s + g(t)     the parts between against the shank (x: the flex)
     F = ElastoBacklash(y) of the gap ends in series,  G = k_f x + d_f x'
 
 with f = s drive(t) what the command and the motor's damping give the motor,
@@ -40,8 +40,8 @@ y = 0 the two sides move together until the free motion would part them.
 Not every turning point near an end is a strike: the controller turns the motor round
 inside the gap, friction stops the shank. A candidate counts as a strike when the chain
 fits it ``STRIKE_EVIDENCE`` times better than the best motion without contact (the
-logged drive plus a cubic in time; ``RESIDUAL_FLOOR_DEG``), runs into the end inside the window and puts at
-least two samples in contact.
+logged drive plus a cubic in time; ``RESIDUAL_FLOOR_DEG``), runs into the end inside
+the window and puts at least two samples in contact.
 """
 
 from __future__ import annotations
