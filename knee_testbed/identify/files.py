@@ -213,7 +213,7 @@ def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure
     axes.plot(estimate.t, upper, color="C1", lw=1.0, label="estimated gap ends")
     axes.plot(estimate.t, lower, color="C1", lw=1.0)
     axes.set_title(
-        f"{label} and the identified dead zone ({estimate.method}): "
+        f"{label} and the identified dead zone ({estimate.method}):\n"
         f"{estimate.total_gap_deg:.3f} ± {estimate.total_gap_std_deg:.3f} deg, "
         f"{estimate.crossings} crossings"
     )
