@@ -125,9 +125,9 @@ def _lent_inertia(gaps: dict[str, float], real: dict[str, float]) -> dict[str, f
 def chain_inertias(params: KneeParams, fidelity: str | Fidelity) -> tuple[float, float, float]:
     """Inertia about the knee axis (kg m^2) of the drive train's three parts as
     ``build_spec`` builds them: the motor side of the gaps (armature, rotor and gearhead
-    shaft: the gearhead's own gap is closed while the motor pushes), the parts between
-    the last gap and the shank flex (socket and knee gear), and the shank beyond the
-    flex. Without a flex hinge the parts between turn with the shank and count with it.
+    shaft: the gearhead's own gap is closed while the motor pushes), the parts beyond
+    the mount gap up to the shank flex (socket and knee gear, lumped: the mesh gap
+    between them is closed in a strike), and the shank beyond the flex. Without a flex hinge the parts between turn with the shank and count with it.
     """
     features = fidelity_features(fidelity)
     gaps = fidelity_gaps(params, features)

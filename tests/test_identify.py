@@ -9,6 +9,7 @@ total (tests/test_physics.py measures it quasi-statically).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -26,6 +27,8 @@ from knee_testbed.identify import (
     save_excitation,
     write_identified,
 )
+from knee_testbed.identify.encoders import estimate_from_strikes, fit_ends
+from knee_testbed.identify.strikes import Strike
 from knee_testbed.output import foreign_entry
 from knee_testbed.params import FIDELITIES, KneeParams
 
@@ -281,13 +284,17 @@ def test_a_log_that_only_strikes_the_ends_is_measured_from_its_strikes(struck_lo
 
 def test_a_strike_is_measured_with_the_drive_train_of_its_run(struck_logs):
     """The chain the strikes are fitted with decides the ends. With a flex 10 % stiffer
-    than the run's the ``full`` log misses the gap (+0.24 deg measured), taken as one
-    spring with no flex (``sandwiched``) by 3 deg; the ``sandwiched`` log's strikes
-    taken as rigid stops fit no better than free motion: refused, not measured."""
+    than the run's the ``full`` log misses the gap (+0.24 deg measured); with another
+    fidelity's chain the strikes do not fit (``full`` as ``sandwiched``: 3 deg off
+    if taken) or fit no better than free motion (``sandwiched`` as rigid stops), and
+    are refused, not measured."""
     full, sandwiched = struck_logs["full"], struck_logs["sandwiched"]
     stiffer = KneeParams(shank_stiffness=1650.0)
     assert from_strikes(full, params=stiffer).total_gap_deg - true_mean_deg(full) > 0.15
-    assert from_strikes(full, fidelity="sandwiched").total_gap_deg - true_mean_deg(full) > 1.0
+    with pytest.raises(ValueError, match="do not fit the drive train"):
+        from_strikes(full, fidelity="sandwiched")
+    with pytest.raises(ValueError, match="do not fit the drive train"):
+        from_strikes(sandwiched, fidelity="full")
     with pytest.raises(ValueError, match="nor strikes them"):
         from_strikes(sandwiched, fidelity="ideal")
 
@@ -303,11 +310,57 @@ def test_motor_only_measures_a_limit_cycle_from_its_strikes(struck_logs, fidelit
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
     knee_error = estimate.psi - (log["motor_encoder"] - log["knee_encoder"])
     assert math.degrees(np.std(knee_error)) < 0.05
-    # The momentum needs the drive train's friction: the full log taken without it
-    # (sandwiched) drifts by degrees.
+    # A log cut mid-swing starts far from rest: the start is fitted all the same.
+    cut = {name: column[log["t"] >= 1.3] for name, column in log.items()}
+    estimate = from_motor(cut["t"], cut["u"], cut["motor_encoder"], fidelity=fidelity)
+    assert estimate.total_gap_deg == pytest.approx(true_mean_deg(cut), abs=0.1)
+    knee_error = estimate.psi - (cut["motor_encoder"] - cut["knee_encoder"])
+    assert math.degrees(np.std(knee_error)) < 0.05
+    # The momentum needs the drive train's friction and flex: the full log read as
+    # sandwiched is refused.
     if fidelity == "full":
-        wrong = from_motor(log["t"], log["u"], log["motor_encoder"], fidelity="sandwiched")
-        assert abs(wrong.total_gap_deg - true_mean_deg(log)) > 1.0
+        with pytest.raises(ValueError, match="do not fit the drive train"):
+            from_motor(log["t"], log["u"], log["motor_encoder"], fidelity="sandwiched")
+
+
+def hand_made_strikes(lower_end: float) -> tuple[np.ndarray, np.ndarray, list[Strike]]:
+    """psi rattling between -c and +c at 4 Hz (c = 13 deg, apexes 0.5 deg past the
+    ends), and strikes at both ends: the upper at +c, the lower at ``lower_end``."""
+    c, h = math.radians(13.0), 1e-3
+    t = np.arange(10000) * h
+    psi = (c + math.radians(0.5)) * np.cos(2 * math.pi * 4.0 * t)
+    strikes = [
+        Strike(
+            float(t[i]),
+            int(i),
+            side,
+            c if side > 0 else lower_end,
+            math.radians(0.5),
+            40,
+            math.radians(0.005),
+        )
+        for n, i in enumerate(range(0, 10000, 125))
+        for side in [1 if n % 2 == 0 else -1]
+    ]
+    return t, psi, strikes
+
+
+def test_the_ends_of_hand_made_strikes_are_taken_and_an_odd_one_dropped():
+    c = math.radians(13.0)
+    t, psi, strikes = hand_made_strikes(-c)
+    clean = estimate_from_strikes(t, psi, strikes, swung=10)
+    assert clean.total_gap_deg == pytest.approx(26.0, abs=1e-9)
+    odd = list(strikes)
+    odd[4] = dataclasses.replace(odd[4], end=odd[4].end + math.radians(1.0))
+    assert not fit_ends(odd)[1][4]
+    assert estimate_from_strikes(t, psi, odd, swung=10).total_gap_deg == pytest.approx(26.0)
+
+
+def test_strikes_inside_the_range_psi_covers_are_refused():
+    """The lower 'strikes' lie 6.5 deg inside where psi turns: not the gap's end."""
+    t, psi, strikes = hand_made_strikes(math.radians(-6.5))
+    with pytest.raises(ValueError, match="turning points fitted as strikes at the lower end"):
+        estimate_from_strikes(t, psi, strikes, swung=10)
 
 
 def test_strikes_need_the_command(struck_logs):
@@ -317,15 +370,23 @@ def test_strikes_need_the_command(struck_logs):
 
 
 def test_a_folder_s_config_sets_the_drive_train(tmp_path, struck_logs):
-    log = struck_logs["ideal"]
+    log = struck_logs["full"]
     write_log(tmp_path, log)
     config = tmp_path / "config.json"
-    config.write_text(json.dumps({"fidelity": "ideal", "params": {"shank_stiffness": 900.0}}))
-    assert run_model(tmp_path) == (KneeParams(shank_stiffness=900.0), "ideal")
+    config.write_text(json.dumps({"fidelity": "full", "params": {"shank_stiffness": 1650.0}}))
+    assert run_model(tmp_path) == (KneeParams(shank_stiffness=1650.0), "full")
+    stiffer, _ = identify_folder(tmp_path)
+    # A name from another version is left out.
+    config.write_text(json.dumps({"fidelity": "full", "params": {"retired_name": 1.0}}))
+    assert run_model(tmp_path) == (KneeParams(), "full")
     estimate, _ = identify_folder(tmp_path)
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
+    assert stiffer.total_gap_deg - estimate.total_gap_deg > 0.15
     config.write_text("not json")
     assert run_model(tmp_path) == (KneeParams(), "full")
+    config.write_text(json.dumps({"fidelity": ["full"]}))
+    with pytest.raises(ValueError, match="unknown fidelity"):
+        run_model(tmp_path)
     config.write_text(json.dumps({"fidelity": "rubber"}))
     with pytest.raises(ValueError, match="unknown fidelity 'rubber'"):
         run_model(tmp_path)
@@ -350,6 +411,15 @@ def test_strikes_at_one_end_only_are_refused():
             from_motor(part["t"], part["u"], part["motor_encoder"])
 
 
+def test_turns_inside_the_gap_on_a_reconstructed_knee_are_not_strikes():
+    """Adaptive on ``full``, 20 s, seed 0: psi never reaches the lower end. On the smooth
+    knee from the momentum its turns there fit the chain 0.001 deg RMS against free
+    motion's 0.003; without the residual floor they passed for strikes (1.16 deg off)."""
+    log = simulate("adaptive", "full", 20.0, seed=0)
+    with pytest.raises(ValueError, match="never crosses the gap twice"):
+        from_motor(log["t"], log["u"], log["motor_encoder"])
+
+
 def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():
     """Hand-made log: psi rests at +c, strikes -c in a 4 Hz rattle, and rests at -0.3 c
     (friction holding the shank inside the gap). Refused, not a 0.65 c gap."""
@@ -359,8 +429,9 @@ def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():
     psi = np.concatenate([rest_up, rattle, rest_inside, rest_up, rattle, rest_inside, rest_up])
     t = np.arange(len(psi)) * h
     knee = 0.1 * np.sin(t)
-    with pytest.raises(ValueError, match="lies inside the range psi covers"):
-        from_encoders(t, knee + psi, knee)
+    for fidelity in FIDELITIES:
+        with pytest.raises(ValueError, match="lies inside the range psi covers"):
+            from_encoders(t, knee + psi, knee, command=np.zeros_like(t), fidelity=fidelity)
 
 
 def test_a_diverged_or_ragged_log_is_refused(sine_logs):
@@ -380,4 +451,10 @@ def test_one_crossing_is_not_enough(sine_logs):
     log = sine_logs["ideal"]
     first = log["t"] < 9.0  # one contact phase at each end: one crossing
     with pytest.raises(ValueError, match="never crosses the gap twice"):
-        from_encoders(log["t"][first], log["motor_encoder"][first], log["knee_encoder"][first])
+        from_encoders(
+            log["t"][first],
+            log["motor_encoder"][first],
+            log["knee_encoder"][first],
+            command=log["u"][first],
+            fidelity="ideal",
+        )

@@ -73,6 +73,16 @@ REACH_DEPTHS = 1.5
 """psi may run past an end by at most this many times its strikes' deepest apex (plus
 STEADY_DEG): where it goes further, the 'strikes' are turning points inside the gap."""
 
+OUTLIER_DEG = 0.1
+"""A strike's end counts as an outlier at least this far off the fitted ends (deg); the
+strikes of a log agree within 0.01-0.02 deg."""
+
+CHAIN_RESIDUAL_DEG = 0.018
+"""The strikes' median residual above which the drive train they were fitted with is
+not the run's (deg). Measured over 20 s logs of every law that strikes both ends:
+0.0003-0.013 with the run's chain (0.013 the knee encoder's quantisation on ``full``),
+0.021-0.15 with another fidelity's (0.016 once, on 4 strikes)."""
+
 ACCELERATION_WINDOW_S = 0.05
 """Savitzky-Golay window for the motor's acceleration, s."""
 
@@ -91,8 +101,8 @@ def from_encoders(
     Resting contacts at both ends are used when the log has them, else its strikes,
     which need the ``command`` (V, applied from each sample on) and the nominal drive
     train: that of ``params`` at ``fidelity``, the model the run was made on. ValueError
-    if the arrays differ in length, are not finite, or the run does not cross the gap
-    twice.
+    if the arrays differ in length or are not finite, the run does not cross the gap
+    twice, its strikes come without the command, or they do not fit the drive train.
     """
     t, motor, knee = (np.asarray(a, dtype=float) for a in (t, motor, knee))
     if not (len(t) == len(motor) == len(knee)):
@@ -138,11 +148,18 @@ def _from_strikes(
 
 
 def estimate_from_strikes(
-    t: np.ndarray, psi: np.ndarray, strikes: list[Strike], swung: int
+    t: np.ndarray,
+    psi: np.ndarray,
+    strikes: list[Strike],
+    swung: int,
+    keep: np.ndarray | None = None,
 ) -> GapEstimate:
     """The estimate of a log's strikes (module docstring); ``swung`` (``swings(psi)``)
-    for the message."""
-    crossings = count_crossings([strike.side for strike in strikes])
+    for the message; ``keep``: the strikes to use (default: those ``fit_ends`` keeps)."""
+    if keep is None:
+        keep = fit_ends(strikes)[1] if strikes else np.zeros(0, dtype=bool)
+    kept = [strike for strike, k in zip(strikes, keep, strict=True) if k]
+    crossings = count_crossings([strike.side for strike in kept])
     if crossings < MIN_CROSSINGS:
         raise ValueError(
             f"log: the run never crosses the gap twice: psi swings {swung} times"
@@ -151,49 +168,59 @@ def estimate_from_strikes(
             f" (an impact fitted at each end) with {MIN_CROSSINGS} crossings between them"
             f" (found {crossings})"
         )
-    ends = np.array([strike.end for strike in strikes])
-    keep = _consistent(strikes)
-    sides = np.array([strike.side for strike in strikes])
-    lower, upper = (
-        float(np.median(ends[keep & (sides < 0)])),
-        float(np.median(ends[keep & (sides > 0)])),
-    )
-    _check_strikes_reach_the_extremes(psi, strikes, keep, lower, upper)
+    residual = math.degrees(float(np.median([strike.rms for strike in kept])))
+    if residual > CHAIN_RESIDUAL_DEG:
+        raise ValueError(
+            "log: the strikes do not fit the drive train they were measured with (median"
+            f" residual {residual:.3f} deg, above {CHAIN_RESIDUAL_DEG} deg): the fidelity or"
+            " parameters given are not the run's"
+        )
+    ends = np.array([strike.end for strike in kept])
+    sides = np.array([strike.side for strike in kept])
+    lower, upper = float(np.median(ends[sides < 0])), float(np.median(ends[sides > 0]))
+    _check_strikes_reach_the_extremes(psi, kept, lower, upper)
     centre = (upper + lower) / 2
-    widths = 2.0 * np.abs(ends[keep] - centre)
-    times = np.array([strike.t for strike in strikes])[keep]
+    widths = 2.0 * np.abs(ends - centre)
     return summarise(
         STRUCK_METHOD,
         t,
-        times,
+        np.array([strike.t for strike in kept]),
         widths,
         list(widths),
         (lower, upper),
-        sum(strike.samples for strike, kept in zip(strikes, keep, strict=True) if kept),
+        sum(strike.samples for strike in kept),
         crossings,
     )
 
 
-def _consistent(strikes: list[Strike]) -> np.ndarray:
-    """The mask of the strikes whose ends agree with the others' (module docstring)."""
+def fit_ends(
+    strikes: list[Strike], extra: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The strikes' ends fitted as two constants and a symmetric drift (module
+    docstring), plus the columns ``extra`` (one row per strike) if given: the
+    coefficients (upper, lower, drift..., extra...) and the mask of the strikes kept
+    (outliers beyond 4 robust sigmas, at least ``OUTLIER_DEG``, dropped)."""
     ends = np.array([strike.end for strike in strikes])
     sides = np.array([strike.side for strike in strikes], dtype=float)
     drift = drift_basis(np.array([strike.t for strike in strikes]))
-    rows = np.column_stack([sides > 0, sides < 0, drift]).astype(float)
-    _, keep = robust_lstsq(rows, sides * ends, floor=math.radians(STEADY_DEG))
+    columns = [sides > 0, sides < 0, sides[:, None] * drift]
+    if extra is not None:
+        columns.append(extra)
+    rows = np.column_stack(columns).astype(float)
+    coefficients, keep = robust_lstsq(rows, ends, floor=math.radians(OUTLIER_DEG))
     for side in (1, -1):
         if not np.any(keep & (sides == side)):
             keep |= sides == side
-    return keep
+    return coefficients, keep
 
 
 def _check_strikes_reach_the_extremes(
-    psi: np.ndarray, strikes: list[Strike], keep: np.ndarray, lower: float, upper: float
+    psi: np.ndarray, strikes: list[Strike], lower: float, upper: float
 ) -> None:
     """ValueError if psi runs past an end further than its strikes do (module docstring)."""
     top, bottom = np.quantile(psi, [0.999, 0.001])
     for name, side, end, extreme in (("upper", 1, upper, top), ("lower", -1, lower, bottom)):
-        depth = max(s.depth for s, k in zip(strikes, keep, strict=True) if k and s.side == side)
+        depth = max(strike.depth for strike in strikes if strike.side == side)
         beyond = side * (extreme - end)
         if beyond > REACH_DEPTHS * depth + math.radians(STEADY_DEG):
             raise ValueError(

@@ -102,8 +102,7 @@ def load_torque(
 ) -> np.ndarray:
     """r = K u - D theta_m' - J_m theta_m'', N m, with the nominal drive of ``params``:
     the torque the motor passes on to the rest of the chain."""
-    # J_m: the reflected rotor; the light parts before the first gap add a few per cent,
-    # which matter little where the estimators look.
+    # J_m: the reflected rotor; the rotor's and gearhead shaft's own inertia add 4e-6.
     return (
         params.torque_at_1v * u
         - nominal_damping(params) * rate
@@ -117,9 +116,14 @@ def drive_acceleration(
     """(K u - D theta_m') / J_m over each sample interval, rad/s^2: the acceleration the
     command (V, applied from each sample on) and the motor's damping give the free motor,
     with the motor encoder's mean rate over the interval."""
-    rate = np.diff(motor) / np.diff(t)
-    rate = np.r_[rate, rate[-1]]
+    rate = interval_rates(t, motor)
     return load_torque(u, rate, np.zeros_like(rate), params) / params.motor_armature
+
+
+def interval_rates(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """x's mean rate over each sample interval [t_k, t_k+1), the last one repeated."""
+    rate = np.diff(x) / np.diff(t)
+    return np.r_[rate, rate[-1]]
 
 
 def rolling_span(x: np.ndarray, width: int) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Gap identification of a run folder: read its timeseries, write identified.json and .png.
 
 The log is the folder's timeseries (``timeseries.csv`` or ``.npz``): columns ``t`` (s),
-``u`` (V, optional for the two-encoder estimate), and the encoder readings the controller saw, ``motor_encoder`` and
+``u`` (V; a two-encoder log without it is measured only from resting contacts), and
+the encoder readings the controller saw, ``motor_encoder`` and
 ``knee_encoder`` (rad; on ``full`` quantised). The motor-only estimate reads ``t``, ``u``
 and ``motor_encoder`` alone. The nominal drive train the estimates use (the motor's
 drive, and for strikes the chain of inertias, gap-end springs and shank flex) is that
@@ -34,7 +35,7 @@ from knee_testbed.output import (
     write_json,
     write_manifest,
 )
-from knee_testbed.params import FIDELITY_TABLE, KneeParams
+from knee_testbed.params import FIDELITY_TABLE, KneeParams, field_names
 
 DEFAULT_FIDELITY = "full"
 
@@ -67,7 +68,8 @@ def read_log(
 
 def run_model(folder: str | Path) -> tuple[KneeParams, str]:
     """The parameters and fidelity the run was made with, from its config.json; the
-    defaults (``full``) when the folder does not say. ValueError if it names an unknown
+    defaults (``full``) when the folder has none (an ``--excite`` folder: its log rests
+    against the ends, which needs no drive train). ValueError if it names an unknown
     fidelity or invalid parameters."""
     try:
         config = json.loads((Path(folder) / "config.json").read_text())
@@ -77,16 +79,17 @@ def run_model(folder: str | Path) -> tuple[KneeParams, str]:
         return KneeParams(), DEFAULT_FIDELITY
     where = Path(folder) / "config.json"
     fidelity = config.get("fidelity", DEFAULT_FIDELITY)
-    if fidelity not in FIDELITY_TABLE:
+    if not isinstance(fidelity, str) or fidelity not in FIDELITY_TABLE:
         raise ValueError(f"{where}: unknown fidelity {fidelity!r}")
     values = config.get("params") or {}
+    if not isinstance(values, dict):
+        raise ValueError(f"{where}: params is not a table of parameters")
+    # Names this version does not have (a config from another version) are left out.
+    known = {name: value for name, value in values.items() if name in field_names()}
     try:
-        params = KneeParams(**values) if isinstance(values, dict) else None
+        return KneeParams(**known), fidelity
     except (TypeError, ValueError) as error:
         raise ValueError(f"{where}: params: {error}") from None
-    if params is None:
-        raise ValueError(f"{where}: params is not a table of parameters")
-    return params, fidelity
 
 
 def identify_folder(

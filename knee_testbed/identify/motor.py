@@ -38,7 +38,8 @@ as with both encoders (``knee_testbed.identify.strikes``, method ``motor_strikes
 reconstruction's start (the knee's angle and the train's momentum at the log's first
 sample) is unknown; it moves every strike's end by its sensitivity at that strike's
 time, so it is fitted with the two ends (and their symmetric drift) to the strikes'
-ends, and the knee angle corrected by it before the ends are taken.
+ends, from each fitted start again until it settles, and the strikes are fitted once
+more on the knee from that start.
 """
 
 from __future__ import annotations
@@ -49,13 +50,12 @@ import math
 import numpy as np
 from scipy.ndimage import label
 
-from knee_testbed.identify.encoders import STEADY_DEG, estimate_from_strikes, swings
+from knee_testbed.identify.encoders import estimate_from_strikes, fit_ends, swings
 from knee_testbed.identify.estimate import (
     MIN_CROSSINGS,
     GapEstimate,
     count_crossings,
     derivatives,
-    drift_basis,
     drive_acceleration,
     load_torque,
     phases,
@@ -89,6 +89,15 @@ holds the shank level: the load's zero is extrapolated over that span. Measured 
 ``full`` with the optimal law on sines: nearest 4.7 deg, error -0.26 deg; 5.3 deg, -0.6
 deg; on ``ideal`` and ``sandwiched`` the error stays below 0.01 deg either way."""
 
+STRIKE_PASSES = 2
+"""Strikes are found and fitted on the knee from the resting start, then again on the
+knee from the start fitted to them (a wrong start distorts their windows)."""
+
+START_ITERATIONS = 6
+START_TOLERANCE = 1e-6
+"""The start is refitted from each fitted start (the knee depends on it nonlinearly)
+until it changes by less than START_TOLERANCE (rad, N m s), at most START_ITERATIONS."""
+
 MOVING_RATE = 0.01
 """|theta_m'| below this (rad/s) is no motion: the dry friction's sign is unknown."""
 
@@ -113,45 +122,43 @@ def from_motor(
         raise ValueError("log: t, u and motor encoder columns differ in length")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(motor))):
         raise ValueError("log: the command or motor encoder holds non-finite values")
+    sample_period(t)
     try:
         return _from_loads(t, u, motor, params)
     except ValueError as error:
         loads_error = error
-    knee, per_angle, per_momentum = knee_from_motor(t, u, motor, params, fidelity)
-    psi = motor - knee
-    swung = swings(psi)
+    knee, per_angle, per_momentum, start = knee_from_motor(t, u, motor, params, fidelity)
+    swung = swings(motor - knee)
     if swung < MIN_CROSSINGS:
         raise loads_error
-    strikes = find_strikes(
-        t, psi, drive_acceleration(t, u, motor, params), ImpactChain.of(params, fidelity)
-    )
-    if count_crossings([strike.side for strike in strikes]) < MIN_CROSSINGS:
-        raise loads_error
-    # Fit the unknown start: the strikes' ends move with it (per_angle, per_momentum at
-    # their times), with the drift as the ends' only other change.
-    sides = np.array([strike.side for strike in strikes], dtype=float)
-    index = np.searchsorted(t, [strike.t for strike in strikes])
-    times = t[index]
-    rows = np.column_stack(
-        [
-            sides > 0,
-            sides < 0,
-            per_angle[index],
-            per_momentum[index],
-            sides[:, None] * drift_basis(times),
-        ]
-    ).astype(float)
-    ends = np.array([strike.end for strike in strikes])
-    coefficients, _ = robust_lstsq(rows, ends, floor=math.radians(STEADY_DEG))
-    start = coefficients[2:4]
-    psi = psi - per_angle * start[0] - per_momentum * start[1]
-    moved = ends - rows[:, 2:4] @ start
-    strikes = [
-        dataclasses.replace(strike, end=float(end))
-        for strike, end in zip(strikes, moved, strict=True)
-    ]
-    estimate = estimate_from_strikes(t, psi, strikes, swung)
-    return dataclasses.replace(estimate, method=STRUCK_METHOD, psi=psi)
+    drive = drive_acceleration(t, u, motor, params)
+    chain = ImpactChain.of(params, fidelity)
+    for _ in range(STRIKE_PASSES):
+        strikes = find_strikes(t, motor - knee, drive, chain)
+        if count_crossings([strike.side for strike in strikes]) < MIN_CROSSINGS:
+            raise loads_error
+        for _ in range(START_ITERATIONS):
+            index = np.array([strike.index for strike in strikes])
+            extra = np.column_stack([per_angle[index], per_momentum[index]])
+            coefficients, keep = fit_ends(strikes, extra)
+            change = coefficients[-2:]
+            start = (start[0] + float(change[0]), start[1] + float(change[1]))
+            moved, per_angle, per_momentum, start = knee_from_motor(
+                t, u, motor, params, fidelity, start
+            )
+            # psi = motor - knee: each end moves against the knee's change at its strike.
+            strikes = [
+                dataclasses.replace(
+                    strike, end=strike.end - float(moved[strike.index] - knee[strike.index])
+                )
+                for strike in strikes
+            ]
+            knee = moved
+            if np.all(np.abs(change) < START_TOLERANCE):
+                break
+    keep = fit_ends(strikes)[1]
+    estimate = estimate_from_strikes(t, motor - knee, strikes, swung, keep)
+    return dataclasses.replace(estimate, method=STRUCK_METHOD, psi=motor - knee)
 
 
 def _from_loads(t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneeParams) -> GapEstimate:

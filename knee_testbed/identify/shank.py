@@ -7,7 +7,7 @@ and what is left comes from outside,
 
     J_m theta_m'' + J_l q'' = K u - D theta_m' - F_g sign(theta_m') - m g l sin q
 
-(J_m the motor side, J_l everything beyond the first gap: the light parts and the shank;
+(J_m the motor side with the gearhead shaft, J_l the rest: socket, knee gear and shank;
 K u the drive, D the motor's damping and F_g the gearhead's dry friction, both to the
 frame; gravity on the shank). Integrated forward with theta_m from the encoder, it gives
 q, the knee angle the knee encoder would read, from its value and the momentum at the
@@ -15,7 +15,8 @@ log's start. Those two are not known: ``knee_from_motor`` starts from the shank 
 at rest and returns how q moves per unit change of each (its sensitivities), for the
 caller to fit them (``knee_testbed.identify.motor``: the strikes must lie at two fixed
 ends). A wrong start swings q at the pendulum's period, 1.3 s, so it cannot pass for
-the gap's ends or their slow drift.
+the gap's ends or their slow drift; q depends on the start nonlinearly (a log cut
+mid-swing starts 0.3 N m s from rest), so the fit is repeated from each fitted start.
 
 Measured against the knee encoder with the start fitted (20 s PID, robust and neural
 limit cycles, seed 1): 0.02 deg RMS on ``full``, 0.005 on ``sandwiched``. The friction
@@ -29,11 +30,14 @@ import math
 
 import numpy as np
 
-from knee_testbed.model import chain_inertias, nominal_damping
+from knee_testbed.identify.estimate import interval_rates, load_torque
+from knee_testbed.model import chain_inertias
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
 MOVING_RATE = 1e-3
-"""|theta_m'| below this (rad/s) is the motor held: its dry friction is not counted."""
+"""|theta_m'| below this (rad/s) is the motor held: its dry friction is not counted. The
+rate is the encoder's difference over one sample: on ``full`` one count per sample is
+0.023 rad/s, so this means no count."""
 
 START_STEP = 1e-3
 """Change of the start (rad, N m s) by which the sensitivities are taken."""
@@ -45,23 +49,26 @@ def knee_from_motor(
     motor: np.ndarray,
     params: KneeParams,
     fidelity: str | Fidelity,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    start: tuple[float, float] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
     """The knee angle (rad) at each sample from the command (V, applied from each sample
-    on) and the motor encoder (rad), started from the shank hanging at rest; and its
-    change per rad of the start angle and per N m s of the start momentum."""
+    on) and the motor encoder (rad), from ``start``: the knee angle (rad) and the train's
+    momentum (N m s) at the first sample, by default the shank hanging at rest. Also its
+    change per rad of the start angle and per N m s of the start momentum, and the start
+    used."""
     features = fidelity_features(fidelity)
     motor_side, between, shank = chain_inertias(params, features)
     h = np.diff(t)
-    rate = np.r_[np.diff(motor) / h, 0.0]
+    rate = interval_rates(t, motor)
     friction = params.gearhead_friction if features.dry_friction else 0.0
-    outside = (
-        params.torque_at_1v * np.asarray(u, dtype=float)
-        - nominal_damping(params) * rate
-        - friction * np.sign(rate) * (np.abs(rate) > MOVING_RATE)
+    outside = load_torque(np.asarray(u, dtype=float), rate, np.zeros_like(rate), params) - (
+        friction * np.sign(rate) * (np.abs(rate) > MOVING_RATE)
     )
     load = between + shank
     weight = params.shank_mass * params.gravity * params.leg_length
-    momentum = motor_side * rate[0]
+    if start is None:
+        start = (0.0, motor_side * float(rate[0]))
+    angle, momentum = start
 
     def integrate(q0: float, p0: float) -> np.ndarray:
         q = np.empty(len(t))
@@ -71,7 +78,7 @@ def knee_from_motor(
             q[k + 1] = q[k] + (h[k] * p - motor_side * (motor[k + 1] - motor[k])) / load
         return q
 
-    base = integrate(0.0, momentum)
-    per_angle = (integrate(START_STEP, momentum) - base) / START_STEP
-    per_momentum = (integrate(0.0, momentum + START_STEP) - base) / START_STEP
-    return base, per_angle, per_momentum
+    base = integrate(angle, momentum)
+    per_angle = (integrate(angle + START_STEP, momentum) - base) / START_STEP
+    per_momentum = (integrate(angle, momentum + START_STEP) - base) / START_STEP
+    return base, per_angle, per_momentum, (angle, momentum)

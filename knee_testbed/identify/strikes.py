@@ -14,12 +14,12 @@ parameters of the model), relative to an end c and with s = +1 at the upper end:
 
 with f = s drive(t) what the command and the motor's damping give the motor,
 (K u - D theta_m') / J_m, known from the log (``estimate.drive_acceleration``), and
-g(t) = g0 + g1 (t - t0) what gravity gives the shank, taken as linear over the tens of
-milliseconds of a strike. Without a flex (``sandwiched``) the parts between turn with
+g(t) = g0 + g1 (t - t0) what gravity gives the shank (relative to the parts between),
+taken as linear over the tens of milliseconds of a strike and fitted; without a flex it
+enters y'' directly, with the opposite sign. Without a flex (``sandwiched``) the parts between turn with
 the shank and the chain is one ElastoBacklash spring between J_m and J_s. F is zero at
 y = 0, so c is where the end lies at zero load: what the resting contacts measure. The
-fit (c, the state at the window's start, g0, g1) integrates the chain at a tenth of the
-log's sample period; on ``full`` it leaves 0.013 deg RMS, the knee encoder's
+fit (c, the state at the window's start, g0, g1) integrates the chain at 0.1 ms; on ``full`` it leaves 0.013 deg RMS, the knee encoder's
 quantisation (0.045 deg / sqrt 12).
 
 Why the whole chain: with one spring for it, stiffness and damping fitted to the
@@ -72,8 +72,9 @@ reconstructed from the motor) a turning point inside the gap fits free motion wi
 0.003 deg and the chain a little better, where a strike leaves free motion 0.05 deg
 RMS or more away."""
 
-SUBSTEPS = 10
-"""Integration steps of the chain per log sample."""
+SUBSTEP_S = 1e-4
+"""Integration step of the chain, s (at most; a whole number of steps per log sample):
+(omega dt)^2 = 0.02 for the ``full`` chain's fastest mode, light parts on the gap ends."""
 
 FREE_S = 0.008
 """Free flight either side of the contact in each window, s."""
@@ -132,11 +133,12 @@ class ImpactChain:
 
 @dataclasses.dataclass(frozen=True)
 class Strike:
-    """One fitted strike: time of the apex (s), end (+1 upper, -1 lower), the end's
+    """One fitted strike: time and sample index of the apex (s), end (+1 upper, -1 lower), the end's
     position c in psi (rad), how far past it the apex lies (rad), the samples fitted,
     and the fit's RMS residual (rad)."""
 
     t: float
+    index: int
     side: int
     end: float
     depth: float
@@ -163,6 +165,7 @@ def find_strikes(
                 strikes.append(
                     Strike(
                         float(t[i]),
+                        int(i),
                         side,
                         side * fit.end,
                         float(y[i]) - fit.end,
@@ -205,6 +208,10 @@ def _spread(index: np.ndarray, count: int) -> np.ndarray:
     return index[np.round(np.linspace(0, len(index) - 1, count)).astype(int)]
 
 
+def _substeps(h: float) -> int:
+    return max(1, math.ceil(h / SUBSTEP_S - 1e-9))
+
+
 def _simulate(
     samples: int,
     h: float,
@@ -216,9 +223,10 @@ def _simulate(
     chain: ImpactChain,
 ) -> tuple[np.ndarray, bool]:
     """s psi - c at ``samples`` samples h apart of the chain (module docstring), started
-    free with the flex relaxed, semi-implicit Euler at h / SUBSTEPS; and whether it ran
+    free with the flex relaxed, semi-implicit Euler at h / _substeps(h); and whether it ran
     into the end. ``drive`` holds over each sample interval."""
-    dt = h / SUBSTEPS
+    substeps = _substeps(h)
+    dt = h / substeps
     out = np.empty(samples)
     out[0] = y0
     y, v, x, w = y0, v0, 0.0, 0.0
@@ -228,8 +236,8 @@ def _simulate(
     inverse_between = 1.0 / chain.between_inertia if flexes else 0.0
     inverse_shank = 1.0 / chain.shank_inertia
     k, d = chain.contact_stiffness, chain.contact_damping
-    for n in range((samples - 1) * SUBSTEPS):
-        free = drive[n // SUBSTEPS] - (g0 + g1 * n * dt)
+    for n in range((samples - 1) * substeps):
+        free = drive[n // substeps] - (g0 + g1 * n * dt)
         if chain.rigid:
             # Plastic stop: together while the free motion pushes them into the end.
             if stuck and free > 0.0:
@@ -249,7 +257,7 @@ def _simulate(
                 force = spring + min(max(d * v, -spring), spring)
             if flexes:
                 flex = chain.flex_stiffness * x + chain.flex_damping * w
-                a = drive[n // SUBSTEPS] - force * inverse_motor - (force - flex) * inverse_between
+                a = drive[n // substeps] - force * inverse_motor - (force - flex) * inverse_between
                 b = (force - flex) * inverse_between - flex * inverse_shank + g0 + g1 * n * dt
                 w += b * dt
                 x += w * dt
@@ -258,8 +266,8 @@ def _simulate(
             v += a * dt
             struck = struck or y <= 0.0 < y + v * dt
             y += v * dt
-        if (n + 1) % SUBSTEPS == 0:
-            out[(n + 1) // SUBSTEPS] = y + x
+        if (n + 1) % substeps == 0:
+            out[(n + 1) // substeps] = y + x
     return out, struck
 
 
@@ -305,9 +313,10 @@ def _free_flight_rms(tt: np.ndarray, yy: np.ndarray, drive: np.ndarray, h: float
     """RMS residual of the best motion without contact: the drive's double integral (as
     ``_simulate`` integrates it) plus a cubic in time (start, speed, and gravity's
     linear change)."""
-    dt = h / SUBSTEPS
-    rate = np.cumsum(np.repeat(drive[:-1], SUBSTEPS)) * dt
-    driven = np.r_[0.0, (np.cumsum(rate) * dt)[SUBSTEPS - 1 :: SUBSTEPS]]
+    substeps = _substeps(h)
+    dt = h / substeps
+    rate = np.cumsum(np.repeat(drive[:-1], substeps)) * dt
+    driven = np.r_[0.0, (np.cumsum(rate) * dt)[substeps - 1 :: substeps]]
     rows = np.vander(tt, 4)
     coefficients = np.linalg.lstsq(rows, yy - driven, rcond=None)[0]
     return float(np.sqrt(np.mean((rows @ coefficients + driven - yy) ** 2)))
