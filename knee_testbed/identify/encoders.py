@@ -87,6 +87,14 @@ ACCELERATION_WINDOW_S = 0.05
 """Savitzky-Golay window for the motor's acceleration, s."""
 
 
+class OnlyStruckError(ValueError):
+    """An end of the dead zone is only struck, never rested against (a limit cycle)."""
+
+
+class NotReachedError(ValueError):
+    """The turning points fitted as strikes at an end lie inside the range psi covers."""
+
+
 def from_encoders(
     t: np.ndarray,
     motor: np.ndarray,
@@ -130,34 +138,22 @@ def from_encoders(
     params = params or KneeParams()
     drive = drive_acceleration(t, command, motor, params)
     try:
-        return _from_strikes(t, psi, drive, ImpactChain.of(params, fidelity), swung)
+        strikes = find_strikes(t, psi, drive, ImpactChain.of(params, fidelity))
+        return estimate_from_strikes(t, psi, strikes, swung)
     except ValueError as error:
         # Ends only struck and never rested at, yet no strikes found at both: the rests'
         # message names the end that is only struck.
-        if "inside the range" in str(rests_error) and "turning points" not in str(error):
+        if isinstance(rests_error, OnlyStruckError) and not isinstance(error, NotReachedError):
             raise rests_error from None
         raise
 
 
-def _from_strikes(
-    t: np.ndarray, psi: np.ndarray, drive: np.ndarray, chain: ImpactChain, swung: int
-) -> GapEstimate:
-    """The estimate from the strikes at both ends (module docstring); ``swung`` is
-    ``swings(psi)``, for the message."""
-    return estimate_from_strikes(t, psi, find_strikes(t, psi, drive, chain), swung)
-
-
 def estimate_from_strikes(
-    t: np.ndarray,
-    psi: np.ndarray,
-    strikes: list[Strike],
-    swung: int,
-    keep: np.ndarray | None = None,
+    t: np.ndarray, psi: np.ndarray, strikes: list[Strike], swung: int
 ) -> GapEstimate:
     """The estimate of a log's strikes (module docstring); ``swung`` (``swings(psi)``)
-    for the message; ``keep``: the strikes to use (default: those ``fit_ends`` keeps)."""
-    if keep is None:
-        keep = fit_ends(strikes)[1] if strikes else np.zeros(0, dtype=bool)
+    for the message."""
+    keep = fit_ends(strikes)[1] if strikes else np.zeros(0, dtype=bool)
     kept = [strike for strike, k in zip(strikes, keep, strict=True) if k]
     crossings = count_crossings([strike.side for strike in kept])
     if crossings < MIN_CROSSINGS:
@@ -223,7 +219,7 @@ def _check_strikes_reach_the_extremes(
         depth = max(strike.depth for strike in strikes if strike.side == side)
         beyond = side * (extreme - end)
         if beyond > REACH_DEPTHS * depth + math.radians(STEADY_DEG):
-            raise ValueError(
+            raise NotReachedError(
                 f"log: the turning points fitted as strikes at the {name} end"
                 f" ({math.degrees(end):.2f} deg) lie inside the range psi covers (to"
                 f" {math.degrees(extreme):.2f} deg): the run never reaches that end"
@@ -295,7 +291,7 @@ def _check_reaches_the_extremes(psi: np.ndarray, high: float, low: float, band: 
     top, bottom = np.quantile(psi, [0.999, 0.001])
     for name, level, extreme in (("upper", high, top), ("lower", low, bottom)):
         if abs(extreme - level) > band:
-            raise ValueError(
+            raise OnlyStruckError(
                 f"log: the steady contact at the {name} end ({math.degrees(level):.2f} deg)"
                 f" lies inside the range psi covers (to {math.degrees(extreme):.2f} deg): that"
                 " end is only struck, never driven against (a limit cycle?)"

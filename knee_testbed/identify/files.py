@@ -99,8 +99,8 @@ def identify_folder(
     gap ends in force, ``TRUTH``, where the log recorded them).
 
     The estimates take the drive's part of the motion with the nominal drive train:
-    ``params`` if given, else the run's own (``run_model``); the gaps are never read
-    from them.
+    ``params`` if given, else the run's own (``run_model``). Of their gaps only which
+    stages have one is used (the gap ends in series), never their widths.
     """
     run_params, fidelity = run_model(folder)
     params = params or run_params

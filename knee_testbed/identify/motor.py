@@ -140,8 +140,7 @@ def from_motor(
         for _ in range(START_ITERATIONS):
             index = np.array([strike.index for strike in strikes])
             extra = np.column_stack([per_angle[index], per_momentum[index]])
-            coefficients, keep = fit_ends(strikes, extra)
-            change = coefficients[-2:]
+            change = fit_ends(strikes, extra)[0][-2:]
             start = (start[0] + float(change[0]), start[1] + float(change[1]))
             moved, per_angle, per_momentum, start = knee_from_motor(
                 t, u, motor, params, fidelity, start
@@ -156,9 +155,9 @@ def from_motor(
             knee = moved
             if np.all(np.abs(change) < START_TOLERANCE):
                 break
-    keep = fit_ends(strikes)[1]
-    estimate = estimate_from_strikes(t, motor - knee, strikes, swung, keep)
-    return dataclasses.replace(estimate, method=STRUCK_METHOD, psi=motor - knee)
+    psi = motor - knee
+    estimate = estimate_from_strikes(t, psi, strikes, swung)
+    return dataclasses.replace(estimate, method=STRUCK_METHOD, psi=psi)
 
 
 def _from_loads(t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneeParams) -> GapEstimate:

@@ -133,9 +133,9 @@ class ImpactChain:
 
 @dataclasses.dataclass(frozen=True)
 class Strike:
-    """One fitted strike: time and sample index of the apex (s), end (+1 upper, -1 lower), the end's
-    position c in psi (rad), how far past it the apex lies (rad), the samples fitted,
-    and the fit's RMS residual (rad)."""
+    """One fitted strike: time (s) and sample index of the apex, end (+1 upper, -1
+    lower), the end's position c in psi (rad), how far past it the apex lies (rad), the
+    samples fitted, and the fit's RMS residual (rad)."""
 
     t: float
     index: int
