@@ -1,5 +1,6 @@
 """knee-testbed: a MuJoCo testbed for controlling the NUSBIP-I knee with gear backlash."""
 
+import contextlib
 import ctypes.util
 import os
 
@@ -19,6 +20,15 @@ if os.environ["MUJOCO_GL"] in ("egl", "osmesa"):
 
 # ruff: noqa: E402
 
+from knee_testbed import plant_library
+from knee_testbed.errors import KneeTestbedError, PlantLibraryError
+
+# The drive-train plugin: MJCF that declares it loads from here on. A library that is
+# missing or built for another MuJoCo is refused again, as one line, by the first model
+# build (knee_testbed.model), so that `import knee_testbed` and `knee-testbed --help` work.
+with contextlib.suppress(PlantLibraryError):
+    plant_library.load()
+
 from knee_testbed.model import build_model, build_spec
 from knee_testbed.params import FIDELITIES, KneeParams
 from knee_testbed.physics import KneePhysics
@@ -30,6 +40,8 @@ __all__ = [
     "FIDELITIES",
     "TASKS",
     "KneeParams",
+    "KneeTestbedError",
+    "PlantLibraryError",
     "KneePhysics",
     "Result",
     "build_model",

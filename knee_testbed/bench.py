@@ -50,22 +50,17 @@ def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
             time_step = env.step(policy(time_step))
         return time.perf_counter() - start
 
-    contacts = physics.contacts
-
     def bare_loop() -> float:
-        # Same model, same law, no dm_control: read the knee angle, set ctrl, then per
-        # physics step the gap ends' law (it is part of the model) and mj_step.
+        # Same model (the plant is in it), same law, no dm_control: read the knee angle,
+        # set ctrl, one mj_step call for the control period.
         mujoco.mj_resetData(model, data)
-        contacts.reset(data)
         mujoco.mj_forward(model, data)
         law = controllers.make("pid").law
         reference = env.task.reference
         start = time.perf_counter()
         for _ in range(n_control):
             data.ctrl[0] = law(reference(data.time)[0], data.ten_length[knee])
-            for _ in range(n_sub):
-                contacts.apply(data)
-                mujoco.mj_step(model, data)
+            mujoco.mj_step(model, data, n_sub)
         return time.perf_counter() - start
 
     env_wall, bare_wall = math.inf, math.inf

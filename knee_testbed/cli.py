@@ -2,8 +2,9 @@
 
 Each sub-command lives in its own module exposing ``add_arguments(parser)`` and
 ``run(args) -> int``; ``COMMANDS`` maps the name to that module. Bad input anywhere
-(``ValueError`` or ``UsageError``) becomes a one-line message on stderr and exit
-status 2, with no traceback.
+(``ValueError``, ``UsageError`` or the testbed's own ``KneeTestbedError``: a plugin
+library built for another MuJoCo, an MJCF file that does not load) becomes a one-line
+message on stderr and exit status 2, with no traceback.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "model": (
         "knee_testbed.commands.model",
-        "the compiled MJCF as the testbed builds it (--xml OUT.xml)",
+        "the plant's MJCF as the testbed builds it (--xml OUT.xml), or a file's plant (--check)",
     ),
     "report": (
         "knee_testbed.commands.report",
@@ -84,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from knee_testbed.errors import KneeTestbedError
     from knee_testbed.video.gl import GLUnavailableError  # the package picks the GL backend
 
     try:
@@ -93,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.print_help()
             return 2
         return int(args._module.run(args) or 0)
-    except (UsageError, ValueError, GLUnavailableError) as error:
+    except (UsageError, ValueError, GLUnavailableError, KneeTestbedError) as error:
         print(f"knee-testbed: error: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:

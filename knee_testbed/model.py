@@ -1,11 +1,16 @@
 """Builds the knee's MuJoCo model from the MJCF files, applying KneeParams with MjSpec.
 
-The XML holds the structure and the nominal values; this module edits the spec for a
-parameter set and a fidelity level (its features, ``knee_testbed.params.Fidelity``), then
-compiles it. On ``ideal`` the gap ends are MuJoCo joint limits, rigid and inelastic; on
-``sandwiched`` and ``full`` the play hinges are unlimited and ``knee_testbed.contact``
-applies the ElastoBacklash law at their ranges every physics step. ``check_stability``
-refuses a parameter set the integrator cannot carry, before any run.
+``models/scene.xml`` is the default plant (``full``, nominal parameters); this module
+edits that spec for a parameter set and a fidelity level (its features,
+``knee_testbed.params.Fidelity``) and compiles it. The gap ends, the mount's
+load-dependent friction and the mesh gap's drift are the ``knee_testbed.drive_train``
+engine plugin's (``knee_testbed/plugin/drive_train.c``), configured here through its
+MJCF config: on ``sandwiched`` and ``full`` the play hinges are unlimited and the plugin
+applies the ElastoBacklash law at their ranges; on ``ideal`` the ranges are MuJoCo joint
+limits, rigid and inelastic. Every spec is written to MJCF and read back, so a model holds
+exactly what its MJCF says (6 significant digits) and the file ``knee-testbed model --xml``
+writes is the plant. ``check_stability`` refuses a parameter set the integrator cannot
+carry, before any run.
 """
 
 from __future__ import annotations
@@ -16,6 +21,8 @@ from pathlib import Path
 
 import mujoco
 
+from knee_testbed import plant_library
+from knee_testbed.errors import ModelFileError
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
 PLAY_JOINTS: tuple[str, ...] = ("gearhead_play", "mount_play", "mesh_play")
@@ -65,14 +72,25 @@ def nominal_damping(params: KneeParams) -> float:
     return (params.motor_armature + chain) / params.motor_time_constant
 
 
-DRIVE_BODIES: tuple[str, ...] = ("rotor", "motor_shaft", "coupling_pipe", "knee_gear")
+DRIVE_PARTS: dict[str, tuple[float, tuple[float, float, float]]] = {
+    "rotor": (0.033, (2.0e-6, 3.7e-6, 2.0e-6)),
+    "motor_shaft": (0.039, (3.3e-5, 3.1e-7, 3.3e-5)),
+    "coupling_pipe": (0.043, (2.3e-6, 4.2e-6, 2.3e-6)),
+    "knee_gear": (0.076, (1.8e-5, 3.4e-5, 1.8e-5)),
+}
+"""Mass (kg) and principal inertias (kg m^2; the second is about the knee axis) of the real
+drive parts between the motor hinge and the shank: the gearhead's output carrier, its
+output shaft, the socket ring with the pinion, the knee gear (geometry and materials:
+models/README.md). The MJCF holds them as ``full`` builds them, the light ones lent
+``LIGHT_STAGE_INERTIA``; every build starts from these."""
+
+DRIVE_BODIES: tuple[str, ...] = tuple(DRIVE_PARTS)
 """The drive's bodies between the motor hinge and the shank."""
 
 
 def _drive_inertias() -> dict[str, float]:
-    """The XML's inertia about the knee axis of each drive body, kg m^2."""
-    spec = mujoco.MjSpec.from_file(str(model_path("scene.xml")))
-    return {name: float(spec.body(name).inertia[1]) for name in DRIVE_BODIES}
+    """The real drive parts' inertia about the knee axis, kg m^2."""
+    return {name: inertia[1] for name, (_, inertia) in DRIVE_PARTS.items()}
 
 
 LIGHT_BODY_HINGES: dict[str, str] = {
@@ -165,17 +183,46 @@ def fidelity_gaps(params: KneeParams, fidelity: str | Fidelity) -> dict[str, flo
     return {name: gap for name, gap in gaps.items() if gap > 0}
 
 
+FRICTION_ROW_FLOOR = 1e-9
+"""Constant part (N m) written for the mount's dry friction when it is 0 but the load adds
+to it: MuJoCo makes a friction row only for a nonzero ``frictionloss``, and the plugin sets
+that row's limit (3e-8 of the default constant part)."""
+
+
 def build_spec(
     params: KneeParams | None = None, fidelity: str | Fidelity = "full"
 ) -> mujoco.MjSpec:
-    """The scene's spec with ``params`` applied for ``fidelity`` (not yet compiled)."""
+    """The scene's spec with ``params`` applied for ``fidelity`` (not yet compiled).
+
+    Parameters
+    ----------
+    params : KneeParams, optional
+        The plant's parameters (default: nominal).
+    fidelity : str or Fidelity
+        ``ideal``, ``sandwiched`` or ``full`` (default).
+
+    Returns
+    -------
+    mujoco.MjSpec
+        The spec as its MJCF reads back (values to 6 significant digits).
+
+    Raises
+    ------
+    PlantLibraryError
+        If the drive-train plugin library is missing or built for another MuJoCo.
+    ValueError
+        If the fidelity is unknown or the parameters leave a body without inertia.
+    """
+    plant_library.load()
     params = params or KneeParams()
     features = fidelity_features(fidelity)
     spec = mujoco.MjSpec.from_file(str(model_path("scene.xml")))
     spec.option.timestep = params.timestep
     spec.option.gravity = [0.0, 0.0, -params.gravity]
-    if features.dry_friction:
-        spec.option.noslip_iterations = NO_SLIP_ITERATIONS
+    spec.option.noslip_iterations = NO_SLIP_ITERATIONS if features.dry_friction else 0
+    for name, (mass, inertia) in DRIVE_PARTS.items():
+        spec.body(name).mass = mass
+        spec.body(name).inertia = list(inertia)
 
     motor = spec.joint("motor")
     motor.armature = params.motor_armature
@@ -189,6 +236,7 @@ def build_spec(
     for name in PLAY_JOINTS:
         joint = spec.joint(name)
         if name not in gaps:
+            spec.delete(spec.actuator(f"{name}_damper"))
             spec.delete(joint)
             continue
         half = half_gap_rad(gaps[name])
@@ -197,14 +245,20 @@ def build_spec(
         # lets a carried shank slide); 2 dt is the solver's stable minimum.
         joint.solref_friction = [2.0 * params.timestep, 1.0]
         joint.solimp_friction = RIGID_SOLIMP
-        mount_friction = name == "mount_play" and features.dry_friction
-        joint.frictionloss = params.mount_friction if mount_friction else 0.0
+        joint.frictionloss = 0.0
         if features.elastic_gap_ends:
-            # The range stays as the gap; knee_testbed.contact applies the gap ends.
+            # The range stays as the gap: the plugin applies the gap ends there.
             joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         else:
+            spec.delete(spec.actuator(f"{name}_damper"))
+            joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
             joint.solref_limit = [2.0 * params.timestep, 1.0]
             joint.solimp_limit = RIGID_SOLIMP
+    if features.dry_friction and "mount_play" in gaps:
+        loaded = params.mount_friction_coefficient > 0 and "mesh_play" in gaps
+        floor = FRICTION_ROW_FLOOR if loaded else 0.0
+        spec.joint("mount_play").frictionloss = max(params.mount_friction, floor)
+    _configure_drive_train(spec, params, features, gaps)
 
     shank = spec.body("shank")
     shank.mass = params.shank_mass
@@ -222,11 +276,50 @@ def build_spec(
     _rebuild_knee_tendon(spec)
     _scale_shank_geometry(spec, params.leg_length)
     _place_slot_walls(spec, half_gap_rad(gaps.get("mount_play", 0.0)))
-    return spec
+    # What MJCF holds, exactly: the model compiles from the file `model --xml` writes.
+    return mujoco.MjSpec.from_string(spec.to_xml())
 
 
 CHAIN_JOINTS: tuple[str, ...] = ("motor", *PLAY_JOINTS, "shank_flex")
 """The coaxial hinges from the thigh to the shank; the knee angle is their sum."""
+
+
+def nominal_drift(params: KneeParams) -> tuple[tuple[float, float, float], ...]:
+    """The mesh gap's drift terms (amplitude rad, period s, phase rad) a model starts with.
+
+    Three sinusoids of equal share of half ``mesh_gap_drift_deg`` with periods 0.5, 1 and
+    2 times ``mesh_gap_drift_period`` and phase 0 (no widening at t = 0); an episode draws
+    its own from its seed (``knee_testbed.tasks``).
+    """
+    share = math.radians(params.mesh_gap_drift_deg) / 2 / 3
+    return tuple((share, params.mesh_gap_drift_period * f, 0.0) for f in (0.5, 1.0, 2.0))
+
+
+def _configure_drive_train(
+    spec: mujoco.MjSpec, params: KneeParams, features: Fidelity, gaps: dict[str, float]
+) -> None:
+    """The drive-train plugin's config: its hinges, the gap-end law, the friction, the drift."""
+    plugin = spec.plugins[0]
+    config = {
+        "joints": " ".join(name for name in PLAY_JOINTS if name in gaps),
+        "stiffness": repr(params.contact_stiffness),
+        "damping": repr(params.contact_damping),
+    }
+    if features.dry_friction and "mount_play" in gaps and "mesh_play" in gaps:
+        config.update(
+            friction_joint="mount_play",
+            friction_load_joint="mesh_play",
+            friction_coefficient=repr(params.mount_friction_coefficient),
+        )
+    if features.gap_drift and "mesh_play" in gaps and params.mesh_gap_drift_deg > 0:
+        amplitudes, periods, phases = zip(*nominal_drift(params), strict=True)
+        config.update(
+            drift_joint="mesh_play",
+            drift_amplitudes=" ".join(map(repr, amplitudes)),
+            drift_periods=" ".join(map(repr, periods)),
+            drift_phases=" ".join(map(repr, phases)),
+        )
+    plugin.config = config
 
 
 def _rebuild_knee_tendon(spec: mujoco.MjSpec) -> None:
@@ -359,3 +452,91 @@ def build_model(
     """The compiled knee model for ``params`` at ``fidelity``."""
     params = params or KneeParams()
     return compile_model(build_spec(params, fidelity), params, fidelity)
+
+
+def load_mjcf(path: str | Path) -> mujoco.MjModel:
+    """Compiles an MJCF file of the knee (``models/scene.xml``, a file ``model --xml``
+    wrote, or one edited by hand) with the drive-train plugin loaded.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The MJCF file.
+
+    Returns
+    -------
+    mujoco.MjModel
+        The compiled model, steppable by plain ``mujoco.mj_step``.
+
+    Raises
+    ------
+    ModelFileError
+        One line naming the file and the problem: not a regular file, not MJCF MuJoCo
+        accepts, or a plugin config out of range (the plugin's own message).
+    PlantLibraryError
+        If the plugin library is missing or built for another MuJoCo.
+    """
+    plant_library.load()
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"{str(path)!r}: not a regular file")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+        mujoco.MjData(model)  # the plugin validates its config as a data is made
+    except ValueError as error:
+        lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+        plugin = [line for line in lines if line.startswith(plant_library.PLUGIN_NAME)]
+        reason = plugin[0] if plugin else " ".join(lines).removeprefix("Error: ")
+        raise ModelFileError(f"{str(path)!r}: {reason}") from None
+    return model
+
+
+def describe_plant(model: mujoco.MjModel) -> dict[str, object]:
+    """What the drive-train plugin's config and the joints give a compiled knee model.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A knee model (``build_model`` or ``load_mjcf``).
+
+    Returns
+    -------
+    dict
+        ``gaps_deg`` (each play hinge's total gap), ``total_gap_deg``, ``gap_ends``
+        (``"elastic"`` or ``"rigid"`` per hinge), and the plugin's ``config`` as written.
+    """
+    plugin = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PLUGIN, "drive_train")
+    keys = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(model.njnt)]
+    names = [name for name in PLAY_JOINTS if name in keys]
+    ranges = {name: model.jnt_range[keys.index(name)] for name in names}
+    gaps = {name: math.degrees(float(high - low)) for name, (low, high) in ranges.items()}
+    ends = {name: "rigid" if model.jnt_limited[keys.index(name)] else "elastic" for name in names}
+    config = {}
+    if plugin >= 0:
+        # MuJoCo keeps an instance's config as its values in the plugin's attribute order,
+        # each ended by a NUL.
+        start = int(model.plugin_attradr[plugin])
+        values = bytes(model.plugin_attr[start:]).split(b"\0")[: len(PLUGIN_CONFIG_KEYS)]
+        pairs = zip(PLUGIN_CONFIG_KEYS, values, strict=True)
+        config = {key: value.decode() for key, value in pairs if value}
+    return {
+        "gaps_deg": gaps,
+        "total_gap_deg": sum(gaps.values()),
+        "gap_ends": ends,
+        "config": config,
+    }
+
+
+PLUGIN_CONFIG_KEYS: tuple[str, ...] = (
+    "joints",
+    "stiffness",
+    "damping",
+    "friction_joint",
+    "friction_load_joint",
+    "friction_coefficient",
+    "drift_joint",
+    "drift_amplitudes",
+    "drift_periods",
+    "drift_phases",
+)
+"""The drive-train plugin's config attributes (``knee_testbed/plugin/drive_train.c``)."""

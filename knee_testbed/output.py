@@ -356,5 +356,5 @@ def provenance(kind: str) -> dict[str, Any]:
         "kind": kind,
         "versions": package_versions(),
         "source": source_revision(),
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }

@@ -10,20 +10,23 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco.wrapper import MjModel
 from dm_control.rl import control
 
-from knee_testbed.contact import GapContacts
 from knee_testbed.model import CHAIN_JOINTS, PLAY_JOINTS, build_model
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+
+DRIVE_TRAIN = "drive_train"
+"""Name of the drive-train plugin's instance and of its sensor in the MJCF."""
 
 
 class KneePhysics(dm_mujoco.Physics):
     """Physics of the NUSBIP-I knee with accessors in radians and seconds.
 
-    Names are resolved once per model (``_cache_views``) and the accessors read the raw
-    ``mujoco.MjData`` arrays directly: the control loop's hot path does no name lookups
-    and goes through no wrapper properties. Every physics step first applies the gap
-    ends' ElastoBacklash torques and the mount's load-dependent friction
-    (``knee_testbed.contact``); ``reset()`` restores the nominal model (gap ends that
-    drifted, the friction limit), so every episode starts from the same plant.
+    The model is the whole plant: its gap ends, the mount's load-dependent friction and
+    the mesh gap's drift are the ``knee_testbed.drive_train`` engine plugin's, computed
+    inside ``mj_step``, so ``step`` is one ``mujoco.mj_step`` call and anything else that
+    steps the model (``mujoco.rollout``, ``mujoco.batch.Batch``, the viewer) steps the
+    same knee. Names are resolved once per model (``_cache_views``) and the accessors read
+    the raw ``mujoco.MjData`` arrays directly: the control loop's hot path does no name
+    lookups and goes through no wrapper properties.
     """
 
     params: KneeParams
@@ -34,37 +37,41 @@ class KneePhysics(dm_mujoco.Physics):
     def from_params(
         cls, params: KneeParams | None = None, fidelity: str | Fidelity = "full"
     ) -> KneePhysics:
+        """The physics of ``build_model(params, fidelity)``.
+
+        Parameters
+        ----------
+        params : KneeParams, optional
+            The plant's parameters (default: nominal).
+        fidelity : str or Fidelity
+            ``ideal``, ``sandwiched`` or ``full`` (default).
+
+        Returns
+        -------
+        KneePhysics
+            At the model's initial state.
+        """
         params = params or KneeParams()
         features = fidelity_features(fidelity)
         physics = cls.from_model(MjModel(build_model(params, features)))
         physics.params = params
         physics.features = features
         physics.fidelity = features.name
-        physics._contacts = GapContacts(physics.model.ptr, params, features)
-        physics._contacts.reset(physics.data.ptr)
-        physics._nominal_ranges = physics.model.ptr.jnt_range.copy()
+        # One mj_step per physics step, as the tasks' environments step it (dm_control's
+        # legacy split, mj_step2 then mj_step1, is the default of a bare Physics).
+        physics.legacy_step = False
+        physics.forward()  # the drive-train sensor's readings (gap ends) from the start
         return physics
 
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
         self._cache_views()
-        if hasattr(self, "params"):
-            self._contacts = GapContacts(self.model.ptr, self.params, self.features)
 
     def copy(self, share_model: bool = False) -> KneePhysics:
-        """A copy with its own contact law (dm_control's copy knows nothing of the params)."""
+        """A copy (dm_control's copy knows nothing of the params); the plant is in the model."""
         new = super().copy(share_model=share_model)
         new.params, new.features, new.fidelity = self.params, self.features, self.fidelity
-        new._nominal_ranges = self._nominal_ranges.copy()
-        new._contacts = GapContacts(new.model.ptr, self.params, self.features)
         return new
-
-    def reset(self, keyframe_id=None) -> None:
-        """Initial state and the nominal model: gap ends and friction limit as built."""
-        if hasattr(self, "_nominal_ranges"):
-            self._jnt_range[:] = self._nominal_ranges
-            self._contacts.reset(self._raw_data)
-        super().reset(keyframe_id)
 
     def _cache_views(self) -> None:
         model = self.model.ptr
@@ -86,11 +93,18 @@ class KneePhysics(dm_mujoco.Physics):
             raise ValueError("model: the knee chain must be the model's only (hinge) joints")
         self._actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "knee_motor")
         self._ctrl = self._raw_data.ctrl
-
-    @property
-    def contacts(self) -> GapContacts:
-        """The gap ends' contact law this model steps with (``knee_testbed.contact``)."""
-        return self._contacts
+        # The drive-train plugin's sensor: per play hinge (the builder lists them in
+        # PLAY_JOINTS order) its gap-end torque and the two ends in force, then the
+        # mount's friction limit.
+        sensor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, DRIVE_TRAIN)
+        adr = int(model.sensor_adr[sensor])
+        self._drive_train = self._raw_data.sensordata[adr : adr + int(model.sensor_dim[sensor])]
+        self._drive_train_index = {name: 3 * i for i, name in enumerate(self._play_ids)}
+        plugin = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PLUGIN, DRIVE_TRAIN)
+        state = int(model.plugin_stateadr[plugin])
+        self._drift_state = self._raw_data.plugin_state[
+            state : state + int(model.plugin_statenum[plugin])
+        ]
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps; a new MuJoCo warning raises ``PhysicsError``.
@@ -99,20 +113,11 @@ class KneePhysics(dm_mujoco.Physics):
         keeps), with the warning check done on the counters' raw bytes: the generic
         context manager costs more than the 4 physics steps of a control period.
         """
-        contacts = self._contacts
         if self.legacy_step:
-            for _ in range(nstep):
-                contacts.apply(self._raw_data)
-                super().step(1)
+            super().step(nstep)
             return
         before = self._warnings.tobytes()
-        model, data = self._raw_model, self._raw_data
-        if contacts.active:
-            for _ in range(nstep):
-                contacts.apply(data)
-                mujoco.mj_step(model, data)
-        else:
-            mujoco.mj_step(model, data, nstep)
+        mujoco.mj_step(self._raw_model, self._raw_data, nstep)
         if self._warnings.tobytes() != before:
             self._raise_new_warnings(np.frombuffer(before, dtype=self._warnings.dtype))
 
@@ -168,30 +173,54 @@ class KneePhysics(dm_mujoco.Physics):
         return tuple(self._play_q)
 
     def gap_ends(self, name: str = "mount_play") -> np.ndarray:
-        """Lower and upper end of a play hinge's gap, rad ((0, 0) without that play)."""
+        """Lower and upper end of a play hinge's gap in force, rad ((0, 0) without that play).
+
+        The drive-train plugin's reading at the last physics step (the mesh gap drifts on
+        ``full``); the model's joint range is the nominal gap.
+        """
+        index = self._drive_train_index.get(name)
+        if index is None:
+            return np.zeros(2)
+        return self._drive_train[index + 1 : index + 3].copy()
+
+    def nominal_gap_ends(self, name: str = "mount_play") -> np.ndarray:
+        """Lower and upper end of a play hinge's gap as built (its joint range), rad."""
         if name not in self._play_ids:
             return np.zeros(2)
         return self._jnt_range[self._play_ids[name]].copy()
 
-    def set_gap_ends(self, name: str, low: float, high: float) -> None:
-        """Moves a play hinge's gap ends (e.g. a mesh gap that drifts as screws loosen)."""
-        self._jnt_range[self._play_ids[name]] = (low, high)
-        if self.features.elastic_gap_ends:
-            self._contacts.set_ends(name, float(low), float(high))
+    def has_gap_drift(self) -> bool:
+        """Whether the mesh gap drifts (the plugin has drift terms)."""
+        return len(self._drift_state) > 0
+
+    def drift_terms(self) -> np.ndarray:
+        """The mesh gap's drift terms: amplitudes (rad), periods (s), phases (rad), as rows."""
+        return self._drift_state.reshape(3, -1).copy()
+
+    def set_drift_terms(self, amplitudes, periods, phases) -> None:
+        """Sets the mesh gap's drift w(t) = sum a_i sin(2 pi t / T_i + phi_i) (plugin state)."""
+        self._drift_state[:] = np.concatenate([amplitudes, periods, phases])
 
     def mesh_torque(self) -> float:
         """Torque carried through the gear mesh's gap end at the last step, N m (0 inside the gap)."""
-        return self._contacts.mesh_torque()
+        return self.gap_end_torque("mesh_play")
 
     def gap_end_torque(self, name: str = "mount_play") -> float:
         """Last step's ElastoBacklash torque at a play hinge's gap end, N m (0 if rigid or absent)."""
-        return self._contacts.torque(name)
+        index = self._drive_train_index.get(name)
+        return 0.0 if index is None else float(self._drive_train[index])
+
+    def mount_friction_limit(self) -> float:
+        """The mount's dry-friction limit at the last step, N m (its constant part plus the
+        share of the mesh load; 0 without dry friction)."""
+        return float(self._drive_train[-1])
 
     def contact_side(self, name: str = "mount_play") -> int:
         """-1 at the gap's lower end, +1 at its upper end, 0 inside the gap (+1 without play)."""
-        if name not in self._play_ids:
+        index = self._drive_train_index.get(name)
+        if index is None:
             return 1
-        low, high = self._jnt_range[self._play_ids[name]]
+        low, high = self._drive_train[index + 1 : index + 3]
         angle = self._qpos[self._play_q[name]]
         if angle <= low:
             return -1
@@ -201,6 +230,10 @@ class KneePhysics(dm_mujoco.Physics):
 
     def shank_flex_angle(self) -> float:
         return 0.0 if self._flex_q < 0 else float(self._qpos[self._flex_q])
+
+    def motor_actuator(self) -> int:
+        """Index of the knee motor's actuator (the others are the plugin's gap-end dampers)."""
+        return self._actuator
 
     def voltage(self) -> float:
         return float(self._ctrl[self._actuator])
@@ -222,7 +255,7 @@ class KneePhysics(dm_mujoco.Physics):
         elastic = 0.0
         if self.features.elastic_gap_ends:
             for name, adr in self._play_q.items():
-                low, high = self._jnt_range[self._play_ids[name]]
+                low, high = self.gap_ends(name)
                 angle = self._qpos[adr]
                 penetration = max(low - angle, angle - high, 0.0)
                 elastic += 0.5 * self.params.contact_stiffness * penetration**2

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import base
+from dm_env import specs
 
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 from knee_testbed.physics import KneePhysics
@@ -47,6 +48,7 @@ class KneeTask(base.Task):
     (time constant ``velocity_filter_tau``), and the mesh gap drifts (a smooth, seeded
     sum of three sinusoids of peak ``mesh_gap_drift_deg``: loosening screws, sec.
     4.2.4); on ``ideal`` and ``sandwiched`` the sensors are exact and the gap constant.
+    The drift itself is the model's (the drive-train plugin's); the task draws its terms.
     The hot path (``before_step``, ``after_step``, observation, reward) works on
     Python floats: this loop runs at the control rate.
     """
@@ -59,9 +61,6 @@ class KneeTask(base.Task):
         self.params = params
         self.fidelity = features.name
         self._realistic_sensors = features.realistic_sensors
-        self._drift = (
-            features.gap_drift and params.mesh_gap_drift_deg > 0 and params.mesh_gap_deg > 0
-        )
         self._motor_resolution = math.radians(params.motor_encoder_resolution_deg)
         self._knee_resolution = math.radians(params.knee_encoder_resolution_deg)
         h = params.control_period
@@ -78,38 +77,28 @@ class KneeTask(base.Task):
             # not known on the real robot: each play hinge's angle is drawn from the seed and
             # the motor placed so the knee is at 0.
             for name in physics.play_joints():
-                low, high = physics.gap_ends(name)
+                low, high = physics.nominal_gap_ends(name)
                 physics.set_play_angle(name, self.random.uniform(low, high))
             physics.set_motor_angle(-physics.total_play_angle())
-        if self._drift:
-            periods = self.params.mesh_gap_drift_period * self.random.uniform(0.5, 2.0, size=3)
-            weights = self.random.uniform(0.5, 1.0, size=3)
-            half_drift = math.radians(self.params.mesh_gap_drift_deg) / 2
-            self._drift_terms = [
-                (float(w), float(2 * math.pi / period), float(phase))
-                for w, period, phase in zip(
-                    weights / weights.sum() * half_drift,
-                    periods,
-                    self.random.uniform(0, 2 * math.pi, size=3),
-                    strict=True,
-                )
-            ]
-            self._nominal_mesh_ends = tuple(float(x) for x in physics.gap_ends("mesh_play"))
+            if physics.has_gap_drift():
+                # The episode's drift of the mesh gap (loosening screws, sec. 4.2.4): three
+                # seeded sinusoids sharing half the peak drift, the plugin's state.
+                periods = self.params.mesh_gap_drift_period * self.random.uniform(0.5, 2.0, 3)
+                weights = self.random.uniform(0.5, 1.0, size=3)
+                half_drift = math.radians(self.params.mesh_gap_drift_deg) / 2
+                phases = self.random.uniform(0, 2 * math.pi, size=3)
+                physics.set_drift_terms(weights / weights.sum() * half_drift, periods, phases)
         self._read_encoders(physics, reset=True)
 
-    def mesh_gap_widening(self, t: float) -> float:
-        """How much each mesh gap end has moved out at time t, rad (0 without drift)."""
-        if not self._drift:
-            return 0.0
-        return sum(w * math.sin(omega * t + phase) for w, omega, phase in self._drift_terms)
+    def action_spec(self, physics: KneePhysics) -> specs.BoundedArray:
+        """One value, the knee motor's command in volts (the model's other actuators are the
+        drive-train plugin's implicit gap-end dampers, not inputs)."""
+        low, high = physics.model.actuator_ctrlrange[physics.motor_actuator()]
+        return specs.BoundedArray((1,), np.float64, [low], [high], name="knee_motor")
 
     def before_step(self, action, physics: KneePhysics) -> None:
         volts = float(action[0])
         physics.set_voltage(-1.0 if volts < -1.0 else 1.0 if volts > 1.0 else volts)
-        if self._drift:
-            widening = self.mesh_gap_widening(physics.time())
-            low, high = self._nominal_mesh_ends
-            physics.set_gap_ends("mesh_play", low - widening, high + widening)
 
     def after_step(self, physics: KneePhysics) -> None:
         self._read_encoders(physics)

@@ -148,8 +148,7 @@ def test_mount_friction_limit_follows_the_mesh_load():
         _shank_torque(physics, -0.05)
         hold = physics.motor_angle()
         _run(physics, SETTLE, hold=hold)
-        mount = physics.play_dof("mount_play")
-        limit = physics.model.dof_frictionloss[mount]
+        limit = physics.mount_friction_limit()
         assert limit == pytest.approx(0.03 + coefficient * abs(physics.mesh_torque()), rel=1e-9)
         # Stuck, the mesh carries the whole 0.05 N m; sliding, only what the friction passes.
         carried = 0.05 if coefficient else 0.03

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 import pytest
+from plant_reference import drift_widening
 
 import controllers
 import knee_testbed
@@ -142,8 +143,9 @@ def test_excitation_measures_the_gap_in_under_10_s(fidelity, motor_only):
     result = excite(fidelity, seed=2, motor_only=motor_only)
     assert result.duration < 10.0
     # The truth: the nominal total plus the drift's mean over the experiment (full only).
-    task = result.environment.task
-    drift = np.mean([2 * task.mesh_gap_widening(t) for t in result.log["t"]])
+    physics = result.environment.physics
+    terms = physics.drift_terms() if physics.has_gap_drift() else np.zeros((3, 0))
+    drift = np.mean([2 * drift_widening(terms, t) for t in result.log["t"]])
     truth = KneeParams().total_gap_deg + math.degrees(drift)
     assert result.estimate.total_gap_deg == pytest.approx(truth, abs=0.5 if motor_only else 0.2)
 

@@ -1,5 +1,6 @@
-"""``knee-testbed model --xml``: the MJCF written compiles to the model the testbed runs,
-and a file it did not write (or one edited since) is never replaced."""
+"""``knee-testbed model --xml``: the MJCF written compiles to the model the testbed runs
+(that it steps the same plant in a process with only mujoco: ``test_plant.py``), and a
+file it did not write (or one edited since) is never replaced."""
 
 from __future__ import annotations
 
@@ -29,14 +30,12 @@ def test_the_written_mjcf_compiles_to_the_testbeds_model(tmp_path, fidelity):
     written = mujoco.MjModel.from_xml_path(str(path))
     built = build_model(KneeParams(mesh_gap_deg=3), fidelity)
     for field in FIELDS:
-        # MuJoCo's XML writer keeps 6 significant digits.
-        np.testing.assert_allclose(
-            getattr(written, field), getattr(built, field), rtol=2e-6, atol=1e-12, err_msg=field
-        )
+        # The builder's model holds what its MJCF says: equal, bit for bit.
+        np.testing.assert_array_equal(getattr(written, field), getattr(built, field), err_msg=field)
     assert written.opt.timestep == built.opt.timestep
     assert written.opt.noslip_iterations == built.opt.noslip_iterations
     text = path.read_text()
-    assert ("ElastoBacklash" in text) == (fidelity != "ideal")
+    assert 'plugin="knee_testbed.drive_train"' in text and "mj_loadPluginLibrary" in text
 
 
 def test_only_its_own_unchanged_file_is_replaced(tmp_path):

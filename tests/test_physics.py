@@ -163,8 +163,9 @@ def test_small_swing_period(fidelity):
     arm = np.linalg.norm(data.subtree_com[rotor] - data.xanchor[0])
     gravity = -model.opt.gravity[2]
     expected = 2 * math.pi * math.sqrt(inertia[0, 0] / (mass * gravity * arm))
+    # The MJCF holds 6 significant digits of the computed armature.
     assert inertia[0, 0] == pytest.approx(
-        physics.params.motor_armature + physics.leg_inertia_about_knee(), rel=1e-9
+        physics.params.motor_armature + physics.leg_inertia_about_knee(), rel=1e-6
     )
     amplitude = math.radians(2.0)
     physics.set_motor_angle(amplitude)

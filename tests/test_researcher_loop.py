@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from console import console
+from plant_reference import drift_widening
 
 import knee_testbed
 from knee_testbed import timeseries
@@ -140,8 +141,14 @@ def test_the_timeseries_holds_what_the_controller_saw(tmp_path):
     quantised = np.degrees(series["knee_encoder"]) / step
     np.testing.assert_allclose(quantised, np.round(quantised), atol=1e-6)
     assert np.max(np.abs(series["knee_encoder"] - series["knee_angle"])) <= np.radians(step)
-    total = np.radians(knee_testbed.KneeParams().total_gap_deg)
-    assert series["gap_high"][0] - series["gap_low"][0] == pytest.approx(total, rel=1e-6)
+    # The dead zone in force at t = 0: the nominal gaps, the mesh's widened by the episode's
+    # drift (the same seed's environment, reset).
+    env = knee_testbed.load("track_sine", fidelity="full", seed=2)
+    env.reset()
+    widening = drift_widening(env.physics.drift_terms(), 0.0)
+    total = np.radians(knee_testbed.KneeParams().total_gap_deg) + 2 * widening
+    assert abs(widening) > 1e-4  # the drift is there
+    assert series["gap_high"][0] - series["gap_low"][0] == pytest.approx(total, rel=1e-5)
 
 
 def test_list_columns_names_every_column_with_its_unit(tmp_path):

@@ -1,16 +1,18 @@
-"""``knee-testbed model --xml OUT.xml``: the MJCF of the model exactly as the testbed builds
-it for a fidelity and parameter set, to the 6 significant digits MuJoCo's XML writer keeps
-(``models/scene.xml`` holds only the nominal values
-that the builder then edits: play ranges, inertias, damping, friction, solver options).
+"""``knee-testbed model``: the MJCF of the plant, written (``--xml OUT.xml``) or checked
+(``--check FILE.xml``).
 
-The gap ends of ``sandwiched`` and ``full`` are not in any MJCF element: the testbed
-applies Modelica's ElastoBacklash law at each play hinge's range before every physics
-step (``knee_testbed.contact``), and the mount's friction limit follows the mesh load.
-The written file says so in its header, with the values; opened in MuJoCo's viewer alone
-its play hinges are free. ``knee-testbed view`` shows the testbed's own physics.
+``--xml`` writes the model exactly as the testbed builds it for a fidelity and parameter
+set: the model holds what its MJCF says (6 significant digits), so the file compiles to
+the same ``MjModel`` and plain MuJoCo steps the same knee, gap ends, friction and drift
+included (the ``knee_testbed.drive_train`` engine plugin it declares; a C or C++ program
+loads the plugin's library, whose path the file's header gives, with
+``mj_loadPluginLibrary``). An existing OUT.xml is replaced only if the testbed wrote it
+and it is unchanged (its first line carries the SHA-256 of the rest); anything else is
+refused.
 
-An existing OUT.xml is replaced only if the testbed wrote it and it is unchanged (its
-first line carries the SHA-256 of the rest); anything else is refused.
+``--check`` loads an MJCF file with the plugin (one written here, or edited by hand) and
+prints its plant: each play hinge's gap and gap ends, and the plugin's config. A config
+out of range is a one-line refusal naming it.
 """
 
 from __future__ import annotations
@@ -28,34 +30,27 @@ MARKER = "<!-- written by knee-testbed model; sha256 of the rest: "
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--xml", required=True, metavar="OUT.xml", help="the file to write")
+    target = parser.add_mutually_exclusive_group(required=True)
+    target.add_argument("--xml", metavar="OUT.xml", help="the file to write")
+    target.add_argument("--check", metavar="FILE.xml", help="an MJCF file to load and describe")
     parser.add_argument(
         "--fidelity", default="full", help=f"one of {', '.join(FIDELITIES)} (default full)"
     )
     parser.add_argument("--set", action="append", metavar="PARAM=VALUE", help="model parameter")
 
 
-def header(params, fidelity: str) -> str:
-    """The comment that says what the MJCF cannot: the contact law and friction in force."""
-    from knee_testbed.params import fidelity_features
+def header(fidelity: str) -> str:
+    """The comment that says where the file comes from and what it needs to load."""
+    from knee_testbed import plant_library
 
-    features = fidelity_features(fidelity)
-    lines = [f"knee-testbed model, fidelity {fidelity}; every parameter: models/README.md."]
-    if features.elastic_gap_ends:
-        lines.append(
-            "Gap ends (not expressible in MJCF): before every physics step the testbed applies"
-            " Modelica's ElastoBacklash law at each play hinge's range,"
-            f" tau = K x + clip(D x', +-|K x|), K = {params.contact_stiffness:g} N m/rad,"
-            f" D = {params.contact_damping:g} N m s/rad (knee_testbed.contact);"
-            " these play hinges are therefore unlimited here."
-        )
-    else:
-        lines.append("Gap ends: the play hinge's joint limits (rigid, inelastic).")
-    if features.dry_friction:
-        lines.append(
-            f"Mount friction limit = {params.mount_friction:g} N m +"
-            f" {params.mount_friction_coefficient:g} x |mesh torque|, updated every step."
-        )
+    lines = [
+        f"knee-testbed model, fidelity {fidelity}; every parameter's value and source:"
+        " models/README.md of knee-testbed.",
+        "The gap ends (Modelica's ElastoBacklash), the mount's load-dependent dry friction and"
+        " the mesh gap's drift are the knee_testbed.drive_train engine plugin's (its config"
+        " below): load its library with mj_loadPluginLibrary before this file, e.g."
+        f" {plant_library.library_path()}.",
+    ]
     body = "\n       ".join(lines)
     return f"<!-- {body} -->\n"
 
@@ -74,7 +69,7 @@ def replaceable(path: Path) -> bool:
     return hashlib.sha256(rest.encode()).hexdigest() == digest
 
 
-def run(args: argparse.Namespace) -> int:
+def write(args: argparse.Namespace) -> int:
     from knee_testbed.model import build_spec, compile_model
     from knee_testbed.params import validate_fidelity
     from knee_testbed.run_inputs import resolve_params
@@ -91,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         )
     spec = build_spec(params, fidelity)
     compile_model(spec, params, fidelity)  # the stability check, and what to_xml writes
-    rest = header(params, fidelity) + spec.to_xml()
+    rest = header(fidelity) + spec.to_xml()
     text = f"{MARKER}{hashlib.sha256(rest.encode()).hexdigest()} -->\n{rest}"
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
@@ -107,3 +102,19 @@ def run(args: argparse.Namespace) -> int:
         raise
     print(f"wrote {path} ({fidelity})")
     return 0
+
+
+def check(args: argparse.Namespace) -> int:
+    from knee_testbed.model import describe_plant, load_mjcf
+
+    plant = describe_plant(load_mjcf(Path(args.check).expanduser()))
+    print(f"{args.check}: total gap {plant['total_gap_deg']:.4f} deg")
+    for name, gap in plant["gaps_deg"].items():
+        print(f"  {name:<14} {gap:8.4f} deg, {plant['gap_ends'][name]} ends")
+    for key, value in plant["config"].items():
+        print(f"  {key:<22} {value}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    return write(args) if args.xml is not None else check(args)

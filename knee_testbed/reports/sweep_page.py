@@ -159,7 +159,7 @@ def write_sweep_report(
             "sweep": str(data.folder.absolute()),
             "metrics": list(metrics),
             "axes": pair,
-            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         }
         write_json(staging / "config.json", config)
         final = target.expanduser().absolute()
