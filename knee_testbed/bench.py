@@ -1,7 +1,7 @@
 """Benchmarks, all of them: speeds measured in one run (``knee-testbed bench``, ``make bench``).
 
-- ``bench_physics``: ``load()``'s Environment loop against a bare ``mj_step`` loop on the
-  same model and controller;
+- ``bench_physics``: ``load()``'s Environment loop and ``run_experiment`` against bare
+  ``mj_step`` loops on the same model (the same trajectory replayed, and a minimal PID loop);
 - ``bench_render``: video frames per second with each costly option, and a run's video time;
 - ``bench_sweep``: one sweep on local pools of 1 and 2 workers and on a Dask LocalCluster.
 
@@ -20,62 +20,199 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from knee_testbed.video.settings import VideoSettings
 
 
 def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
-    """Full-fidelity knee, PID at 1 kHz on track_sine: load()'s Environment vs bare mj_step.
+    """Full-fidelity knee, PID at 1 kHz on track_sine, four loops on one model.
 
-    Both loops run ``rounds`` times, interleaved, on the same model; each keeps its
-    fastest round (other load on the machine only ever slows a round down), and the
-    ratio compares those.
+    - ``env``: ``load()``'s dm_control Environment with the PID policy;
+    - ``run``: ``run_experiment`` (the CLI's ``run`` without a folder), the whole call:
+      the same loop, its timeseries and metrics, model building included;
+    - ``bare_replay``: plain ``mujoco.mj_step(model, data, n_sub)`` replaying the
+      environment loop's commands from its initial state, the same trajectory (checked
+      bit for bit): the physics alone;
+    - ``bare_pid``: plain ``mj_step`` with the PID law on the knee angle in Python, no
+      encoder model, as a user's minimal loop (its own trajectory).
+
+    The loops take turns ``rounds`` times; each keeps its fastest round (other load on the
+    machine only ever slows a round down), and the ratios compare those.
     """
     import controllers
+    from knee_testbed.experiment import run_experiment
     from knee_testbed.tasks import load
 
     env = load("track_sine", fidelity="full", seed=0, environment_kwargs={"time_limit": duration})
     physics = env.physics
     model, data = physics.model.ptr, physics.data.ptr
     knee = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, "knee")
+    motor = physics.motor_actuator()
     n_sub = physics.params.n_sub_steps
     n_control = int(round(duration / physics.params.control_period))
     policy = controllers.make("pid")
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    start_state = np.empty(mujoco.mj_stateSize(model, spec))
+    commands: list[float] = []
+    final: dict[str, np.ndarray] = {}
 
     def environment_loop() -> float:
         time_step = env.reset()
+        mujoco.mj_getState(model, data, start_state, spec)
         policy.reset()
+        commands.clear()
+        record = commands.append
         start = time.perf_counter()
         while not time_step.last():
-            time_step = env.step(policy(time_step))
-        return time.perf_counter() - start
+            action = policy(time_step)
+            record(float(action[0]))
+            time_step = env.step(action)
+        wall = time.perf_counter() - start
+        final["env"] = data.qpos.copy()
+        return wall
 
-    def bare_loop() -> float:
-        # Same model (the plant is in it), same law, no dm_control: read the knee angle,
-        # set ctrl, one mj_step call for the control period.
-        mujoco.mj_resetData(model, data)
+    def replay_loop() -> float:
+        mujoco.mj_setState(model, data, start_state, spec)
+        mujoco.mj_forward(model, data)
+        ctrl = data.ctrl
+        start = time.perf_counter()
+        for volts in commands:
+            ctrl[motor] = min(max(volts, -1.0), 1.0)
+            mujoco.mj_step(model, data, n_sub)
+        wall = time.perf_counter() - start
+        final["replay"] = data.qpos.copy()
+        return wall
+
+    def pid_loop() -> float:
+        mujoco.mj_setState(model, data, start_state, spec)
         mujoco.mj_forward(model, data)
         law = controllers.make("pid").law
         reference = env.task.reference
+        ctrl, length = data.ctrl, data.ten_length
         start = time.perf_counter()
         for _ in range(n_control):
-            data.ctrl[0] = law(reference(data.time)[0], data.ten_length[knee])
+            ctrl[motor] = law(reference(data.time)[0], length[knee])
             mujoco.mj_step(model, data, n_sub)
         return time.perf_counter() - start
 
-    env_wall, bare_wall = math.inf, math.inf
+    def run_loop() -> float:
+        start = time.perf_counter()
+        run_experiment("pid", task="track_sine", duration=duration, seed=0, video=False)
+        return time.perf_counter() - start
+
+    loops = {"env": environment_loop, "bare_replay": replay_loop, "bare_pid": pid_loop}
+    loops["run"] = run_loop
+    best = dict.fromkeys(loops, math.inf)
     for _ in range(rounds):
-        env_wall = min(env_wall, environment_loop())
-        bare_wall = min(bare_wall, bare_loop())
-    return {
+        for name, loop in loops.items():
+            best[name] = min(best[name], loop())
+    per_step = {name: wall / n_control * 1e6 for name, wall in best.items()}
+    result = {
         "simulated_s": duration,
         "rounds_best_of": rounds,
         "physics_steps_per_control_step": n_sub,
-        "env_realtime_factor": duration / env_wall,
-        "bare_realtime_factor": duration / bare_wall,
-        "env_over_bare_time": env_wall / bare_wall,
-        "env_us_per_control_step": env_wall / n_control * 1e6,
-        "bare_us_per_control_step": bare_wall / n_control * 1e6,
+    }
+    for name, wall in best.items():
+        result[f"{name}_realtime_factor"] = duration / wall
+    for name, us in per_step.items():
+        result[f"{name}_us_per_control_step"] = us
+    result.update(
+        env_over_bare_replay=best["env"] / best["bare_replay"],
+        run_over_bare_replay=best["run"] / best["bare_replay"],
+        env_over_bare_pid=best["env"] / best["bare_pid"],
+        run_over_bare_pid=best["run"] / best["bare_pid"],
+        replay_bit_identical=float(np.array_equal(final["env"], final["replay"])),
+    )
+    return result
+
+
+def _episode_start(seed: int):
+    """The full-fidelity track_sine episode of ``seed`` at its start: (model, state, reference)."""
+    from knee_testbed.tasks import load
+
+    env = load("track_sine", fidelity="full", seed=seed)
+    env.reset()
+    physics = env.physics
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(physics.model.ptr, spec))
+    mujoco.mj_getState(physics.model.ptr, physics.data.ptr, state, spec)
+    return physics.model.ptr, state, env.task.reference, physics.params
+
+
+def _pid_episode(job: tuple[int, float]) -> np.ndarray:
+    """One seed's episode, PID (Table 4.4) on the exact knee angle, plain mj_step: final qpos."""
+    import controllers
+
+    seed, duration = job
+    model, state, reference, params = _episode_start(seed)
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+    law = controllers.make("pid").law
+    n_sub, ctrl = params.n_sub_steps, data.ctrl
+    for _ in range(int(round(duration / params.control_period))):
+        ctrl[0] = law(reference(data.time)[0], sum(data.qpos.tolist()))
+        mujoco.mj_step(model, data, n_sub)
+    return data.qpos.copy()
+
+
+def bench_batch(duration: float = 10.0, seeds: int = 8) -> dict[str, float]:
+    """Seeds of one model, closed loop: ``mujoco.batch.Batch`` against the process pool.
+
+    Each of ``seeds`` full-fidelity track_sine episodes runs ``duration`` simulated seconds
+    of PID (Table 4.4) on the exact knee angle, one ``PIDLaw`` per episode in Python at
+    1 kHz: on a local pool of 2 processes (one episode each at a time, as sweeps and
+    ``compare --seeds`` run), on a ``Batch`` of all episodes with 2 threads (the laws in
+    turn, then one ``step`` of every simulation), and one after another in this process.
+    End to end, set-up included; whether all three end in the same states.
+    """
+    from mujoco.batch import Batch
+
+    import controllers
+    from knee_testbed.executors import LocalPool
+
+    jobs = [(seed, duration) for seed in range(seeds)]
+    start = time.perf_counter()
+    serial = [_pid_episode(job) for job in jobs]
+    serial_wall = time.perf_counter() - start
+
+    start = time.perf_counter()
+    with LocalPool(2) as pool:
+        pooled = dict(pool.map_unordered(_pid_episode, [(str(job[0]), job) for job in jobs]))
+    pool_wall = time.perf_counter() - start
+
+    start = time.perf_counter()
+    starts = [_episode_start(seed) for seed in range(seeds)]
+    model, _, reference, params = starts[0]
+    batch = Batch(model, nsim=seeds, nthread=2)
+    for sim, (_, state, _, _) in enumerate(starts):
+        batch.state[sim] = state
+    laws = [controllers.make("pid").law for _ in range(seeds)]
+    ctrl, qpos, times = batch.bind("ctrl"), batch.bind("qpos"), batch.bind("time")
+    for _ in range(int(round(duration / params.control_period))):
+        target = reference(float(times[0]))[0]
+        knees = qpos.sum(axis=1).tolist()
+        for sim, law in enumerate(laws):
+            ctrl[sim, 0] = law(target, knees[sim])
+        batch.step(nstep=params.n_sub_steps)
+    batched = qpos.copy()
+    batch_wall = time.perf_counter() - start
+
+    same = all(
+        np.array_equal(serial[seed], pooled[str(seed)])
+        and np.array_equal(serial[seed], batched[seed])
+        for seed in range(seeds)
+    )
+    return {
+        "episodes": float(seeds),
+        "simulated_s_each": duration,
+        "serial_wall_s": serial_wall,
+        "pool2_wall_s": pool_wall,
+        "batch2_wall_s": batch_wall,
+        "pool2_speedup_over_serial": serial_wall / pool_wall,
+        "batch2_speedup_over_serial": serial_wall / batch_wall,
+        "batch2_over_pool2_time": batch_wall / pool_wall,
+        "same_final_states": float(same),
     }
 
 

@@ -31,7 +31,6 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from knee_testbed import metrics as metrics_module
@@ -99,15 +98,22 @@ class _DivergenceError(Exception):
         self.reason = reason
 
 
-def _check_state(physics: Any, time_now: float) -> None:
-    knee, motor = physics.knee_angle(), physics.motor_angle()
-    speeds = (physics.knee_velocity(), physics.motor_velocity())
-    if not all(math.isfinite(x) for x in (knee, motor, *speeds)):
+def _check_state(readings: tuple[float, ...], time_now: float) -> None:
+    """Raises ``_DivergenceError`` if ``KneePhysics.readings()`` show a state no knee reaches."""
+    knee, motor, _, knee_rate, motor_rate = readings[:5]
+    # One chain of comparisons a step (a NaN fails each); the reason only when it fails.
+    if (
+        abs(knee) <= ABSURD_ANGLE
+        and abs(knee_rate) <= ABSURD_SPEED
+        and abs(motor_rate) <= ABSURD_SPEED
+        and math.isfinite(motor)
+    ):
+        return
+    if not all(math.isfinite(x) for x in (knee, motor, knee_rate, motor_rate)):
         raise _DivergenceError(time_now, "non-finite state")
     if abs(knee) > ABSURD_ANGLE:
         raise _DivergenceError(time_now, f"|knee angle| {abs(knee):.3g} rad > pi")
-    if max(abs(s) for s in speeds) > ABSURD_SPEED:
-        raise _DivergenceError(time_now, f"speed above {ABSURD_SPEED:g} rad/s")
+    raise _DivergenceError(time_now, f"speed above {ABSURD_SPEED:g} rad/s")
 
 
 def run_experiment(
@@ -223,11 +229,8 @@ def _simulate(
     n = int(round(duration / h))
     table = Recorder(n, folder)
     play_velocity = np.zeros(n)
-    play_joints = physics.play_joints()
-    mount = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_JOINT, "mount_play")
-    play_dof = int(physics.model.jnt_dofadr[mount]) if mount >= 0 else -1
-    gap = tuple(float(x) for x in physics.gap_ends("mount_play"))
-    limit = float(physics.model.actuator_ctrlrange[0, 1])
+    gap = tuple(float(x) for x in physics.nominal_gap_ends("mount_play"))
+    limit = float(physics.model.actuator_ctrlrange[physics.motor_actuator(), 1])
 
     time_step = env.reset()
     if hasattr(policy, "reset"):
@@ -242,13 +245,17 @@ def _simulate(
     wall = 0.0
     bar = tqdm(total=round(duration, 3), unit="sim s", desc=name, disable=not progress, leave=False)
     report_every = max(1, int(round(1.0 / h)))
+    read, clock, add = physics.readings, time.perf_counter, table.add
+    readings = read()
     try:
         for k in range(n):
-            start = time.perf_counter()
+            start = clock()
             t = k * h
-            action = np.asarray(policy(time_step), dtype=float).reshape(-1)
+            action = policy(time_step)
+            if not isinstance(action, np.ndarray) or action.shape != (1,):
+                action = np.asarray(action, dtype=float).reshape(-1)
             u_raw = float(action[0])
-            wall += time.perf_counter() - start
+            wall += clock() - start
             if not math.isfinite(u_raw):
                 divergence = _DivergenceError(t, "non-finite controller output")
                 rows = k
@@ -256,45 +263,42 @@ def _simulate(
             u = min(max(u_raw, -limit), limit)
             seen = time_step.observation
             reference = float(seen["reference"][0])
-            contact = physics.contact_side("mount_play")
-            knee_angle = physics.knee_angle()
-            play_angle = physics.play_angle("mount_play")
-            ends = [physics.gap_ends(joint) for joint in play_joints]
-            table.add(
+            knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high = readings
+            add(
                 (
                     t,
                     reference,
-                    knee_angle,
-                    physics.motor_angle(),
-                    play_angle,
+                    knee,
+                    motor,
+                    play,
                     u,
-                    physics.knee_velocity(),
-                    physics.motor_velocity(),
+                    knee_rate,
+                    motor_rate,
                     contact,
                     float(seen["motor_angle"][0]),
                     float(seen["knee_angle"][0]),
                     float(seen["motor_velocity"][0]),
                     float(seen["knee_velocity"][0]),
-                    sum(float(end[0]) for end in ends),
-                    sum(float(end[1]) for end in ends),
+                    low,
+                    high,
                 )
             )
-            if play_dof >= 0:
-                play_velocity[k] = physics.data.qvel[play_dof]
+            play_velocity[k] = play_rate
             if recorder is not None and recorder.due(k):
-                info = FrameInfo(t, reference, knee_angle, u, play_angle, gap, contact)
+                info = FrameInfo(t, reference, knee, u, play, gap, contact)
                 recorder.record(physics, info, k)
-            start = time.perf_counter()
+            start = clock()
             try:
                 time_step = env.step(action)
             except PhysicsError as error:
                 divergence = _DivergenceError(t + h, f"MuJoCo: {error}")
             else:
+                readings = read()
                 try:
-                    _check_state(physics, t + h)
+                    _check_state(readings, t + h)
                 except _DivergenceError as caught:
                     divergence = caught
-            wall += time.perf_counter() - start
+            wall += clock() - start
             if divergence is not None:
                 rows = k + 1
                 break
@@ -318,7 +322,7 @@ def _simulate(
             wall_time=wall,
             step=step,
             command_limit=limit,
-            play_velocity=play_velocity[:rows] if play_dof >= 0 else None,
+            play_velocity=play_velocity[:rows] if "mount_play" in physics.play_joints() else None,
         )
         metrics.update(diverged=False, diverged_at=None)
     else:

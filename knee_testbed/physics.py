@@ -85,6 +85,8 @@ class KneePhysics(dm_mujoco.Physics):
         self._motor_v = int(model.jnt_dofadr[ids["motor"]])
         self._play_ids = {name: ids[name] for name in PLAY_JOINTS if name in ids}
         self._play_q = {name: int(model.jnt_qposadr[i]) for name, i in self._play_ids.items()}
+        mount = self._play_ids.get("mount_play")
+        self._play_v_mount = -1 if mount is None else int(model.jnt_dofadr[mount])
         self._flex_q = int(model.jnt_qposadr[ids["shank_flex"]]) if "shank_flex" in ids else -1
         # The chain's hinges are the model's only joints, in order: the knee angle is the
         # sum of qpos (checked here, so a model change cannot silently break it).
@@ -142,10 +144,38 @@ class KneePhysics(dm_mujoco.Physics):
 
     def knee_angle(self) -> float:
         """Shank angle from hanging straight down, rad: the sum of the chain's hinge angles."""
-        return float(self._qpos.sum())
+        # A Python sum of a list: numpy's reduction costs 6 times as much on 5 values.
+        return sum(self._qpos.tolist())
 
     def knee_velocity(self) -> float:
-        return float(self._qvel.sum())
+        return sum(self._qvel.tolist())
+
+    def readings(self) -> tuple[float, ...]:
+        """The state a run records, read at once: knee angle, motor angle, mount play angle,
+        knee velocity, motor velocity, mount play velocity (rad, rad/s), the mount's contact
+        side (-1, 0, +1; ``contact_side``), and the lower and upper end of the whole dead
+        zone in force (sums of the play hinges' ends, rad)."""
+        qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
+        sensor = self._drive_train.tolist()
+        mount = self._drive_train_index.get("mount_play")
+        low = sum(sensor[i + 1] for i in self._drive_train_index.values())
+        high = sum(sensor[i + 2] for i in self._drive_train_index.values())
+        if mount is None:
+            play, rate, side = 0.0, 0.0, 1
+        else:
+            play, rate = qpos[self._play_q["mount_play"]], qvel[self._play_v_mount]
+            side = -1 if play <= sensor[mount + 1] else 1 if play >= sensor[mount + 2] else 0
+        return (
+            sum(qpos),
+            qpos[self._motor_q],
+            play,
+            sum(qvel),
+            qvel[self._motor_v],
+            rate,
+            side,
+            low,
+            high,
+        )
 
     def play_angle(self, name: str = "mount_play") -> float:
         """Angle of a play hinge inside its gap, rad (the mount's by default; 0 without that play)."""

@@ -65,7 +65,12 @@ class KneeTask(base.Task):
         self._knee_resolution = math.radians(params.knee_encoder_resolution_deg)
         h = params.control_period
         self._filter_alpha = h / (params.velocity_filter_tau + h)
-        self._encoder = (0.0, 0.0, 0.0, 0.0)  # motor, knee angles; motor, knee velocities
+        self._control_rate = 1.0 / h
+        # What the last control step read (the spec of an environment not yet reset reads
+        # these): motor, knee angles, motor, knee velocities; the reference; the true knee.
+        self._encoder = (0.0, 0.0, 0.0, 0.0)
+        self._reference = (0.0, 0.0, 0.0)
+        self._true_knee = 0.0
 
     # The reference trajectory: angle, velocity and acceleration at time t.
     def reference(self, t: float) -> tuple[float, float, float]:
@@ -106,6 +111,8 @@ class KneeTask(base.Task):
     def _read_encoders(self, physics: KneePhysics, reset: bool = False) -> None:
         motor, knee = physics.motor_angle(), physics.knee_angle()
         self._true_knee = knee
+        # Once per control step, for the observation and the reward.
+        self._reference = self.reference(physics.time())
         if not self._realistic_sensors:
             self._encoder = (motor, knee, physics.motor_velocity(), physics.knee_velocity())
             return
@@ -118,22 +125,20 @@ class KneeTask(base.Task):
             self._encoder = (motor, knee, 0.0, 0.0)
             return
         last_motor, last_knee, motor_rate, knee_rate = self._encoder
-        rate = 1.0 / self.params.control_period
+        rate = self._control_rate
         alpha = self._filter_alpha
         motor_rate += alpha * ((motor - last_motor) * rate - motor_rate)
         knee_rate += alpha * ((knee - last_knee) * rate - knee_rate)
         self._encoder = (motor, knee, motor_rate, knee_rate)
 
     def get_observation(self, physics: KneePhysics) -> collections.OrderedDict:
-        # One fresh buffer per step: the observations of different steps share no memory.
-        values = np.array((*self._encoder, *self.reference(physics.time())))
-        obs = collections.OrderedDict()
-        for index, key in enumerate(OBSERVATION_KEYS):
-            obs[key] = values[index : index + 1]
-        return obs
+        # One fresh buffer per step (the observations of different steps share no memory),
+        # one row of it per entry.
+        values = np.array((self._encoder + self._reference,)).T
+        return collections.OrderedDict(zip(OBSERVATION_KEYS, values, strict=True))
 
     def get_reward(self, physics: KneePhysics) -> float:
-        return tracking_reward(self._true_knee - self.reference(physics.time())[0])
+        return tracking_reward(self._true_knee - self._reference[0])
 
 
 OBSERVATION_KEYS: tuple[str, ...] = (

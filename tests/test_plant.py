@@ -294,28 +294,42 @@ def test_a_reset_gives_the_same_episode_bit_for_bit():
 # ------------------------------------------------------------------ bad plugin input
 
 
-@pytest.mark.parametrize(
-    ("edit", "names"),
-    [
-        (('key="stiffness" value="30000.0"', 'key="stiffness" value="-3"'), "stiffness: must be > 0"),
-        (('key="damping" value="20.0"', 'key="damping" value="nan"'), "damping: not a finite number"),
-        (('key="friction_coefficient" value="0.12"', 'key="friction_coefficient" value="1.2"'), "friction_coefficient: must be in [0, 1)"),
-        (('value="20.0 40.0 80.0"', 'value="20.0 0 80.0"'), "drift_periods: must be > 0"),
-        (('value="gearhead_play mount_play mesh_play"', 'value="gearhead_play mount_play knee"'), "joints: no such joint"),
-        (('<general name="mesh_play_damper" class="gap_damper" joint="mesh_play"/>', ""), "an unlimited hinge needs a general actuator"),
-    ],
-)  # fmt: skip
-def test_a_plugin_config_out_of_range_is_one_line_and_exit_2(tmp_path, edit, names):
-    """A hand-edited MJCF whose plugin config is out of range: ``model --check`` refuses it
-    in one line naming the key (the plugin's own message), exit status 2."""
+BAD_CONFIGS = [
+    (('key="stiffness" value="30000.0"', 'key="stiffness" value="-3"'), "stiffness: must be > 0"),
+    (('key="damping" value="20.0"', 'key="damping" value="nan"'), "damping: not a finite number"),
+    (('key="friction_coefficient" value="0.12"', 'key="friction_coefficient" value="1.2"'), "friction_coefficient: must be in [0, 1)"),
+    (('value="20.0 40.0 80.0"', 'value="20.0 0 80.0"'), "drift_periods: must be > 0"),
+    (('value="gearhead_play mount_play mesh_play"', 'value="gearhead_play mount_play knee"'), "joints: no such joint"),
+    (('<general name="mesh_play_damper" class="gap_damper" joint="mesh_play"/>', ""), "an unlimited hinge needs a general actuator"),
+]  # fmt: skip
+
+
+def _edited(tmp_path, edit) -> str:
     text = model_path("nusbip_knee.xml").read_text()
     assert edit[0] in text
     bad = tmp_path / "edited.xml"
     bad.write_text(text.replace(edit[0], edit[1]))
-    done = console("model", "--check", str(bad), cwd=tmp_path)
-    assert done.returncode == 2
-    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
-    assert names in done.stderr and "edited.xml" in done.stderr
+    return str(bad)
+
+
+@pytest.mark.parametrize(("edit", "names"), BAD_CONFIGS)
+def test_a_plugin_config_out_of_range_is_one_line_and_exit_2(tmp_path, capsys, edit, names):
+    """A hand-edited MJCF whose plugin config is out of range: ``model --check`` refuses it
+    in one line naming the key (the plugin's own message), exit status 2."""
+    from knee_testbed import cli
+
+    assert cli.main(["model", "--check", _edited(tmp_path, edit)]) == 2
+    error = capsys.readouterr().err
+    assert len(error.strip().splitlines()) == 1, error
+    assert names in error and "edited.xml" in error
+
+
+def test_model_check_through_the_console(tmp_path):
+    """The same as a user runs it: one line and exit 2 for a bad file; the default plant's
+    gaps for ``models/scene.xml``."""
+    done = console("model", "--check", _edited(tmp_path, BAD_CONFIGS[0][0]), cwd=tmp_path)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    assert BAD_CONFIGS[0][1] in done.stderr
     good = console("model", "--check", str(model_path("scene.xml")), cwd=tmp_path)
     assert good.returncode == 0 and "total gap 26.0500 deg" in good.stdout
 
