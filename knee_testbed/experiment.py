@@ -263,7 +263,7 @@ def _simulate(
             u = min(max(u_raw, -limit), limit)
             seen = time_step.observation
             reference = float(seen["reference"][0])
-            knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high = readings
+            knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high, tip = readings
             add(
                 (
                     t,
@@ -281,6 +281,7 @@ def _simulate(
                     float(seen["knee_velocity"][0]),
                     low,
                     high,
+                    tip,
                 )
             )
             play_velocity[k] = play_rate

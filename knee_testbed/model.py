@@ -281,7 +281,11 @@ def build_spec(
 
 
 CHAIN_JOINTS: tuple[str, ...] = ("motor", *PLAY_JOINTS, "shank_flex")
-"""The coaxial hinges from the thigh to the shank; the knee angle is their sum."""
+"""The coaxial hinges from the thigh to the shank; the shank tip's angle is their sum."""
+
+KNEE_JOINTS: tuple[str, ...] = ("motor", *PLAY_JOINTS)
+"""The hinges up to the knee gear: the knee joint's angle (where its encoder sits, thesis
+sec. 4.2, Fig. 4.3) is their sum, before the shank's flex."""
 
 
 def nominal_drift(params: KneeParams) -> tuple[tuple[float, float, float], ...]:
@@ -323,15 +327,17 @@ def _configure_drive_train(
 
 
 def _rebuild_knee_tendon(spec: mujoco.MjSpec) -> None:
-    """Re-creates the ``knee`` tendon over the hinges this fidelity keeps."""
-    damping = spec.tendon("knee").damping.copy()
-    spec.delete(spec.tendon("knee"))
-    tendon = spec.add_tendon(name="knee")
-    tendon.damping = damping
+    """Re-creates the ``knee`` (the joint, where its encoder sits: up to the knee gear) and
+    ``shank_tip`` (the flex included) tendons over the hinges this fidelity keeps."""
     present = {joint.name for joint in spec.joints}
-    for name in CHAIN_JOINTS:
-        if name in present:
-            tendon.wrap_joint(name, 1.0)
+    for name, joints in (("knee", KNEE_JOINTS), ("shank_tip", CHAIN_JOINTS)):
+        damping = spec.tendon(name).damping.copy()
+        spec.delete(spec.tendon(name))
+        tendon = spec.add_tendon(name=name)
+        tendon.damping = damping
+        for joint in joints:
+            if joint in present:
+                tendon.wrap_joint(joint, 1.0)
 
 
 def _scale_shank_geometry(spec: mujoco.MjSpec, leg_length: float) -> None:

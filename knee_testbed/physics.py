@@ -88,11 +88,13 @@ class KneePhysics(dm_mujoco.Physics):
         mount = self._play_ids.get("mount_play")
         self._play_v_mount = -1 if mount is None else int(model.jnt_dofadr[mount])
         self._flex_q = int(model.jnt_qposadr[ids["shank_flex"]]) if "shank_flex" in ids else -1
-        # The chain's hinges are the model's only joints, in order: the knee angle is the
-        # sum of qpos (checked here, so a model change cannot silently break it).
-        adrs = sorted(int(model.jnt_qposadr[i]) for i in ids.values())
+        # The chain's hinges are the model's only joints, in order, the flex last: the knee
+        # joint's angle is the sum of qpos before the flex, the shank tip's the sum of all
+        # (checked here, so a model change cannot silently break it).
+        adrs = [int(model.jnt_qposadr[ids[name]]) for name in CHAIN_JOINTS if name in ids]
         if adrs != list(range(model.nq)) or model.nq != model.nv:
             raise ValueError("model: the knee chain must be the model's only (hinge) joints")
+        self._knee_count = model.nq - (1 if self._flex_q >= 0 else 0)
         self._actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "knee_motor")
         self._ctrl = self._raw_data.ctrl
         # The drive-train plugin's sensor: per play hinge (the builder lists them in
@@ -143,19 +145,25 @@ class KneePhysics(dm_mujoco.Physics):
         return float(self._qvel[self._motor_v])
 
     def knee_angle(self) -> float:
-        """Shank angle from hanging straight down, rad: the sum of the chain's hinge angles."""
+        """The knee joint's angle from hanging straight down, rad: where its encoder sits
+        (thesis sec. 4.2, Fig. 4.3), the sum of the hinge angles up to the knee gear."""
         # A Python sum of a list: numpy's reduction costs 6 times as much on 5 values.
-        return sum(self._qpos.tolist())
+        return sum(self._qpos.tolist()[: self._knee_count])
 
     def knee_velocity(self) -> float:
-        return sum(self._qvel.tolist())
+        return sum(self._qvel.tolist()[: self._knee_count])
+
+    def shank_tip_angle(self) -> float:
+        """The shank tip's angle, rad: the knee joint's plus the shank's flex."""
+        return sum(self._qpos.tolist())
 
     def readings(self) -> tuple[float, ...]:
         """The state a run records, read at once: knee angle, motor angle, mount play angle,
         knee velocity, motor velocity, mount play velocity (rad, rad/s), the mount's contact
-        side (-1, 0, +1; ``contact_side``), and the lower and upper end of the whole dead
-        zone in force (sums of the play hinges' ends, rad)."""
+        side (-1, 0, +1; ``contact_side``), the lower and upper end of the whole dead zone
+        in force (sums of the play hinges' ends, rad), and the shank tip's angle (rad)."""
         qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
+        joints = self._knee_count
         sensor = self._drive_train.tolist()
         mount = self._drive_train_index.get("mount_play")
         low = sum(sensor[i + 1] for i in self._drive_train_index.values())
@@ -166,15 +174,16 @@ class KneePhysics(dm_mujoco.Physics):
             play, rate = qpos[self._play_q["mount_play"]], qvel[self._play_v_mount]
             side = -1 if play <= sensor[mount + 1] else 1 if play >= sensor[mount + 2] else 0
         return (
-            sum(qpos),
+            sum(qpos[:joints]),
             qpos[self._motor_q],
             play,
-            sum(qvel),
+            sum(qvel[:joints]),
             qvel[self._motor_v],
             rate,
             side,
             low,
             high,
+            sum(qpos),
         )
 
     def play_angle(self, name: str = "mount_play") -> float:
@@ -183,7 +192,7 @@ class KneePhysics(dm_mujoco.Physics):
         return 0.0 if adr is None else float(self._qpos[adr])
 
     def total_play_angle(self) -> float:
-        """Sum of all play hinges' angles: knee minus motor, less the shank's flex."""
+        """Sum of all play hinges' angles: the knee joint's angle minus the motor's."""
         return float(sum(self._qpos[adr] for adr in self._play_q.values()))
 
     def set_play_angle(self, name: str, angle: float) -> None:

@@ -70,7 +70,7 @@ class KneeTask(base.Task):
         # these): motor, knee angles, motor, knee velocities; the reference; the true knee.
         self._encoder = (0.0, 0.0, 0.0, 0.0)
         self._reference = (0.0, 0.0, 0.0)
-        self._true_knee = 0.0
+        self._true_knee = self._tip = 0.0
 
     # The reference trajectory: angle, velocity and acceleration at time t.
     def reference(self, t: float) -> tuple[float, float, float]:
@@ -111,6 +111,7 @@ class KneeTask(base.Task):
     def _read_encoders(self, physics: KneePhysics, reset: bool = False) -> None:
         motor, knee = physics.motor_angle(), physics.knee_angle()
         self._true_knee = knee
+        self._tip = physics.shank_tip_angle()
         # Once per control step, for the observation and the reward.
         self._reference = self.reference(physics.time())
         if not self._realistic_sensors:
@@ -134,7 +135,7 @@ class KneeTask(base.Task):
     def get_observation(self, physics: KneePhysics) -> collections.OrderedDict:
         # One fresh buffer per step (the observations of different steps share no memory),
         # one row of it per entry.
-        values = np.array((self._encoder + self._reference,)).T
+        values = np.array((self._encoder + self._reference + (self._tip,),)).T
         return collections.OrderedDict(zip(OBSERVATION_KEYS, values, strict=True))
 
     def get_reward(self, physics: KneePhysics) -> float:
@@ -149,8 +150,11 @@ OBSERVATION_KEYS: tuple[str, ...] = (
     "reference",
     "reference_velocity",
     "reference_acceleration",
+    "shank_tip_angle",
 )
-"""The observation's entries, in order: encoder angles and velocities (rad, rad/s), then the reference."""
+"""The observation's entries, in order: the encoders' angles and velocities (rad, rad/s:
+the motor's, and the knee joint's), the reference and its two derivatives, and the shank
+tip's angle (rad, exact: the knee joint's plus the flex; no sensor of the thesis's robot)."""
 
 
 class TrackSine(KneeTask):

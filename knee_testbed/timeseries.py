@@ -30,7 +30,7 @@ class Column:
 COLUMN_TABLE: tuple[Column, ...] = (
     Column("t", "s", "time of the control step"),
     Column("reference", "rad", "reference knee angle"),
-    Column("knee_angle", "rad", "knee angle, exact (the simulator's)"),
+    Column("knee_angle", "rad", "knee joint angle, exact (the simulator's; before the shank's flex)"),
     Column("motor_angle", "rad", "gearhead output angle, exact"),
     Column("play_angle", "rad", "mount play hinge angle, exact (0: the middle of its gap)"),
     Column("u", "V", "motor command after the +-1 V limit"),
@@ -48,6 +48,7 @@ COLUMN_TABLE: tuple[Column, ...] = (
         " hinges' lower ends (the mesh play drifts on full)",
     ),
     Column("gap_high", "rad", "upper end of the whole dead zone in force (sum of upper ends)"),
+    Column("shank_tip_angle", "rad", "shank tip angle, exact: the knee joint's plus the flex"),
 )
 """Every column of timeseries.csv, in order (``knee-testbed list --columns``)."""
 

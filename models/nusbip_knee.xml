@@ -3,7 +3,8 @@
   Hu Jiayi (NUS 2005), sec. 4.2: Faulhaber 38/1 gearhead (<= 1 deg play), the motor
   mount where the pipe slides on the motor shaft (~23 deg play, dry friction) and the
   gear mesh (1.5-3 deg play). All hinges are coaxial with the knee axis (MuJoCo's
-  backlash recipe); the knee angle is the sum of the chain's hinge angles.
+  backlash recipe). The knee encoder sits at the knee joint (sec. 4.2): the knee angle is
+  the sum of the hinge angles up to the knee gear; the shank's tip adds its flex.
 
   This file is the default plant: `full` fidelity at the nominal parameters, exactly as
   knee_testbed.model builds it (tests/test_model_xml.py checks it); with the drive-train
@@ -149,8 +150,16 @@
   </worldbody>
 
   <tendon>
-    <!-- The knee angle: the sum of the chain's coaxial hinge angles. -->
+    <!-- The knee joint's angle, where encoder B sits (sec. 4.2, Fig. 4.3): the drive train's
+         hinges up to the knee gear, before the shank's flex. -->
     <fixed name="knee">
+      <joint joint="motor" coef="1"/>
+      <joint joint="gearhead_play" coef="1"/>
+      <joint joint="mount_play" coef="1"/>
+      <joint joint="mesh_play" coef="1"/>
+    </fixed>
+    <!-- The shank's tip: every hinge of the chain, the flex included. -->
+    <fixed name="shank_tip">
       <joint joint="motor" coef="1"/>
       <joint joint="gearhead_play" coef="1"/>
       <joint joint="mount_play" coef="1"/>
@@ -174,6 +183,7 @@
     <tendonpos name="knee_encoder" tendon="knee"/>
     <jointvel name="motor_tachometer" joint="motor"/>
     <tendonvel name="knee_tachometer" tendon="knee"/>
+    <tendonpos name="shank_tip_angle" tendon="shank_tip"/>
     <!-- Per play hinge (in the plugin's joint order): gap-end torque (N m), lower and upper
          end in force (rad); then the mount's friction limit (N m). -->
     <plugin name="drive_train" instance="drive_train"/>

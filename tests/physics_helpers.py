@@ -22,8 +22,8 @@ def make_physics(fidelity: str = "full", **changes) -> KneePhysics:
 
 
 def add_knee_damping(physics: KneePhysics, damping: float) -> None:
-    """Viscous damping of the shank against the world (through the knee tendon)."""
-    tendon = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_TENDON, "knee")
+    """Viscous damping of the shank against the world (through the shank tip's tendon)."""
+    tendon = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_TENDON, "shank_tip")
     physics.model.tendon_damping[tendon] = damping
 
 

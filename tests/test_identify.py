@@ -30,6 +30,7 @@ from knee_testbed.identify import (
 )
 from knee_testbed.identify.encoders import estimate_from_strikes, fit_ends
 from knee_testbed.identify.strikes import Strike
+from knee_testbed.model import chain_inertias
 from knee_testbed.output import foreign_entry
 from knee_testbed.params import FIDELITIES, KneeParams
 
@@ -65,11 +66,34 @@ def simulate(
         widths = sum(float(np.diff(physics.gap_ends(n))[0]) for n in physics.play_joints())
         obs = step.observation
         rows.append(
-            (physics.time(), action[0], obs["motor_angle"][0], obs["knee_angle"][0], widths)
+            (
+                physics.time(),
+                action[0],
+                obs["motor_angle"][0],
+                obs["knee_angle"][0],
+                widths,
+                physics.knee_angle(),
+                physics.shank_tip_angle(),
+            )
         )
         step = env.step(action)
-    t, u, motor, knee, gap = (np.array(c) for c in zip(*rows, strict=True))
-    return {"t": t, "u": u, "motor_encoder": motor, "knee_encoder": knee, "true_gap": gap}
+    t, u, motor, knee, gap, joint, tip = (np.array(c) for c in zip(*rows, strict=True))
+    return {
+        "t": t,
+        "u": u,
+        "motor_encoder": motor,
+        "knee_encoder": knee,
+        "true_gap": gap,
+        "knee_joint": joint,
+        "shank_tip": tip,
+    }
+
+
+def load_side_angle(log, fidelity: str) -> np.ndarray:
+    """What the knee reconstructed from the momentum is: the load side's inertia-weighted
+    angle, the parts between at the joint and the shank at its tip (exact)."""
+    _, between, shank = chain_inertias(KneeParams(), fidelity)
+    return (between * log["knee_joint"] + shank * log["shank_tip"]) / (between + shank)
 
 
 def write_log(
@@ -286,16 +310,18 @@ def test_a_log_that_only_strikes_the_ends_is_measured_from_its_strikes(struck_lo
 
 def test_a_strike_is_measured_with_the_drive_train_of_its_run(struck_logs):
     """The chain the strikes are fitted with decides the ends. With a flex 10 % stiffer
-    than the run's the ``full`` log misses the gap (+0.24 deg measured); with another
-    fidelity's chain the strikes do not fit (``full`` as ``sandwiched``: 3 deg off
-    if taken) or fit no better than free motion (``sandwiched`` as rigid stops), and
-    are refused, not measured."""
+    than the run's the ``full`` strikes do not fit (median residual 0.026 deg, above the
+    0.018 limit: the knee encoder at the joint sees the flex only through the strike's
+    dynamics); with another fidelity's chain the strikes do not fit or fit no better than
+    free motion (``full`` as ``sandwiched``, ``sandwiched`` as ``full`` or as rigid stops),
+    and are refused, not measured."""
     full, sandwiched = struck_logs["full"], struck_logs["sandwiched"]
     stiffer = KneeParams(shank_stiffness=1650.0)
-    assert from_strikes(full, params=stiffer).total_gap_deg - true_mean_deg(full) > 0.15
     with pytest.raises(ValueError, match="do not fit the drive train"):
+        from_strikes(full, params=stiffer)
+    with pytest.raises(ValueError, match="do not fit the drive train|nor strikes them"):
         from_strikes(full, fidelity="sandwiched")
-    with pytest.raises(ValueError, match="do not fit the drive train"):
+    with pytest.raises(ValueError, match="do not fit the drive train|nor strikes them"):
         from_strikes(sandwiched, fidelity="full")
     with pytest.raises(ValueError, match="nor strikes them"):
         from_strikes(sandwiched, fidelity="ideal")
@@ -310,13 +336,13 @@ def test_motor_only_measures_a_limit_cycle_from_its_strikes(struck_logs, fidelit
     estimate = from_motor(log["t"], log["u"], log["motor_encoder"], fidelity=fidelity)
     assert estimate.method == "motor_strikes" and estimate.crossings >= 10
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
-    knee_error = estimate.psi - (log["motor_encoder"] - log["knee_encoder"])
+    knee_error = estimate.psi - (log["motor_encoder"] - load_side_angle(log, fidelity))
     assert math.degrees(np.std(knee_error)) < 0.05
     # A log cut mid-swing starts far from rest: the start is fitted all the same.
     cut = {name: column[log["t"] >= 1.3] for name, column in log.items()}
     estimate = from_motor(cut["t"], cut["u"], cut["motor_encoder"], fidelity=fidelity)
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(cut), abs=0.1)
-    knee_error = estimate.psi - (cut["motor_encoder"] - cut["knee_encoder"])
+    knee_error = estimate.psi - (cut["motor_encoder"] - load_side_angle(cut, fidelity))
     assert math.degrees(np.std(knee_error)) < 0.05
     # The momentum needs the drive train's friction and flex: the full log read as
     # sandwiched is refused.
@@ -377,13 +403,13 @@ def test_a_folder_s_config_sets_the_drive_train(tmp_path, struck_logs):
     config = tmp_path / "config.json"
     config.write_text(json.dumps({"fidelity": "full", "params": {"shank_stiffness": 1650.0}}))
     assert run_model(tmp_path) == (KneeParams(shank_stiffness=1650.0), "full")
-    stiffer, _ = identify_folder(tmp_path)
+    with pytest.raises(ValueError, match="do not fit the drive train"):
+        identify_folder(tmp_path)  # the config's stiffer flex is used: its chain misfits
     # A name from another version is left out.
     config.write_text(json.dumps({"fidelity": "full", "params": {"retired_name": 1.0}}))
     assert run_model(tmp_path) == (KneeParams(), "full")
     estimate, _ = identify_folder(tmp_path)
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
-    assert stiffer.total_gap_deg - estimate.total_gap_deg > 0.15
     config.write_text("not json")
     assert run_model(tmp_path) == (KneeParams(), "full")
     config.write_text(json.dumps({"fidelity": ["full"]}))
@@ -398,27 +424,28 @@ def test_a_folder_s_config_sets_the_drive_train(tmp_path, struck_logs):
 
 
 def test_strikes_at_one_end_only_are_refused():
-    """The adaptive law on ``full`` after 3 s: psi strikes the upper end and turns round
-    inside the gap, never reaching the lower end."""
+    """The adaptive law on ``full``: psi swings across most of the gap early on and then
+    stays at the upper end (12.84 to 12.91 deg after 3 s, the end at 12.86), never
+    reaching the lower end: refused, from both encoders and from the motor's."""
     log = simulate("adaptive", "full", 6.0)
     late = {name: column[log["t"] >= 3.0] for name, column in log.items()}
-    with pytest.raises(ValueError, match="never crosses the gap twice"):
+    with pytest.raises(ValueError, match="only struck, never driven against"):
         from_strikes(late)
-    # The whole 6 s: psi swings across most of the gap early on but stops short of the
-    # lower end (its two excursions there are turns inside the gap, not strikes).
-    with pytest.raises(ValueError, match="never crosses the gap twice.*nor strikes them"):
+    with pytest.raises(ValueError, match="never crosses the gap twice"):
         from_strikes(log)
-    for part in (late, log):
-        with pytest.raises(ValueError, match="never crosses the gap twice"):
-            from_motor(part["t"], part["u"], part["motor_encoder"])
+    with pytest.raises(ValueError, match="never crosses the gap twice"):
+        from_motor(late["t"], late["u"], late["motor_encoder"])
+    with pytest.raises(ValueError, match="never comes within 5 deg of hanging level"):
+        from_motor(log["t"], log["u"], log["motor_encoder"])
 
 
 def test_turns_inside_the_gap_on_a_reconstructed_knee_are_not_strikes():
-    """Adaptive on ``full``, 20 s, seed 0: psi never reaches the lower end. On the smooth
-    knee from the momentum its turns there fit the chain 0.001 deg RMS against free
-    motion's 0.003; without the residual floor they passed for strikes (1.16 deg off)."""
+    """Adaptive on ``full``, 20 s, seed 0: psi never reaches the lower end (-5.2 deg at
+    most, the end at -12.9). On the smooth knee from the momentum its turns inside the
+    gap fit the chain about as well as free motion, so with the residual floor they are
+    not taken for strikes and the log is refused."""
     log = simulate("adaptive", "full", 20.0, seed=0)
-    with pytest.raises(ValueError, match="never crosses the gap twice"):
+    with pytest.raises(ValueError, match="fewer than 50 samples in contact under load"):
         from_motor(log["t"], log["u"], log["motor_encoder"])
 
 

@@ -66,6 +66,7 @@ from knee_testbed.identify.estimate import (
 )
 from knee_testbed.identify.shank import knee_from_motor
 from knee_testbed.identify.strikes import ImpactChain, find_strikes
+from knee_testbed.model import chain_inertias
 from knee_testbed.params import Fidelity, KneeParams
 
 METHOD = "motor_load"
@@ -132,7 +133,10 @@ def from_motor(
     if swung < MIN_CROSSINGS:
         raise loads_error
     drive = drive_acceleration(t, u, motor, params)
-    chain = ImpactChain.of(params, fidelity)
+    motor_side, between, shank = chain_inertias(params, fidelity)
+    # The reconstructed knee is the load side's inertia-weighted angle: the shank beyond
+    # the flex moves it by its share of the load's inertia.
+    chain = ImpactChain.of(params, fidelity, flex_seen=shank / (between + shank))
     for _ in range(STRIKE_PASSES):
         strikes = find_strikes(t, motor - knee, drive, chain)
         if count_crossings([strike.side for strike in strikes]) < MIN_CROSSINGS:

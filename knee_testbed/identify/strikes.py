@@ -1,14 +1,14 @@
 """Gap ends from strikes: psi's sharp reversals at the ends, fitted with the drive train.
 
 A limit cycle drives the two sides across the gap and back without resting at an end:
-psi = motor - knee encoder runs into an end, the contact decelerates it within a few
-milliseconds (4 ms on ``sandwiched``, about 25 ms on ``full``, where the shank's flex is in
-series) and it leaves. Its extreme lies past the end by the contact's deflection (up to
+psi = motor - knee encoder (at the joint, before the shank's flex: the play alone) runs
+into an end, the contact decelerates it within a few milliseconds (4 ms on ``sandwiched``,
+about 25 ms on ``full``, where the shank's flex is in series) and it leaves. Its extreme lies past the end by the contact's deflection (up to
 1.7 deg on ``full`` for the PID limit cycle), so the extremes overstate the gap. Each strike
 is fitted instead with the drive train it compresses (``ImpactChain``, the nominal
 parameters of the model), relative to an end c and with s = +1 at the upper end:
 
-    y'' = f(t) - F / J_m - (F - G) / J_b     motor against the parts between (y = s psi - c - x)
+    y'' = f(t) - F / J_m - (F - G) / J_b     motor against the parts between (y = s psi - c)
     x'' = (F - G) / J_b - G / J_s + g(t)     the parts between against the shank (x: the flex)
     F = ElastoBacklash(y) of the gap ends in series,  G = k_f x + d_f x'
 
@@ -102,10 +102,18 @@ class ImpactChain:
     flex_stiffness: float
     flex_damping: float
     rigid: bool
+    flex_seen: float = 0.0
+    """Share of the flex's deflection in the psi the strikes are measured on: 0 for the
+    knee encoder, which sits at the joint before the flex (thesis sec. 4.2); the knee
+    reconstructed from the drive train's momentum (``knee_testbed.identify.shank``) is the
+    load side's inertia-weighted angle, and sees the shank's share of it."""
 
     @classmethod
-    def of(cls, params: KneeParams, fidelity: str | Fidelity) -> ImpactChain:
-        """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``."""
+    def of(
+        cls, params: KneeParams, fidelity: str | Fidelity, flex_seen: float = 0.0
+    ) -> ImpactChain:
+        """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``, its
+        strikes seen with ``flex_seen`` of the flex's deflection."""
         features = fidelity_features(fidelity)
         stages = max(1, len(fidelity_gaps(params, features)))
         motor, between, shank = chain_inertias(params, features)
@@ -118,6 +126,7 @@ class ImpactChain:
             flex_stiffness=params.shank_stiffness if features.shank_flex else 0.0,
             flex_damping=params.shank_damping if features.shank_flex else 0.0,
             rigid=not features.elastic_gap_ends,
+            flex_seen=flex_seen if features.shank_flex else 0.0,
         )
 
     def contact_time(self) -> float:
@@ -267,7 +276,7 @@ def _simulate(
             struck = struck or y <= 0.0 < y + v * dt
             y += v * dt
         if (n + 1) % substeps == 0:
-            out[(n + 1) // substeps] = y + x
+            out[(n + 1) // substeps] = y + chain.flex_seen * x
     return out, struck
 
 
