@@ -230,6 +230,7 @@ def _simulate(
     table = Recorder(n, folder)
     play_velocity = np.zeros(n)
     gap = tuple(float(x) for x in physics.nominal_gap_ends("mount_play"))
+    has_clamp = physics.has_clamp()
     limit = float(physics.model.actuator_ctrlrange[physics.motor_actuator(), 1])
 
     time_step = env.reset()
@@ -263,7 +264,8 @@ def _simulate(
             u = min(max(u_raw, -limit), limit)
             seen = time_step.observation
             reference = float(seen["reference"][0])
-            knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high, tip = readings
+            (knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high, tip,
+             preload) = readings  # fmt: skip
             add(
                 (
                     t,
@@ -282,11 +284,14 @@ def _simulate(
                     low,
                     high,
                     tip,
+                    preload,
                 )
             )
             play_velocity[k] = play_rate
             if recorder is not None and recorder.due(k):
-                info = FrameInfo(t, reference, knee, u, play, gap, contact)
+                info = FrameInfo(
+                    t, reference, knee, u, play, gap, contact, preload if has_clamp else None
+                )
                 recorder.record(physics, info, k)
             start = clock()
             try:

@@ -14,6 +14,8 @@ the mount play hinge's contact state (-1 lower end, 0 inside the gap, +1 upper e
 - ``max_impact_speed``: largest relative speed (rad/s) of the mount play hinge on
   reaching a gap end, taken at the last sample inside the gap before the contact (from
   the hinge's own velocity when given, else from differences of its angle);
+- ``gap_jerks``: traversals of the whole dead zone by the motor in under ``JERK_SECONDS``
+  (``jerks``);
 - ``sim_time``, ``wall_time`` (simulation only: controller and physics), ``realtime_factor``;
 - step-like tasks (a constant target from ``step_time`` on) add ``overshoot_pct``,
   ``rise_time``, ``settling_time`` (``knee_testbed.step_metrics``, from the step on),
@@ -57,6 +59,7 @@ _TRACKING = (
     # has stopped following it.
     Metric("gap_crossings", ""),
     Metric("max_impact_speed", "rad/s", lower_is_better=True),
+    Metric("gap_jerks", "", lower_is_better=True),
 )
 _TIMING = (Metric("sim_time", "s"), Metric("wall_time", "s"), Metric("realtime_factor", ""))
 _STEP = (
@@ -84,6 +87,14 @@ below the knee's 4 Hz limit cycles and the laws' kHz chatter."""
 MIN_OSCILLATION_WINDOW = 4.0
 """The second half of the run must last this long (two periods of the cutoff), s."""
 
+JERK_SECONDS = 0.5
+"""A traversal of the whole dead zone by the motor faster than this is a jerk (thesis sec.
+4.4.2: under robust and adaptive control the motor "quickly traverses the gap and pushes
+the shank to the other direction" at about 40 s and 70 s; under PID it does not)."""
+
+END_BAND = 0.02
+"""Within this share of the dead zone's width of an end, the play is at that end."""
+
 SATURATION_TOLERANCE = 1e-6
 """|u| within this of the command limit counts as saturated (V)."""
 
@@ -102,6 +113,50 @@ def gap_crossings(contact: np.ndarray) -> int:
     if ends.size < 2:
         return 0
     return int(np.count_nonzero(np.diff(ends) != 0))
+
+
+def dead_zone_traversals(
+    t: np.ndarray, play: np.ndarray, low: np.ndarray, high: np.ndarray
+) -> list[tuple[float, float]]:
+    """(departure, arrival) times of each traversal of the whole dead zone by the motor:
+    from the last sample at one end to the first at the other.
+
+    Parameters
+    ----------
+    t : ndarray
+        Times, s.
+    play : ndarray
+        The whole play, knee joint angle minus motor angle, rad.
+    low, high : ndarray
+        The dead zone's ends in force at each sample, rad (``END_BAND`` of its width from
+        an end counts as at it).
+
+    Returns
+    -------
+    list of (float, float)
+        In time order.
+    """
+    band = END_BAND * (high - low)
+    side = np.where(play <= low + band, -1, np.where(play >= high - band, 1, 0))
+    at_end = np.flatnonzero(side != 0)
+    if at_end.size < 2:
+        return []
+    turns = np.flatnonzero(np.diff(side[at_end]) != 0)
+    return [(float(t[at_end[i]]), float(t[at_end[i + 1]])) for i in turns]
+
+
+def jerks(series: Mapping[str, np.ndarray]) -> list[tuple[float, float]]:
+    """The traversals of the whole dead zone faster than ``JERK_SECONDS`` in a timeseries."""
+    play = np.asarray(series["knee_angle"], dtype=float) - np.asarray(
+        series["motor_angle"], dtype=float
+    )
+    traversals = dead_zone_traversals(
+        np.asarray(series["t"], dtype=float),
+        play,
+        np.asarray(series["gap_low"], dtype=float),
+        np.asarray(series["gap_high"], dtype=float),
+    )
+    return [(start, end) for start, end in traversals if end - start < JERK_SECONDS]
 
 
 def oscillation_rms(t: np.ndarray, error: np.ndarray) -> float | None:
@@ -152,6 +207,7 @@ def tracking_metrics(
         "gap_fraction": _clean(np.mean(contact == 0)),
         "gap_crossings": gap_crossings(contact),
         "max_impact_speed": _clean(speeds.max()) if speeds.size else 0.0,
+        "gap_jerks": len(jerks(series)) if "gap_low" in series else None,
     }
 
 

@@ -255,7 +255,9 @@ def build_spec(
             joint.solref_limit = [2.0 * params.timestep, 1.0]
             joint.solimp_limit = RIGID_SOLIMP
     if features.dry_friction and "mount_play" in gaps:
-        loaded = params.mount_friction_coefficient > 0 and "mesh_play" in gaps
+        loaded = params.mount_clamp_torque > 0 or (
+            "mesh_play" in gaps and params.mount_friction_coefficient > 0
+        )
         floor = FRICTION_ROW_FLOOR if loaded else 0.0
         spec.joint("mount_play").frictionloss = max(params.mount_friction, floor)
     _configure_drive_train(spec, params, features, gaps)
@@ -309,11 +311,18 @@ def _configure_drive_train(
         "stiffness": repr(params.contact_stiffness),
         "damping": repr(params.contact_damping),
     }
-    if features.dry_friction and "mount_play" in gaps and "mesh_play" in gaps:
+    if features.dry_friction and "mount_play" in gaps:
+        config["friction_joint"] = "mount_play"
+        if "mesh_play" in gaps:
+            config.update(
+                friction_load_joint="mesh_play",
+                friction_coefficient=repr(params.mount_friction_coefficient),
+            )
         config.update(
-            friction_joint="mount_play",
-            friction_load_joint="mesh_play",
-            friction_coefficient=repr(params.mount_friction_coefficient),
+            clamp_torque=repr(params.mount_clamp_torque),
+            clamp_slip_angle=repr(params.clamp_slip_loosening_angle),
+            clamp_cycles=repr(params.clamp_loosening_cycles),
+            clamp_onset=repr(params.clamp_micro_slip_onset),
         )
     if features.gap_drift and "mesh_play" in gaps and params.mesh_gap_drift_deg > 0:
         amplitudes, periods, phases = zip(*nominal_drift(params), strict=True)
@@ -399,6 +408,10 @@ OUTSIDE_THE_STABILITY_CHECK = frozenset(
         "gearhead_friction",
         "mount_friction",
         "mount_friction_coefficient",
+        "mount_clamp_torque",
+        "clamp_slip_loosening_angle",
+        "clamp_loosening_cycles",
+        "clamp_micro_slip_onset",
         "contact_damping",
         "shank_damping",
         "motor_encoder_resolution_deg",
@@ -544,5 +557,9 @@ PLUGIN_CONFIG_KEYS: tuple[str, ...] = (
     "drift_amplitudes",
     "drift_periods",
     "drift_phases",
+    "clamp_torque",
+    "clamp_slip_angle",
+    "clamp_cycles",
+    "clamp_onset",
 )
 """The drive-train plugin's config attributes (``knee_testbed/plugin/drive_train.c``)."""

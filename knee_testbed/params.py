@@ -153,6 +153,37 @@ class KneeParams:
         0.9,
         "mount dry friction per N m carried through the gear mesh (sec. 4.4.2)",
     )
+    mount_clamp_torque: float = _field(
+        1.5,
+        "N m",
+        0.0,
+        50.0,
+        "set-screw clamp's friction at the mount when fitted (sec. 4.2; full fidelity)",
+    )
+    clamp_slip_loosening_angle: float = _field(
+        0.5,
+        "rad",
+        0.0,
+        1e3,
+        "slip of the mount that takes the clamp's preload to 1/e",
+        strict=True,
+    )
+    clamp_loosening_cycles: float = _field(
+        300.0,
+        "-",
+        0.0,
+        1e9,
+        "load reversals of +-mount_clamp_torque near the friction limit that take the"
+        " clamp's preload to 1/e",
+        strict=True,
+    )
+    clamp_micro_slip_onset: float = _field(
+        0.5,
+        "-",
+        0.0,
+        1.0,
+        "share of the mount's friction limit above which cyclic load loosens the clamp",
+    )
     contact_stiffness: float = _field(
         3.0e4,
         "N m/rad",

@@ -104,11 +104,15 @@ class KneePhysics(dm_mujoco.Physics):
         adr = int(model.sensor_adr[sensor])
         self._drive_train = self._raw_data.sensordata[adr : adr + int(model.sensor_dim[sensor])]
         self._drive_train_index = {name: 3 * i for i, name in enumerate(self._play_ids)}
+        # Its state: the drift's terms, then the clamp's preload and the torque it carried
+        # (when the model has a clamp: the sensor then reports the preload last).
         plugin = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PLUGIN, DRIVE_TRAIN)
         state = int(model.plugin_stateadr[plugin])
-        self._drift_state = self._raw_data.plugin_state[
-            state : state + int(model.plugin_statenum[plugin])
-        ]
+        clamp = int(model.sensor_dim[sensor]) - 3 * len(self._play_ids) - 1
+        drift = int(model.plugin_statenum[plugin]) - 2 * clamp
+        plugin_state = self._raw_data.plugin_state
+        self._drift_state = plugin_state[state : state + drift]
+        self._clamp_state = plugin_state[state + drift : state + drift + 2 * clamp]
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps; a new MuJoCo warning raises ``PhysicsError``.
@@ -161,7 +165,8 @@ class KneePhysics(dm_mujoco.Physics):
         """The state a run records, read at once: knee angle, motor angle, mount play angle,
         knee velocity, motor velocity, mount play velocity (rad, rad/s), the mount's contact
         side (-1, 0, +1; ``contact_side``), the lower and upper end of the whole dead zone
-        in force (sums of the play hinges' ends, rad), and the shank tip's angle (rad)."""
+        in force (sums of the play hinges' ends, rad), the shank tip's angle (rad) and the
+        mount clamp's preload (0 to 1)."""
         qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         joints = self._knee_count
         sensor = self._drive_train.tolist()
@@ -184,6 +189,7 @@ class KneePhysics(dm_mujoco.Physics):
             low,
             high,
             sum(qpos),
+            self._clamp_state[0] if len(self._clamp_state) else 1.0,
         )
 
     def play_angle(self, name: str = "mount_play") -> float:
@@ -250,9 +256,26 @@ class KneePhysics(dm_mujoco.Physics):
         return 0.0 if index is None else float(self._drive_train[index])
 
     def mount_friction_limit(self) -> float:
-        """The mount's dry-friction limit at the last step, N m (its constant part plus the
-        share of the mesh load; 0 without dry friction)."""
-        return float(self._drive_train[-1])
+        """The mount's dry-friction limit at the last step, N m (its constant part, the
+        share of the mesh load and the clamp's; 0 without dry friction)."""
+        return float(self._drive_train[3 * len(self._play_ids)])
+
+    def has_clamp(self) -> bool:
+        """Whether the mount has the set-screw clamp (``full``: the plugin's state holds it)."""
+        return len(self._clamp_state) > 0
+
+    def clamp_preload(self) -> float:
+        """The mount clamp's preload left, 0 to 1 of the fitted clamp (1 without a clamp)."""
+        return float(self._clamp_state[0]) if len(self._clamp_state) else 1.0
+
+    def clamp_carried_torque(self) -> float:
+        """The torque the mount's dry friction carried at the last step, N m (the clamp's
+        state: its loosening counts its changes; 0 without a clamp)."""
+        return float(self._clamp_state[1]) if len(self._clamp_state) else 0.0
+
+    def set_clamp_preload(self, preload: float) -> None:
+        """Sets the clamp's preload (plugin state; a reset fits it again: 1)."""
+        self._clamp_state[0] = preload
 
     def contact_side(self, name: str = "mount_play") -> int:
         """-1 at the gap's lower end, +1 at its upper end, 0 inside the gap (+1 without play)."""

@@ -30,7 +30,9 @@ class Column:
 COLUMN_TABLE: tuple[Column, ...] = (
     Column("t", "s", "time of the control step"),
     Column("reference", "rad", "reference knee angle"),
-    Column("knee_angle", "rad", "knee joint angle, exact (the simulator's; before the shank's flex)"),
+    Column(
+        "knee_angle", "rad", "knee joint angle, exact (the simulator's; before the shank's flex)"
+    ),
     Column("motor_angle", "rad", "gearhead output angle, exact"),
     Column("play_angle", "rad", "mount play hinge angle, exact (0: the middle of its gap)"),
     Column("u", "V", "motor command after the +-1 V limit"),
@@ -49,6 +51,11 @@ COLUMN_TABLE: tuple[Column, ...] = (
     ),
     Column("gap_high", "rad", "upper end of the whole dead zone in force (sum of upper ends)"),
     Column("shank_tip_angle", "rad", "shank tip angle, exact: the knee joint's plus the flex"),
+    Column(
+        "clamp_preload",
+        "1",
+        "preload left in the mount's set-screw clamp, 0 to 1 of the fitted clamp (full)",
+    ),
 )
 """Every column of timeseries.csv, in order (``knee-testbed list --columns``)."""
 

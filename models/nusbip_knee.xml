@@ -26,8 +26,10 @@
        knee_testbed.drive_train engine plugin (knee_testbed/plugin/drive_train.c; load its
        library with mj_loadPluginLibrary): the gap ends (Modelica's ElastoBacklash,
        K = stiffness N m/rad, D = damping N m s/rad), the mount's dry-friction limit growing
-       with the torque through the gear mesh, and the mesh gap's drift,
-       w(t) = sum a_i sin(2 pi t / T_i + phi_i) rad (its terms are the plugin's state). -->
+       with the torque through the gear mesh, the mesh gap's drift,
+       w(t) = sum a_i sin(2 pi t / T_i + phi_i) rad, and the mount's set-screw clamp, whose
+       preload slip and cyclic load take away (the drift's terms and the preload are the
+       plugin's state). -->
   <extension>
     <plugin plugin="knee_testbed.drive_train">
       <instance name="drive_train">
@@ -41,6 +43,10 @@
         <config key="drift_amplitudes" value="0.001454441043328608 0.001454441043328608 0.001454441043328608"/>
         <config key="drift_periods" value="20.0 40.0 80.0"/>
         <config key="drift_phases" value="0.0 0.0 0.0"/>
+        <config key="clamp_torque" value="1.5"/>
+        <config key="clamp_slip_angle" value="0.5"/>
+        <config key="clamp_cycles" value="300.0"/>
+        <config key="clamp_onset" value="0.5"/>
       </instance>
     </plugin>
   </extension>
@@ -185,7 +191,7 @@
     <tendonvel name="knee_tachometer" tendon="knee"/>
     <tendonpos name="shank_tip_angle" tendon="shank_tip"/>
     <!-- Per play hinge (in the plugin's joint order): gap-end torque (N m), lower and upper
-         end in force (rad); then the mount's friction limit (N m). -->
+         end in force (rad); then the mount's friction limit (N m) and its clamp's preload. -->
     <plugin name="drive_train" instance="drive_train"/>
   </sensor>
 </mujoco>

@@ -11,7 +11,11 @@ calls the plugin. At each physics step it computes, from the state:
   passive force, the other half into the hinge's damper actuator's ctrl, which
   implicitfast integrates implicitly (a trapezoidal damper);
 - the mount's dry-friction limit, c0 + c1 |tau_mesh|, written into its friction row;
-- the mesh gap's ends, moved out by the drift w(t) = sum a_i sin(2 pi t / T_i + phi_i).
+- the mesh gap's ends, moved out by the drift w(t) = sum a_i sin(2 pi t / T_i + phi_i);
+- the mount clamp's share of the friction limit, clamp_torque x p; after each step
+  (``mj_step`` one at a time, as the plugin's advance callback runs at its end) the
+  preload p loses exp(-(|q'| h / slip_angle + L)), L = |tau - tau_prev| / (4 N T_c) while
+  the friction carries more than onset x its limit.
 
 It is written independently of ``knee_testbed/plugin/drive_train.c`` but with the same
 floating-point operations in the same order, so the two agree to the last bit on any
@@ -68,13 +72,23 @@ class PlantReference:
             )
         self.friction_dof = -1
         self.coefficient = 0.0
+        self.load_index = -1
         if "friction_joint" in config:
             self.friction_dof = int(model.jnt_dofadr[self._joint(config["friction_joint"])])
-            self.coefficient = float(config["friction_coefficient"])
-            self.load_index = self.names.index(config["friction_load_joint"])
+            if "friction_load_joint" in config:
+                self.coefficient = float(config["friction_coefficient"])
+                self.load_index = self.names.index(config["friction_load_joint"])
         drift = config.get("drift_joint")
         self.drift_index = self.names.index(drift) if drift else -1
         self.drift = np.zeros((3, 0))
+        self.clamp_declared = "clamp_torque" in config
+        self.clamp_torque = float(config.get("clamp_torque", 0.0))
+        if self.clamp_declared:
+            self.slip_angle = float(config["clamp_slip_angle"])
+            self.cycles = float(config["clamp_cycles"])
+            self.onset = float(config["clamp_onset"])
+        self.preload, self.carried = 1.0, 0.0
+        self.evaluated_preload = 1.0
         self.torques = [0.0] * len(self.names)
         self.ends = [(0.0, 0.0)] * len(self.names)
         self.friction_limit = 0.0
@@ -94,6 +108,8 @@ class PlantReference:
         data.qfrc_applied[:] = physics.data.qfrc_applied
         data.xfrc_applied[:] = physics.data.xfrc_applied
         self.drift = physics.drift_terms() if physics.has_gap_drift() else np.zeros((3, 0))
+        self.preload = physics.clamp_preload()
+        self.carried = physics.clamp_carried_torque()
         self.forward()
 
     def evaluate(self, data: mujoco.MjData) -> list[float]:
@@ -127,22 +143,45 @@ class PlantReference:
         self.friction_limit = 0.0
         if self.friction_dof >= 0:
             constant = float(self.model.dof_frictionloss[self.friction_dof])
-            self.friction_limit = constant + self.coefficient * abs(self.torques[self.load_index])
+            load = self.torques[self.load_index] if self.load_index >= 0 else 0.0
+            self.friction_limit = constant + self.coefficient * abs(load)
+            if self.clamp_torque > 0:
+                self.friction_limit += self.clamp_torque * self.preload
+        self.evaluated_preload = self.preload
         return forces
+
+    def _friction_row(self, data: mujoco.MjData) -> int:
+        for row in range(data.ne, data.ne + data.nf):
+            if (
+                data.efc_type[row] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
+                and data.efc_id[row] == self.friction_dof
+            ):
+                return row
+        return -1
+
+    def _loosen(self) -> None:
+        """The clamp's preload after a step: what slip and cyclic load took."""
+        data = self.data
+        row = self._friction_row(data)
+        carried = float(data.efc_force[row]) if row >= 0 else 0.0
+        limit = float(data.efc_frictionloss[row]) if row >= 0 else 0.0
+        rate = float(data.qvel[self.friction_dof])
+        loss = abs(rate) * self.model.opt.timestep / self.slip_angle
+        if max(abs(carried), abs(self.carried)) > self.onset * limit:
+            loss += abs(carried - self.carried) / (4 * self.cycles * self.clamp_torque)
+        self.preload = self.preload * math.exp(-loss)
+        self.carried = carried
 
     def _passive(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         forces = self.evaluate(data)
         for (_, dadr, damper), force in zip(self.hinges, forces, strict=True):
             if damper >= 0:
                 data.qfrc_passive[dadr] += force
-        if self.friction_dof < 0 or self.coefficient == 0:
+        if self.friction_dof < 0 or (self.coefficient == 0 and self.clamp_torque == 0):
             return
-        for row in range(data.ne, data.ne + data.nf):
-            if (
-                data.efc_type[row] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
-                and data.efc_id[row] == self.friction_dof
-            ):
-                data.efc_frictionloss[row] = self.friction_limit
+        row = self._friction_row(data)
+        if row >= 0:
+            data.efc_frictionloss[row] = self.friction_limit
 
     @contextlib.contextmanager
     def _installed(self):
@@ -158,7 +197,10 @@ class PlantReference:
 
     def step(self, nstep: int = 1) -> None:
         with self._installed():
-            mujoco.mj_step(self.model, self.data, nstep)
+            for _ in range(nstep):
+                mujoco.mj_step(self.model, self.data)
+                if self.clamp_torque > 0:
+                    self._loosen()
 
     def sensor(self) -> np.ndarray:
         """What the plugin's sensor reports at the last step's state, for comparison."""
@@ -167,4 +209,5 @@ class PlantReference:
             for torque, (low, high) in zip(self.torques, self.ends, strict=True)
             for x in (torque, low, high)
         ]
-        return np.array([*values, self.friction_limit])
+        clamp = [self.evaluated_preload] if self.clamp_declared else []
+        return np.array([*values, self.friction_limit, *clamp])

@@ -26,6 +26,7 @@ from knee_testbed import model as knee_model
 NO_FRICTION = {
     "mount_friction": 0.0,
     "mount_friction_coefficient": 0.0,
+    "mount_clamp_torque": 0.0,
     "gearhead_friction": 0.0,
     "mesh_gap_drift_deg": 0.0,
 }

@@ -42,7 +42,11 @@ def test_mount_friction_holds_the_shank_without_creep(angle_deg):
     """Knee 3/5/6 deg off hanging (gravity 0.43/0.72/0.87 N m), mount friction 1 N m, motor
     held: once settled the mount slips less than 0.002 deg/s."""
     physics = make_physics(
-        "full", mount_friction=1.0, mount_friction_coefficient=0.0, mesh_gap_drift_deg=0.0
+        "full",
+        mount_friction=1.0,
+        mount_friction_coefficient=0.0,
+        mount_clamp_torque=0.0,
+        mesh_gap_drift_deg=0.0,
     )
     for name in ("gearhead_play", "mesh_play"):
         physics.set_play_angle(name, physics.gap_ends(name)[0])
@@ -91,6 +95,7 @@ def _sliding_acceleration(
         gravity=0.0,
         mount_friction=constant,
         mount_friction_coefficient=coefficient,
+        mount_clamp_torque=0.0,
         mesh_gap_drift_deg=0.0,
         shank_damping=50.0,  # the flex critically damped: its ringing would blur the fit
     )
@@ -138,6 +143,7 @@ def test_mount_friction_limit_follows_the_mesh_load():
             gravity=0.0,
             mount_friction=0.03,
             mount_friction_coefficient=coefficient,
+            mount_clamp_torque=0.0,
             mesh_gap_drift_deg=0.0,
         )
         for name in ("gearhead_play", "mesh_play"):

@@ -51,6 +51,9 @@ def simulate(
     seed: int = 1,
     **gains,
 ) -> dict[str, np.ndarray]:
+    # The mount's clamp off: a fitted clamp holds the mount's gap shut until it loosens,
+    # and these logs are of the gap being crossed (the clamp has its own tests).
+    params = (params or KneeParams()).replace(mount_clamp_torque=0.0)
     env = knee_testbed.load(
         task,
         fidelity=fidelity,

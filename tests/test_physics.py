@@ -56,6 +56,7 @@ def _dead_zone_width(gaps_deg: tuple[float, float, float]) -> tuple[float, float
         mesh_gap_drift_deg=0.0,
         mount_friction=0.0,
         mount_friction_coefficient=0.0,
+        mount_clamp_torque=0.0,
         gravity=0.0,
     )
     # Enough damping that the shank coasts < 0.5 % of the gap after the motor leaves it.
@@ -119,6 +120,7 @@ def test_gap_end_penetration_at_rated_torque(fidelity):
         gravity=0.0,
         mount_friction=0.0,
         mount_friction_coefficient=0.0,
+        mount_clamp_torque=0.0,
         mesh_gap_drift_deg=0.0,
     )
     hold_static(physics, physics.params.torque_at_1v)
@@ -138,6 +140,7 @@ def test_contact_stiffness_in_physical_units(fidelity, stiffness):
         gravity=0.0,
         mount_friction=0.0,
         mount_friction_coefficient=0.0,
+        mount_clamp_torque=0.0,
         mesh_gap_drift_deg=0.0,
         contact_stiffness=stiffness,
     )
@@ -217,6 +220,7 @@ def test_energy_conserved_without_losses():
         gearhead_friction=0.0,
         mount_friction=0.0,
         mount_friction_coefficient=0.0,
+        mount_clamp_torque=0.0,
         **ZERO_PLAY,
     )
     disable_motor_losses(physics)
@@ -261,7 +265,9 @@ def test_energy_never_increases_with_everything_on():
 def test_mount_friction_carries_the_shank_inside_the_gap(friction):
     """Gravity off: with the socket's dry friction the shank follows the motor inside the gap
     (thesis sec. 4.4.2): the key stays put in its slot; without it the key slides in the slot."""
-    physics = make_physics("full", gravity=0.0, mount_friction=friction, mesh_gap_drift_deg=0.0)
+    physics = make_physics(
+        "full", gravity=0.0, mount_friction=friction, mount_clamp_torque=0.0, mesh_gap_drift_deg=0.0
+    )
     for name in physics.play_joints():
         physics.set_play_angle(name, 0.0)
     dt = physics.params.timestep

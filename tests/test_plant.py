@@ -31,8 +31,14 @@ STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 def _lockstep(fidelity: str, task: str, duration: float):
     """PID on ``task`` through the environment (the plugin) and the Python reference driven
     by the same commands, side by side; the largest differences and what the run covered."""
+    # A 10 s period: the mount's gap is crossed both ways within the run.
+    kwargs = {"period": 10.0} if task == "track_sine" else None
     env = knee_testbed.load(
-        task, fidelity=fidelity, seed=0, environment_kwargs={"time_limit": duration}
+        task,
+        fidelity=fidelity,
+        seed=0,
+        environment_kwargs={"time_limit": duration},
+        task_kwargs=kwargs,
     )
     policy = controllers.make("pid")
     time_step = env.reset()
@@ -58,7 +64,7 @@ def _lockstep(fidelity: str, task: str, duration: float):
             speed = abs(physics.data.qvel[mount])
             stuck += speed < 1e-6
             sliding += speed > 1e-2
-    return worst, np.array(sides), stuck, sliding, np.array(ends)
+    return worst, np.array(sides), stuck, sliding, np.array(ends), physics.clamp_preload()
 
 
 CASES = [(fidelity, "track_sine", 20.0) for fidelity in FIDELITIES] + [
@@ -68,12 +74,13 @@ CASES = [(fidelity, "track_sine", 20.0) for fidelity in FIDELITIES] + [
 
 @pytest.mark.parametrize(("fidelity", "task", "duration"), CASES)
 def test_the_plugin_computes_the_python_reference_law(fidelity, task, duration):
-    """PID at Table 4.4's gains (20 s on track_sine, 5 s on step and hold): every state
-    (qpos, qvel) and every sensor reading (gap-end torques, ends in force, friction limit)
-    within 1e-9 of the Python reference's (measured: 0, bit for bit), through gap-end
-    contact on both faces of the mount, the mount's friction sticking and slipping, and
-    the mesh gap's drift."""
-    worst, sides, stuck, sliding, ends = _lockstep(fidelity, task, duration)
+    """PID at Table 4.4's gains (20 s on track_sine of a 10 s period, 5 s on step and
+    hold): every state (qpos, qvel) and every sensor reading (gap-end torques, ends in
+    force, friction limit, clamp preload) within 1e-9 of the Python reference's
+    (measured: 0, bit for bit), through gap-end contact on both faces of the mount, the
+    mount's friction sticking and slipping, the clamp loosening, and the mesh gap's
+    drift."""
+    worst, sides, stuck, sliding, ends, preload = _lockstep(fidelity, task, duration)
     assert worst["state"] <= 1e-9 and worst["sensor"] <= 1e-9, worst
     if task == "track_sine":
         mount = sides[:, 0 if fidelity != "full" else 1]
@@ -82,6 +89,7 @@ def test_the_plugin_computes_the_python_reference_law(fidelity, task, duration):
     if fidelity == "full" and task == "track_sine":
         assert stuck > 100 and sliding > 100  # the friction both held and slid
         assert np.ptp(ends[:, 1]) > 1e-4  # the mesh gap drifted
+        assert preload < 0.9  # the clamp loosened
 
 
 def test_the_mjcf_file_is_the_default_plant():
@@ -367,7 +375,12 @@ def test_the_friction_limit_reaches_the_solver_in_a_scene_of_several_islands(coe
     Gravity off, motor held, 0.05 N m on the shank: with c1 = 0.5 the limit is
     0.03 + 0.5 x 0.05 N m and the mount sticks (slips < 0.002 deg in 1 s); with c1 = 0 it
     is 0.03 N m and the mount slides."""
-    params = KneeParams(gravity=0.0, mount_friction_coefficient=coefficient, mesh_gap_drift_deg=0.0)
+    params = KneeParams(
+        gravity=0.0,
+        mount_friction_coefficient=coefficient,
+        mount_clamp_torque=0.0,
+        mesh_gap_drift_deg=0.0,
+    )
     from knee_testbed.model import build_spec
 
     spec = build_spec(params, "full")

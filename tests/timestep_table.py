@@ -61,6 +61,7 @@ def creep(timestep: float) -> float:
         timestep=timestep,
         mount_friction=1.0,
         mount_friction_coefficient=0.0,
+        mount_clamp_torque=0.0,
         mesh_gap_drift_deg=0.0,
     )
     for name in ("gearhead_play", "mesh_play"):

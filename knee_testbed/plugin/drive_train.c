@@ -16,10 +16,22 @@
 // - Gap drift. One hinge's ends move out by w(t) = sum_i a_i sin(2 pi t / T_i + phi_i);
 //   the terms (a_i, T_i, phi_i) are the instance's plugin_state, so mj_getState,
 //   mj_setState, rollout and Batch carry them; reset restores the config's.
+// - A set-screw clamp on the friction hinge (thesis sec. 4.2: screws that keep the pipe
+//   from sliding on the motor shaft "only if the load is small enough and the system does
+//   not oscillate"): it adds clamp_torque x p to the friction limit, p in [0, 1] the
+//   preload left (plugin_state; 1 on reset: fitted). After each step (the advance
+//   callback) the preload falls by the fastener self-loosening of Junker's test, driven by
+//   relative slip at the clamped interface:
+//     p <- p exp(-(|q'| h / clamp_slip_angle + L))
+//   with q' the hinge's rate (gross slip: its cup points plough and back off) and L the
+//   micro-slip of cyclic load, |tau - tau_prev| / (4 clamp_cycles clamp_torque) while the
+//   torque the friction carries is above clamp_onset of its limit (else 0): a steady load
+//   never loosens it, a reversal of +-clamp_torque near the limit takes 1/clamp_cycles of
+//   its logarithm, and impacts count by the torque they put through.
 //
 // Its sensor reports, per listed hinge, the gap-end torque (N m, 0 inside the gap and on
-// rigid ends) and the two ends in force (rad), then the friction limit (N m), at the
-// state the sensors are computed at.
+// rigid ends) and the two ends in force (rad), then the friction limit (N m), and the
+// clamp's preload (0 to 1) when there is a clamp, at the state the sensors are computed at.
 //
 // tests/plant_reference.py is the same law in Python, the tests' reference.
 
@@ -45,12 +57,16 @@ static const char* const kAttributes[] = {
     "stiffness",            // K of every elastic gap end, N m/rad (> 0)
     "damping",              // D of every elastic gap end, N m s/rad (>= 0)
     "friction_joint",       // hinge whose dry-friction limit grows with a load (optional)
-    "friction_load_joint",  // listed hinge whose gap-end torque is that load
+    "friction_load_joint",  // listed hinge whose gap-end torque is that load (optional)
     "friction_coefficient", // N m of friction per N m of load, [0, 1)
     "drift_joint",          // listed hinge whose gap drifts (optional)
     "drift_amplitudes",     // a_i, rad (>= 0)
     "drift_periods",        // T_i, s (> 0)
     "drift_phases",         // phi_i, rad
+    "clamp_torque",         // set-screw clamp's friction at full preload, N m (>= 0; optional)
+    "clamp_slip_angle",     // slip that takes the preload to 1/e, rad (> 0)
+    "clamp_cycles",         // load reversals of +-clamp_torque that take it to 1/e (> 0)
+    "clamp_onset",          // share of the friction limit above which cyclic load loosens, [0, 1]
 };
 #define NATTRIBUTE ((int)(sizeof(kAttributes) / sizeof(kAttributes[0])))
 
@@ -68,6 +84,9 @@ typedef struct {
   int drift_index;         // index of the drifting hinge, -1: none
   int nterm;               // drift terms
   mjtNum drift_default[3 * MAX_DRIFT_TERMS];  // amplitudes, periods, phases
+  int clamp_declared;      // the config has a clamp (its state and sensor entry exist)
+  int clamp;               // 1: a clamp of nonzero torque on the friction hinge
+  mjtNum clamp_torque, clamp_slip_angle, clamp_cycles, clamp_onset;
 } DriveTrain;
 
 // What the law gives at one state: per hinge, the gap-end torque, the passive force
@@ -78,6 +97,7 @@ typedef struct {
   mjtNum half_damping[MAX_HINGES];
   mjtNum low[MAX_HINGES], high[MAX_HINGES];
   mjtNum friction_limit;
+  mjtNum preload;  // the clamp's, 1 without a clamp
 } Evaluation;
 
 // ------------------------------------------------------------------ configuration parsing
@@ -200,25 +220,31 @@ static int parse_friction(const mjModel* m, int instance, DriveTrain* p) {
   if (!name) return 0;
   int id = mj_name2id(m, mjOBJ_JOINT, name);
   if (id < 0) return fail("friction_joint", "no such joint", name);
+  int dof = m->jnt_dofadr[id];
+  p->friction_dof = dof;
+  int load = listed_joint(m, instance, p, "friction_load_joint");
+  if (load == -2) return -1;
+  if (load == -1) {
+    // No load joint: the friction's constant part and the clamp alone.
+    if (config(m, instance, "friction_coefficient")) {
+      return fail("friction_coefficient", "needs a friction_load_joint", NULL);
+    }
+    return 0;
+  }
+  if (!p->elastic[load]) {
+    return fail("friction_load_joint", "needs elastic (unlimited) gap ends to carry a torque",
+                config(m, instance, "friction_load_joint"));
+  }
   if (parse_number(m, instance, "friction_coefficient", &p->friction_coefficient)) return -1;
   mjtNum c1 = p->friction_coefficient;
   if (!(c1 >= 0 && c1 < 1)) {
     return fail("friction_coefficient", "must be in [0, 1): at 1 the joint locks itself",
                 config(m, instance, "friction_coefficient"));
   }
-  int load = listed_joint(m, instance, p, "friction_load_joint");
-  if (load == -1) return fail("friction_load_joint", "missing", NULL);
-  if (load < 0) return -1;
-  if (!p->elastic[load]) {
-    return fail("friction_load_joint", "needs elastic (unlimited) gap ends to carry a torque",
-                config(m, instance, "friction_load_joint"));
-  }
-  int dof = m->jnt_dofadr[id];
   if (c1 > 0 && !(m->dof_frictionloss[dof] > 0)) {
     // MuJoCo makes a friction row only for a nonzero frictionloss.
     return fail("friction_joint", "needs frictionloss > 0 (its constant part)", name);
   }
-  p->friction_dof = dof;
   p->load_index = load;
   return 0;
 }
@@ -260,6 +286,38 @@ static int parse_drift(const mjModel* m, int instance, DriveTrain* p) {
   return 0;
 }
 
+static int parse_clamp(const mjModel* m, int instance, DriveTrain* p) {
+  p->clamp = p->clamp_declared = 0;
+  if (!config(m, instance, "clamp_torque")) return 0;
+  p->clamp_declared = 1;
+  if (parse_number(m, instance, "clamp_torque", &p->clamp_torque)) return -1;
+  if (!(p->clamp_torque >= 0)) {
+    return fail("clamp_torque", "must be >= 0", config(m, instance, "clamp_torque"));
+  }
+  if (p->friction_dof < 0) {
+    return fail("clamp_torque", "needs a friction_joint (the hinge the clamp holds)", NULL);
+  }
+  if (parse_number(m, instance, "clamp_slip_angle", &p->clamp_slip_angle)) return -1;
+  if (!(p->clamp_slip_angle > 0)) {
+    return fail("clamp_slip_angle", "must be > 0", config(m, instance, "clamp_slip_angle"));
+  }
+  if (parse_number(m, instance, "clamp_cycles", &p->clamp_cycles)) return -1;
+  if (!(p->clamp_cycles > 0)) {
+    return fail("clamp_cycles", "must be > 0", config(m, instance, "clamp_cycles"));
+  }
+  if (parse_number(m, instance, "clamp_onset", &p->clamp_onset)) return -1;
+  if (!(p->clamp_onset >= 0 && p->clamp_onset <= 1)) {
+    return fail("clamp_onset", "must be in [0, 1]", config(m, instance, "clamp_onset"));
+  }
+  if (p->clamp_torque > 0 && !(m->dof_frictionloss[p->friction_dof] > 0)) {
+    // MuJoCo makes a friction row only for a nonzero frictionloss.
+    return fail("friction_joint", "needs frictionloss > 0 (its constant part)",
+                config(m, instance, "friction_joint"));
+  }
+  p->clamp = p->clamp_torque > 0;
+  return 0;
+}
+
 static int parse(const mjModel* m, int instance, DriveTrain* p) {
   memset(p, 0, sizeof(*p));
   if (parse_joints(m, instance, p)) return -1;
@@ -269,6 +327,7 @@ static int parse(const mjModel* m, int instance, DriveTrain* p) {
   if (!(p->damping >= 0)) return fail("damping", "must be >= 0", config(m, instance, "damping"));
   if (parse_friction(m, instance, p)) return -1;
   if (parse_drift(m, instance, p)) return -1;
+  if (parse_clamp(m, instance, p)) return -1;
   return 0;
 }
 
@@ -315,11 +374,22 @@ static void evaluate(const mjModel* m, const mjData* d, const DriveTrain* p,
     out->half_damping[i] = 0.5 * coefficient;
   }
   out->friction_limit = 0;
+  out->preload = p->clamp ? state[3 * p->nterm] : 1;
   if (p->friction_dof >= 0) {
-    mjtNum load = out->torque[p->load_index];
+    mjtNum load = p->load_index >= 0 ? out->torque[p->load_index] : 0;
     out->friction_limit = m->dof_frictionloss[p->friction_dof] +
                           p->friction_coefficient * (load > 0 ? load : -load);
+    if (p->clamp) out->friction_limit += p->clamp_torque * out->preload;
   }
+}
+
+// The row of the friction hinge's dry friction in this step's constraints, or -1.
+static int friction_row(const mjData* d, const DriveTrain* p) {
+  int first = d->ne, last = d->ne + d->nf;
+  for (int r = first; r < last; r++) {
+    if (d->efc_type[r] == mjCNSTR_FRICTION_DOF && d->efc_id[r] == p->friction_dof) return r;
+  }
+  return -1;
 }
 
 static const mjtNum* state_of(const mjModel* m, const mjData* d, int instance) {
@@ -334,16 +404,29 @@ static void compute_passive(const mjModel* m, mjData* d, const DriveTrain* p, in
     d->qfrc_passive[p->dadr[i]] += e.force[i];
     d->ctrl[p->damper[i]] = e.half_damping[i];
   }
-  if (p->friction_dof < 0 || p->friction_coefficient == 0) return;
+  if (p->friction_dof < 0 || (p->friction_coefficient == 0 && !p->clamp)) return;
   // The friction row MuJoCo made from the constant part (mj_makeConstraint) gets this
   // step's limit before the solver reads it (MuJoCo 4.1 solves from efc_frictionloss,
   // with one constraint island or several: tests/test_plant.py).
-  int first = d->ne, last = d->ne + d->nf;
-  for (int r = first; r < last; r++) {
-    if (d->efc_type[r] == mjCNSTR_FRICTION_DOF && d->efc_id[r] == p->friction_dof) {
-      d->efc_frictionloss[r] = e.friction_limit;
-    }
+  int r = friction_row(d, p);
+  if (r >= 0) d->efc_frictionloss[r] = e.friction_limit;
+}
+
+// After the step: the clamp's preload loses what slip and cyclic load took.
+static void advance_clamp(const mjModel* m, mjData* d, const DriveTrain* p, int instance) {
+  mjtNum* clamp = d->plugin_state + m->plugin_stateadr[instance] + 3 * p->nterm;
+  int r = friction_row(d, p);
+  mjtNum carried = r >= 0 ? d->efc_force[r] : 0, limit = r >= 0 ? d->efc_frictionloss[r] : 0;
+  mjtNum rate = d->qvel[p->friction_dof];
+  mjtNum loss = (rate > 0 ? rate : -rate) * m->opt.timestep / p->clamp_slip_angle;
+  mjtNum previous = clamp[1];
+  mjtNum now = carried > 0 ? carried : -carried, before = previous > 0 ? previous : -previous;
+  if ((now > before ? now : before) > p->clamp_onset * limit) {
+    mjtNum change = carried - previous;
+    loss += (change > 0 ? change : -change) / (4 * p->clamp_cycles * p->clamp_torque);
   }
+  clamp[0] = clamp[0] * exp(-loss);
+  clamp[1] = carried;
 }
 
 
@@ -359,6 +442,7 @@ static void compute_sensor(const mjModel* m, mjData* d, const DriveTrain* p, int
       out[3 * i + 2] = e.high[i];
     }
     out[3 * p->n] = e.friction_limit;
+    if (p->clamp_declared) out[3 * p->n + 1] = e.preload;
   }
 }
 
@@ -378,12 +462,12 @@ static int count_words(const mjModel* m, int instance, const char* key) {
 
 // Sizes only: init validates the config (and reports what is wrong, once).
 static int nstate(const mjModel* m, int instance) {
-  if (!config(m, instance, "drift_joint")) return 0;
-  return 3 * count_words(m, instance, "drift_amplitudes");
+  int drift = config(m, instance, "drift_joint") ? count_words(m, instance, "drift_amplitudes") : 0;
+  return 3 * drift + (config(m, instance, "clamp_torque") ? 2 : 0);
 }
 
 static int nsensordata(const mjModel* m, int instance, int sensor_id) {
-  return 3 * count_words(m, instance, "joints") + 1;
+  return 3 * count_words(m, instance, "joints") + 1 + (config(m, instance, "clamp_torque") ? 1 : 0);
 }
 
 static int init(const mjModel* m, mjData* d, int instance) {
@@ -410,7 +494,17 @@ static void copy(mjData* dest, const mjModel* m, const mjData* src, int instance
 
 static void reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {
   const DriveTrain* p = (const DriveTrain*)plugin_data;
-  if (p && p->nterm) memcpy(plugin_state, p->drift_default, 3 * p->nterm * sizeof(mjtNum));
+  if (!p) return;
+  if (p->nterm) memcpy(plugin_state, p->drift_default, 3 * p->nterm * sizeof(mjtNum));
+  if (p->clamp_declared) {
+    plugin_state[3 * p->nterm] = 1;      // fitted: the whole preload
+    plugin_state[3 * p->nterm + 1] = 0;  // no torque carried yet
+  }
+}
+
+static void advance(const mjModel* m, mjData* d, int instance) {
+  const DriveTrain* p = (const DriveTrain*)d->plugin_data[instance];
+  if (p && p->clamp) advance_clamp(m, d, p, instance);
 }
 
 static void compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
@@ -436,5 +530,6 @@ mjPLUGIN_LIB_INIT(knee_drive_train) {
   plugin.copy = copy;
   plugin.reset = reset;
   plugin.compute = compute;
+  plugin.advance = advance;
   mjp_registerPlugin(&plugin);
 }

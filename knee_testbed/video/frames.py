@@ -41,6 +41,8 @@ class FrameInfo:
     play: float
     gap: tuple[float, float]
     contact: int
+    preload: float | None = None
+    """The mount clamp's preload left, 0 to 1 (None: the model has no clamp)."""
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -139,7 +141,14 @@ class FrameRenderer:
             gauge_h = max(12, height // 24)
             if settings.display_scale < 1:
                 gauge_h = max(gauge_h, math.ceil(MIN_CAP_PX / settings.display_scale))
-            self._gauge_box = (width - inset_w - margin, margin + inset_h + 2, inset_w, gauge_h)
+            # Below the play's bar, a strip for the clamp's preload (empty without a clamp).
+            self._strip_h = max(3, gauge_h // 3)
+            self._gauge_box = (
+                width - inset_w - margin,
+                margin + inset_h + 2,
+                inset_w,
+                gauge_h + self._strip_h + 1,
+            )
             x, y, w, h = self._inset_box
             self._inset_rect = mujoco.MjrRect(x, height - y - h, w, h)  # GL: from the bottom
         self._panel = settings.display_scale < 1
@@ -210,14 +219,22 @@ class FrameRenderer:
         scene.ngeom += 1
 
     def _gauge(self, frame: np.ndarray, info: FrameInfo) -> None:
-        """The mount play angle across its gap: a bar, its ends (red in contact), a marker."""
+        """The mount play angle across its gap: a bar, its ends (red in contact), a marker;
+        below it, when the mount has a clamp, its preload as a filled bar."""
         x, y, w, h = self._gauge_box
         frame[y : y + h, x : x + w] = (30, 30, 36)
         low, high = info.gap
-        if high <= low:
-            return
         inner = int(0.8 * w)
         left = x + (w - inner) // 2
+        strip = self._strip_h
+        h -= strip + 1
+        if info.preload is not None:
+            filled = int(round(min(max(info.preload, 0.0), 1.0) * inner))
+            bottom = y + h + 1
+            frame[bottom : bottom + strip, left : left + inner] = (70, 40, 40)
+            frame[bottom : bottom + strip, left : left + filled] = (80, 200, 110)
+        if high <= low:
+            return
         frame[y + 2 : y + h - 2, left : left + inner] = (90, 94, 102)
         end_w = max(3, h // 4)
         for side, end_x in ((-1, left - end_w), (1, left + inner)):
@@ -303,6 +320,8 @@ class FrameRenderer:
                 ("gap", f"±{half:.1f}°"),
                 ("contact", contact),
             ]
+            if info.preload is not None:
+                rows.append(("clamp", f"{100 * info.preload:3.0f} % (green bar)"))
             self._text.block(
                 frame, min(x - 2, width - self._text.size(rows)[0]), gauge_bottom + 6, rows
             )
