@@ -39,6 +39,11 @@ SINE = {"amplitude_deg": 30.0, "period": 12.0}
 
 FAST_SINE = {"amplitude_deg": 20.0, "period": 6.0}
 
+UNCLAMPED = KneeParams(mount_clamp_torque=0.0)
+"""The logs' plant: the mount's clamp off. A fitted clamp holds the mount's gap shut
+until it loosens, and these logs are of the gap being crossed; from the motor alone a
+clamped mount cannot be identified (tested below)."""
+
 
 def simulate(
     law: str,
@@ -53,7 +58,7 @@ def simulate(
 ) -> dict[str, np.ndarray]:
     # The mount's clamp off: a fitted clamp holds the mount's gap shut until it loosens,
     # and these logs are of the gap being crossed (the clamp has its own tests).
-    params = (params or KneeParams()).replace(mount_clamp_torque=0.0)
+    params = (params or UNCLAMPED).replace(mount_clamp_torque=0.0)
     env = knee_testbed.load(
         task,
         fidelity=fidelity,
@@ -100,8 +105,15 @@ def load_side_angle(log, fidelity: str) -> np.ndarray:
 
 
 def write_log(
-    folder, log: dict[str, np.ndarray], columns=("t", "u", "motor_encoder", "knee_encoder")
+    folder,
+    log: dict[str, np.ndarray],
+    columns=("t", "u", "motor_encoder", "knee_encoder"),
+    fidelity: str | None = None,
 ):
+    """The log as a run folder's timeseries.csv; with ``fidelity``, a config.json naming it
+    (else the estimators assume the default plant, ``full`` with its clamp)."""
+    if fidelity is not None:
+        (folder / "config.json").write_text(json.dumps({"fidelity": fidelity}))
     table = np.column_stack([log[c] for c in columns])
     np.savetxt(
         folder / "timeseries.csv", table, delimiter=",", header=",".join(columns), comments=""
@@ -150,7 +162,7 @@ def test_both_encoders_track_the_drifting_gap_within_0p2_deg_rms(drift_log):
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_motor_encoder_alone_finds_the_gap_within_0p5_deg(sine_logs, fidelity):
     log = sine_logs[fidelity]
-    estimate = from_motor(log["t"], log["u"], log["motor_encoder"])
+    estimate = from_motor(log["t"], log["u"], log["motor_encoder"], params=UNCLAMPED)
     assert estimate.method == "motor_load"
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.5)
 
@@ -161,13 +173,13 @@ def test_motor_encoder_alone_refuses_to_extrapolate(sine_logs):
     log = sine_logs["sandwiched"]
     away = np.abs(log["knee_encoder"]) > math.radians(8.0)
     with pytest.raises(ValueError, match="never comes within 5 deg of hanging level"):
-        from_motor(log["t"][away], log["u"][away], log["motor_encoder"][away])
+        from_motor(log["t"][away], log["u"][away], log["motor_encoder"][away], params=UNCLAMPED)
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 @pytest.mark.parametrize("motor_only", [False, True])
 def test_excitation_measures_the_gap_in_under_10_s(fidelity, motor_only):
-    result = excite(fidelity, seed=2, motor_only=motor_only)
+    result = excite(fidelity, params=UNCLAMPED, seed=2, motor_only=motor_only)
     assert result.duration < 10.0
     # The truth: the nominal total plus the drift's mean over the experiment (full only).
     physics = result.environment.physics
@@ -213,7 +225,12 @@ def test_folder_gives_identified_json_and_png(tmp_path, sine_logs):
 
 
 def test_motor_only_folder_needs_only_t_u_and_the_motor_encoder(tmp_path, sine_logs):
-    write_log(tmp_path, sine_logs["sandwiched"], columns=("t", "u", "motor_encoder"))
+    write_log(
+        tmp_path,
+        sine_logs["sandwiched"],
+        columns=("t", "u", "motor_encoder"),
+        fidelity="sandwiched",
+    )
     estimate, _ = identify_folder(tmp_path, motor_only=True)
     assert estimate.total_gap_deg == pytest.approx(26.05, abs=0.5)
     with pytest.raises(ValueError, match="missing column knee_encoder"):
@@ -271,7 +288,7 @@ def test_a_run_that_never_crosses_the_gap_is_refused(tmp_path, motor_only):
     # The optimal law holding 30 deg up: after the first traversal the motor pushes on
     # one end of the gap all the time.
     log = simulate("optimal", "sandwiched", 4.0, task="hold")
-    write_log(tmp_path, log)
+    write_log(tmp_path, log, fidelity="sandwiched")
     with pytest.raises(ValueError, match="never crosses the gap twice"):
         identify_folder(tmp_path, motor_only=motor_only)
 
@@ -336,14 +353,18 @@ def test_motor_only_measures_a_limit_cycle_from_its_strikes(struck_logs, fidelit
     fitted to the strikes. It follows the knee encoder (to its quantisation on ``full``)
     and gives the gap well inside the 0.5 deg target (-0.03 to 0.00 measured)."""
     log = struck_logs[fidelity]
-    estimate = from_motor(log["t"], log["u"], log["motor_encoder"], fidelity=fidelity)
+    estimate = from_motor(
+        log["t"], log["u"], log["motor_encoder"], fidelity=fidelity, params=UNCLAMPED
+    )
     assert estimate.method == "motor_strikes" and estimate.crossings >= 10
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
     knee_error = estimate.psi - (log["motor_encoder"] - load_side_angle(log, fidelity))
     assert math.degrees(np.std(knee_error)) < 0.05
     # A log cut mid-swing starts far from rest: the start is fitted all the same.
     cut = {name: column[log["t"] >= 1.3] for name, column in log.items()}
-    estimate = from_motor(cut["t"], cut["u"], cut["motor_encoder"], fidelity=fidelity)
+    estimate = from_motor(
+        cut["t"], cut["u"], cut["motor_encoder"], fidelity=fidelity, params=UNCLAMPED
+    )
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(cut), abs=0.1)
     knee_error = estimate.psi - (cut["motor_encoder"] - load_side_angle(cut, fidelity))
     assert math.degrees(np.std(knee_error)) < 0.05
@@ -351,7 +372,9 @@ def test_motor_only_measures_a_limit_cycle_from_its_strikes(struck_logs, fidelit
     # sandwiched is refused.
     if fidelity == "full":
         with pytest.raises(ValueError, match="do not fit the drive train"):
-            from_motor(log["t"], log["u"], log["motor_encoder"], fidelity="sandwiched")
+            from_motor(
+                log["t"], log["u"], log["motor_encoder"], fidelity="sandwiched", params=UNCLAMPED
+            )
 
 
 def hand_made_strikes(lower_end: float) -> tuple[np.ndarray, np.ndarray, list[Strike]]:
@@ -437,9 +460,9 @@ def test_strikes_at_one_end_only_are_refused():
     with pytest.raises(ValueError, match="never crosses the gap twice"):
         from_strikes(log)
     with pytest.raises(ValueError, match="never crosses the gap twice"):
-        from_motor(late["t"], late["u"], late["motor_encoder"])
+        from_motor(late["t"], late["u"], late["motor_encoder"], params=UNCLAMPED)
     with pytest.raises(ValueError, match="never comes within 5 deg of hanging level"):
-        from_motor(log["t"], log["u"], log["motor_encoder"])
+        from_motor(log["t"], log["u"], log["motor_encoder"], params=UNCLAMPED)
 
 
 def test_turns_inside_the_gap_on_a_reconstructed_knee_are_not_strikes():
@@ -449,7 +472,7 @@ def test_turns_inside_the_gap_on_a_reconstructed_knee_are_not_strikes():
     not taken for strikes and the log is refused."""
     log = simulate("adaptive", "full", 20.0, seed=0)
     with pytest.raises(ValueError, match="fewer than 50 samples in contact under load"):
-        from_motor(log["t"], log["u"], log["motor_encoder"])
+        from_motor(log["t"], log["u"], log["motor_encoder"], params=UNCLAMPED)
 
 
 def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():
@@ -473,7 +496,7 @@ def test_a_diverged_or_ragged_log_is_refused(sine_logs):
     with pytest.raises(ValueError, match="non-finite"):
         from_encoders(t, motor, knee)
     with pytest.raises(ValueError, match="differ in length"):
-        from_motor(t, u[:-1], motor)
+        from_motor(t, u[:-1], motor, params=UNCLAMPED)
     with pytest.raises(ValueError, match="increasing times"):
         from_encoders(t[::-1], motor, log["knee_encoder"])
 
@@ -490,3 +513,14 @@ def test_one_crossing_is_not_enough(sine_logs):
             command=log["u"][first],
             fidelity="ideal",
         )
+
+
+def test_motor_only_refuses_a_clamped_mount():
+    """A fitted clamp passes the shank's load to the motor inside the gap, as an end would."""
+    log = simulate("pid", "full", 1.0)
+    with pytest.raises(ValueError, match="set-screw clamp"):
+        from_motor(log["t"], log["u"], log["motor_encoder"])
+    unclamped = from_motor(log["t"], log["u"], log["motor_encoder"], params=UNCLAMPED)
+    with pytest.raises(ValueError, match="set-screw clamp"):
+        excite("full", seed=0, motor_only=True)
+    assert unclamped is not None

@@ -67,7 +67,7 @@ from knee_testbed.identify.estimate import (
 from knee_testbed.identify.shank import knee_from_motor
 from knee_testbed.identify.strikes import ImpactChain, find_strikes
 from knee_testbed.model import chain_inertias
-from knee_testbed.params import Fidelity, KneeParams
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
 METHOD = "motor_load"
 STRUCK_METHOD = "motor_strikes"
@@ -115,7 +115,8 @@ def from_motor(
 
     Loaded contacts at both ends are used when the log has them, else its strikes, on
     the knee angle the drive train's momentum gives (module docstring). ValueError if
-    the arrays differ in length, are not finite, or the run does not cross the gap twice.
+    the arrays differ in length, are not finite, or the run does not cross the gap twice,
+    or if the drive train has a fitted mount clamp (its load inside the gap is an end's).
     """
     params = params or KneeParams()
     t, u, motor = (np.asarray(a, dtype=float) for a in (t, u, motor))
@@ -124,6 +125,15 @@ def from_motor(
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(motor))):
         raise ValueError("log: the command or motor encoder holds non-finite values")
     sample_period(t)
+    if fidelity_features(fidelity).dry_friction and params.mount_clamp_torque > 0:
+        # Inside the gap the clamp passes the shank's load to the motor as an end stop
+        # would, at a position that moves only when it slips: the motor cannot tell them apart.
+        raise ValueError(
+            f"log: the mount's set-screw clamp (mount_clamp_torque = {params.mount_clamp_torque:g}"
+            " N m) carries the shank inside the gap, and from the motor alone that load looks"
+            " like a gap end's; identify with both encoders, or on a run with"
+            " mount_clamp_torque = 0"
+        )
     try:
         return _from_loads(t, u, motor, params)
     except ValueError as error:
