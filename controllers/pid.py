@@ -10,6 +10,26 @@ The law of thesis eq. 4.2, u = Kp e + Ki int(e) + Kd de/dt, e = r - y (Hu 2005, 
 - anti-windup by back-calculation: when the output saturates, the integrator is
   bled by (u_sat - u) / T_t, T_t = ``tracking_time``.
 
+The thesis gives neither the filter nor the anti-windup; the choices, measured on
+``full`` (100 s of ``track_sine``, seed 0, Table 4.4's gains, the clamp at its defaults):
+
+- ``derivative_tau``. One knee-encoder count q = 0.045 deg passes as a pulse of
+  Kd q / (tau + h) volts. At 2 ms that is 1.31 V, beyond the 1 V limit, so single counts
+  saturate the command: 19.8 % of the run saturated, |du| p99 1.53 V, rms 1.67 deg. At
+  5 ms it is 0.65 V: 7.2 % saturated, |du| p99 0.76 V, rms 1.65 deg. At 20 ms (0.19 V) the
+  filter's lag at the loop's crossover destabilises it: a limit cycle across the gap,
+  221 crossings, 29.6 % saturated, rms 4.75 deg. The default, 5 ms, is the shortest
+  filter that keeps one count below the limit (tau > Kd q / u_max - h = 2.9 ms) with a
+  margin, and well below the lag that cycles.
+- Back-calculation. While saturated, the integrator settles where its input vanishes,
+  I = u_lim - (Kp - Ki T_t) e: with T_t = sqrt(Ti Td) = 0.71 s it runs opposite to the
+  error (Kp - Ki T_t = 27.9 V/rad), so the unsaturated output sits Ki T_t e above the
+  limit and the command leaves saturation as soon as the error shrinks, instead of
+  overshooting on a wound-up integral. In the run above the integrator stays within
+  -2.4 V and +2.4 V (above 1 V in magnitude 10.9 % of the time); on the old sensor
+  (the knee read after the shank's flex), where the loop limit-cycled, it reached
+  about -7.8 V.
+
 Discretisation: backward Euler for the integrator and the derivative filter at the
 controller's sampling period h. ``PIDLaw`` is the discrete law (used by both thesis
 chapters); ``PID`` is the knee's dm_control policy around it (Table 4.4 gains).

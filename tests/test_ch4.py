@@ -102,7 +102,9 @@ def test_findings_cover_each_conclusion_with_a_verdict(chapter):
     metrics = json.loads((chapter / "metrics.json").read_text())
     ids = [f["id"] for f in metrics["findings"]]
     assert ids == [
-        "pid_friction",
+        "pid_tracks",
+        "oscillation_loosening",
+        "first_half_gap",
         "robust_vs_adaptive",
         "zero_crossing_oscillation",
         "neural_jitter",
@@ -115,7 +117,7 @@ def test_findings_cover_each_conclusion_with_a_verdict(chapter):
             continue
         assert f["verdict"] in ("reproduced", "partly reproduced", "not reproduced")
         assert f["claim"] in text and f["criterion"] in text
-    for needle in ("friction", "Robust control beats adaptive", "jitter", "gap estimate"):
+    for needle in ("jerk across", "Robust control beats adaptive", "jitter", "gap estimate"):
         assert needle in text
 
 
@@ -165,27 +167,111 @@ def _findings(outcomes: list[dict]) -> dict[str, dict]:
 FRICTION = round(coupling_friction(), 2)
 
 
-def _pid(key: str, rms_deg: float, knee_osc: float) -> dict:
-    return _outcome(key, rms_deg, signals={"knee_osc_rms_deg": knee_osc})
+def _loosening(jerk_times=(), first_gap=0.2, true_gap=0.45) -> dict:
+    return {
+        "jerk_times": list(jerk_times),
+        "preload_times": [0.0, 10.0],
+        "preload": [1.0, 0.5],
+        "first_half_gap": first_gap,
+        "second_half_gap": true_gap,
+        "true_gap": true_gap,
+    }
+
+
+def _clamped(key: str, rms_deg: float, knee_osc: float, jerk_times=(), **loose) -> dict:
+    outcome = _outcome(key, rms_deg, signals={"knee_osc_rms_deg": knee_osc})
+    outcome["metrics"]["gap_jerks"] = len(jerk_times)
+    outcome["loosening"] = _loosening(jerk_times, **loose)
+    return outcome
 
 
 @pytest.mark.parametrize(
-    ("full", "none", "high", "verdict"),
+    ("rms_deg", "knee_osc", "jerk_times", "verdict"),
     [
-        ((1.0, 0.2), (3.0, 2.0), (0.8, 0.1), "reproduced"),
-        ((1.0, 0.2), (1.1, 0.2), (0.8, 0.1), "partly reproduced"),  # works, friction irrelevant
-        ((2.0, 1.5), (2.2, 1.5), (1.0, 0.2), "partly reproduced"),  # oscillates; coupling run works
-        ((6.0, 0.8), (6.5, 0.8), (5.0, 0.8), "not reproduced"),
+        (1.0, 0.2, (), "reproduced"),
+        (1.0, 0.2, (31.0, 31.2), "partly reproduced"),  # tracks, but jerks
+        (5.0, 0.2, (), "partly reproduced"),  # no jerk, but does not track
+        (5.0, 1.5, (40.0,), "not reproduced"),
     ],
 )
-def test_pid_friction_verdict_follows_the_criterion(full, none, high, verdict):
+def test_pid_tracks_verdict_follows_the_criterion(rms_deg, knee_osc, jerk_times, verdict):
     runs = [
-        _pid("pid/full", *full),
-        _pid("pid/full/mount_friction=0", *none),
-        _pid(f"pid/full/mount_friction={FRICTION:g}", *high),
-        _outcome("pid/sandwiched", 5.0),
+        _clamped("pid/full", rms_deg, knee_osc, jerk_times),
+        _clamped("pid/full/mount_clamp_torque=0", 10.0, 2.0, (1.0,) * 50),
+        _outcome("pid/full/mount_friction=0", 5.0),
+        _outcome(f"pid/full/mount_friction={FRICTION:g}", 1.0),
     ]
-    assert _findings(runs)["pid_friction"]["verdict"] == verdict
+    found = _findings(runs)["pid_tracks"]
+    assert found["verdict"] == verdict
+    assert f"{len(jerk_times)} jerks" in found["measured"]
+
+
+@pytest.mark.parametrize(
+    ("robust", "adaptive", "verdict"),
+    [
+        ((0.5, (40.1, 70.3)), (0.4, (39.0,)), "reproduced"),
+        ((0.5, (40.1,)), (0.05, ()), "partly reproduced"),  # adaptive calm, no jerk
+        ((0.05, ()), (0.05, ()), "not reproduced"),
+    ],
+)
+def test_oscillation_loosening_needs_both_laws_to_oscillate_and_jerk(robust, adaptive, verdict):
+    runs = [
+        _clamped("robust/full", 2.0, robust[0], robust[1]),
+        _clamped("adaptive/full", 2.0, adaptive[0], adaptive[1]),
+    ]
+    found = _findings(runs)["oscillation_loosening"]
+    assert found["verdict"] == verdict
+    if len(robust[1]) == 2:
+        assert "nearest to 40 s: 0.1 s and 70 s: 0.3 s" in found["measured"]
+
+
+@pytest.mark.parametrize(
+    ("robust_gap", "adaptive_gap", "verdict"),
+    [
+        (0.20, 0.30, "reproduced"),
+        (0.20, 0.44, "partly reproduced"),  # adaptive shows 98 % of the true gap at once
+        (0.42, 0.45, "not reproduced"),
+    ],
+)
+def test_first_half_gap_compares_with_the_true_gap(robust_gap, adaptive_gap, verdict):
+    runs = [
+        _clamped("robust/full", 2.0, 0.5, first_gap=robust_gap),
+        _clamped("adaptive/full", 2.0, 0.5, first_gap=adaptive_gap),
+    ]
+    assert _findings(runs)["first_half_gap"]["verdict"] == verdict
+
+
+def test_loosening_record_of_a_known_series():
+    """Two fast traversals (leaving at 10.099 s and 39.999 s) and a 2 s one; the encoders show
+    half the gap before 30 s."""
+    from knee_testbed.thesis.ch4.loosening import loosening_record
+
+    t = np.arange(0, 60, 0.001)
+    low, high = -0.2, 0.2
+    play = np.full(t.size, low)
+    play[(t >= 10.1) & (t < 20)] = high
+    slow = (t >= 20) & (t < 22)
+    play[slow] = high - (high - low) * (t[slow] - 20) / 2  # 2 s back: not a jerk
+    play[(t >= 40.2)] = high
+    play[(t >= 22) & (t < 40.0)] = 0.1 * low  # between the ends, near the middle
+    play[(t >= 40.0) & (t < 40.2)] = 0.0
+    play[(t >= 39.999) & (t < 40.0)] = low
+    series = {
+        "t": t,
+        "knee_angle": play,
+        "motor_angle": np.zeros(t.size),
+        "gap_low": np.full(t.size, low),
+        "gap_high": np.full(t.size, high),
+        "knee_encoder": np.where(t < 30, 0.5 * play, play),
+        "motor_encoder": np.zeros(t.size),
+        "clamp_preload": np.exp(-t / 20),
+    }
+    rec = loosening_record(series)
+    assert rec["jerk_times"] == pytest.approx([10.099, 39.999], abs=1.5e-3)
+    assert rec["preload"] == pytest.approx(np.exp(-np.arange(0, 60, 10.0) / 20), rel=1e-3)
+    assert rec["first_half_gap"] == pytest.approx(0.5 * (high - low))
+    assert rec["second_half_gap"] == pytest.approx(high - low)
+    assert rec["true_gap"] == pytest.approx(high - low)
 
 
 @pytest.mark.parametrize(
@@ -299,12 +385,12 @@ def test_a_real_divergence_is_detected_and_reported(allow_unstable_timestep):
     outcome = run_all([spec], workers=1)[spec.key]
     assert outcome["error"] is None
     assert outcome["metrics"]["diverged"] is True and outcome["metrics"]["rms_error"] is None
-    outcomes = {"pid/sandwiched": {**outcome, "key": "pid/sandwiched"}}
+    outcomes = {"pid/full": {**outcome, "key": "pid/full"}}
     rows = {(r["controller"], r["fidelity"]): r for r in table_rows(outcomes)}
-    assert rows[("pid", "sandwiched")]["diverged"] is True
+    assert rows[("pid", "full")]["diverged"] is True
     assert "diverged" in anomalies(outcomes)[0]
     findings = {f["id"]: f for f in build_findings(outcomes)}
-    assert "diverged at t =" in findings["pid_friction"]["measured"]
+    assert "diverged at t =" in findings["pid_tracks"]["measured"]
 
 
 # -------------------------------------------------------------------- signal statistics

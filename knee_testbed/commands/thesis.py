@@ -1,4 +1,4 @@
-"""``knee-testbed thesis ch3|ch4``: reproduce the thesis's simulation chapters."""
+"""``knee-testbed thesis ch3|ch4|sensitivity``: reproduce the thesis's simulation chapters."""
 
 from __future__ import annotations
 
@@ -13,6 +13,10 @@ CHAPTERS: dict[str, tuple[str, str]] = {
     "ch4": (
         "knee_testbed.commands.thesis_ch4",
         "the controllers on the knee (Table 4.4, Figs. 4.9-4.16)",
+    ),
+    "sensitivity": (
+        "knee_testbed.commands.thesis_sensitivity",
+        "chapter 4's loosening findings over the clamp's, shank's and friction's plausible ranges",
     ),
 }
 """Chapter -> (module exposing ``add_arguments(parser)`` and ``run(args)``, one-line help)."""

@@ -14,6 +14,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help=f"output folder (default {DEFAULT_OUT})"
     )
+    add_chapter_run_arguments(parser)
+
+
+def add_chapter_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--duration``, ``--workers`` and ``--quiet``, shared by the chapter-4 commands."""
     parser.add_argument(
         "--duration",
         type=positive_number(float, "--duration", at_least=0.1),

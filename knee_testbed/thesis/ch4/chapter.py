@@ -13,6 +13,8 @@ fidelity level, seed 0, no video; plus the runs behind the findings:
 - PID on ``full`` without the mount's dry friction (``mount_friction = 0``) and with a
   friction that carries the hanging shank over the whole stroke (1.25 m g l sin A), to
   isolate friction's role in sec. 4.4.2's explanation;
+- PID, robust and adaptive on ``full`` without the mount's set-screw clamp
+  (``mount_clamp_torque = 0``), to show what the clamp and its loosening do (sec. 4.2);
 - ``inverse`` on ``ideal`` with ``branch_by_load = 1`` (the remedy its docstring gives
   for the classical branch rule; not a thesis law).
 

@@ -47,6 +47,19 @@ VAGUE_OSCILLATION_DEG = 0.1
 """An oscillation (RMS of the high-passed knee angle near zero) counts as present above this."""
 
 
+PID_JERKS_ALLOWED = 0
+"""Fig. 4.12b: PID's motor "does not jerk": at most this many jerks (metrics.JERK_SECONDS)."""
+
+
+APPARENT_GAP_SHARE = 0.9
+"""Sec. 4.4.2: the gap measured in the first half period is "smaller than the true gap" if
+the encoders' range of knee minus motor is below this share of the dead zone's width."""
+
+
+THESIS_JERK_TIMES_S = (40.0, 70.0)
+"""Sec. 4.4.2: robust's and adaptive's motors jerked across the gap at about these times."""
+
+
 class OutcomeView:
     """Read access to the outcomes: NaN for what a diverged or failed run does not have."""
 
@@ -70,6 +83,11 @@ class OutcomeView:
         o = self.outcomes.get(key) if key else None
         value = ((o or {}).get("signals") or {}).get(name)
         return float(value) if isinstance(value, (int, float)) else math.nan
+
+    def loosening(self, key: str | None) -> dict[str, Any]:
+        """The run's jerk times, preload and apparent gaps (``loosening.loosening_record``)."""
+        o = self.outcomes.get(key) if key else None
+        return dict((o or {}).get("loosening") or {})
 
     def rms_deg(self, key: str | None) -> float:
         """RMS error in degrees; +inf for a diverged run (worse than anything)."""

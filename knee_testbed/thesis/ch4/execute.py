@@ -1,5 +1,5 @@
-"""Chapter 4's runs executed: one in a worker process (metrics, signal statistics, maybe the
-timeseries), all of them on the testbed's process pool."""
+"""Chapter 4's runs executed: one in a worker process (metrics, signal statistics, the jerks
+and the clamp's preload, maybe the timeseries), all of them on the testbed's process pool."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from knee_testbed.executors import map_ordered
+from knee_testbed.thesis.ch4.loosening import loosening_record
 from knee_testbed.thesis.ch4.runs import SEED, TASK, ThesisRun
 from knee_testbed.thesis.ch4.signals import signal_stats
 
@@ -21,6 +22,7 @@ SERIES_KEYS: tuple[str, ...] = (
     "motor_angle",
     "u",
     "motor_velocity",
+    "clamp_preload",
 )
 
 
@@ -59,6 +61,7 @@ def execute(spec: ThesisRun) -> dict[str, Any]:
     outcome["metrics"] = result.metrics
     outcome["signals"] = signal_stats(result.timeseries, fs)
     outcome["gap_ends"] = list(result.gap_ends)
+    outcome["loosening"] = loosening_record(result.timeseries)
     outcome["series"] = (
         {k: np.asarray(result.timeseries[k], dtype=float) for k in SERIES_KEYS}
         if spec.keep_series

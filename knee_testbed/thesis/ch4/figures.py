@@ -94,7 +94,8 @@ def _series_figure(path: Path, title: str, outcome: dict[str, Any] | None):
 
 
 def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> None:
-    """Figs. 4.12-4.14 style: (a) reference and knee, (b) motor and knee, degrees."""
+    """Figs. 4.12-4.14 style: (a) reference and knee, (b) motor and knee, degrees, with the
+    mount clamp's preload (right axis) and the jerks across the gap (red ticks)."""
     drawn = _series_figure(path, title, outcome)
     if drawn is None:
         return
@@ -105,9 +106,18 @@ def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> Non
     axes[1].plot(t, deg(s["motor_angle"]), "-.", color="C1", lw=1.0, label="motor output")
     axes[1].plot(t, deg(s["knee_angle"]), "-", color="C0", lw=1.0, label="leg (knee)")
     axes[1].set_title("(b) motor output and leg", fontsize=10, loc="left")
+    jerks = (outcome.get("loosening") or {}).get("jerk_times") or []
+    for i, start in enumerate(jerks):
+        axes[1].axvline(start, color="red", lw=0.6, alpha=0.5, label="jerk" if i == 0 else None)
     for ax in axes:
         ax.set_ylabel("angle (deg)")
         _mark(ax, outcome)
+    if "clamp_preload" in s:
+        right = axes[1].twinx()
+        right.plot(t, s["clamp_preload"], color="C2", lw=1.2, label="clamp preload")
+        right.set_ylim(0.0, 1.05)
+        right.set_ylabel("clamp preload (0-1)", color="C2")
+        right.legend(loc="lower right", fontsize=8)
     axes[-1].set_xlabel("time (s)")
     _save(figure, path)
 

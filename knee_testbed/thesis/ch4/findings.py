@@ -11,9 +11,13 @@ from knee_testbed.thesis.ch4.findings_gap import (
     finding_optimal,
     finding_zero_crossing_oscillation,
 )
+from knee_testbed.thesis.ch4.findings_loosening import (
+    finding_first_half_gap,
+    finding_oscillation_loosening,
+    finding_pid_tracks,
+)
 from knee_testbed.thesis.ch4.findings_tracking import (
     finding_neural_jitter,
-    finding_pid_friction,
     finding_robust_vs_adaptive,
 )
 from knee_testbed.thesis.ch4.runs import (
@@ -33,8 +37,10 @@ def build_findings(outcomes: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
     v = OutcomeView(outcomes)
     findings = []
     if "pid" in controllers.REGISTRY:
-        findings.append(finding_pid_friction(v, round(coupling_friction(), 2)))
+        findings.append(finding_pid_tracks(v, round(coupling_friction(), 2)))
     if {"robust", "adaptive"} <= set(controllers.REGISTRY):
+        findings.append(finding_oscillation_loosening(v))
+        findings.append(finding_first_half_gap(v))
         findings.append(finding_robust_vs_adaptive(v))
         findings.append(finding_zero_crossing_oscillation(v))
     if {"neural", "pid"} <= set(controllers.REGISTRY):

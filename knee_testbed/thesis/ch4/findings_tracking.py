@@ -1,5 +1,5 @@
-"""Findings on tracking: PID and the mount's friction (sec. 4.4.2), robust against adaptive
-(sec. 4.4.3-4.4.4), the neural law's jitter (sec. 4.4.5)."""
+"""Findings on tracking: robust against adaptive (sec. 4.4.3-4.4.4), the neural law's jitter
+(sec. 4.4.5)."""
 
 from __future__ import annotations
 
@@ -8,93 +8,17 @@ import math
 from knee_testbed.reports.style import format_number as _fmt
 from knee_testbed.thesis.ch4.criteria import (
     ACCEPTABLE_RMS_DEG,
-    FRICTION_EFFECT,
     JITTER_MOTOR_DEG,
     JITTER_RATIO,
     TRACKING_FAILURE,
-    WORKS,
     OutcomeView,
     format_or_diverged,
-    gravity_torque,
     jitters,
     nominal_params,
     verdict_of,
 )
-from knee_testbed.thesis.ch4.runs import COUPLING_MARGIN
 from knee_testbed.thesis.ch4.signals import FAST_FACTOR, OSCILLATION_CUTOFF_HZ
 from knee_testbed.thesis.ch4.table import format_count
-
-
-def finding_pid_friction(v: OutcomeView, friction_high: float) -> dict[str, str]:
-    """Sec. 4.4.2: PID works where friction couples motor and load."""
-    full, sand = "pid/full", "pid/sandwiched"
-    none = "pid/full/mount_friction=0"
-    high = f"pid/full/mount_friction={friction_high:g}"
-    works_full = v.works(full)
-    helps = v.rms_deg(none) >= FRICTION_EFFECT * v.rms_deg(full)
-    helps_high = v.works(high) and v.rms_deg(none) >= FRICTION_EFFECT * v.rms_deg(high)
-    score = int(works_full) + int(helps)
-    verdict = verdict_of(score, 2)
-    if score == 0 and helps_high:
-        verdict = "partly reproduced"
-    p = nominal_params()
-    # Friction alone carries c0 / (1 - c1) of shank torque: its limit grows with the mesh load.
-    carried = p.mount_friction / (1.0 - p.mount_friction_coefficient)
-    slip = math.degrees(math.asin(min(1.0, carried / gravity_torque(p))))
-    measured = (
-        f"{v.summary(full)}; without mount friction {v.summary(none)}; with {friction_high:g} N m "
-        f"{v.summary(high)}; on the frictionless sandwiched model {v.summary(sand)}."
-    )
-    mechanism = []
-    if not works_full and v.has(full):
-        mechanism.append(
-            f"With the default mount friction ({p.mount_friction:g} N m plus "
-            f"{p.mount_friction_coefficient:g} of the mesh load) gravity "
-            f"(m g l sin x) exceeds the friction beyond {slip:.1f} deg of knee angle, so over most of "
-            "the 30 deg stroke the friction cannot hold the shank to the shaft and the 23 deg mount "
-            "gap opens; Kp = 35 V/rad saturates the command at 1.6 deg of error and drives the motor "
-            f"across the gap {format_count(v.metric(full, 'gap_crossings'))} times (impacts up to "
-            f"{format_or_diverged(v.metric(full, 'max_impact_speed'))} rad/s; motor oscillation "
-            f"{_fmt(v.signal(full, 'motor_osc_rms_deg'))} deg RMS above {OSCILLATION_CUTOFF_HZ:g} Hz), "
-            f"saturated {100 * v.metric(full, 'saturation_fraction'):.0f} % of the time."
-        )
-    if v.has(high):
-        ratio = v.rms_deg(none) / v.rms_deg(high)
-        text = (
-            f"With {friction_high:g} N m (= {COUPLING_MARGIN:g} m g l sin 30 deg, enough to carry the "
-            f"hanging shank over the whole stroke) PID's rms error is {format_or_diverged(v.rms_deg(high))} deg "
-            f"against {format_or_diverged(v.rms_deg(none))} deg without friction ({format_or_diverged(ratio)}x lower; "
-            f"{format_count(v.metric(high, 'gap_crossings'))} gap crossings, knee oscillation "
-            f"{_fmt(v.signal(high, 'knee_osc_rms_deg'))} deg, saturated "
-            f"{100 * v.metric(high, 'saturation_fraction'):.0f} %)"
-        )
-        if helps_high:
-            text += (
-                ": friction coupling motor and load is what lets PID work, as the thesis argues."
-            )
-        elif ratio >= FRICTION_EFFECT:
-            text += ": friction helps, but the run falls short of the 'works' criterion."
-        else:
-            text += ": friction does not rescue PID on this model."
-        mechanism.append(text)
-    if v.has(full) and v.has(none):
-        mechanism.append(
-            "Removing the default friction changes the error "
-            f"{format_or_diverged(v.rms_deg(none) / v.rms_deg(full))}x."
-        )
-    return {
-        "id": "pid_friction",
-        "claim": "PID works where friction couples motor and load (sec. 4.4.2, Fig. 4.12)",
-        "criterion": (
-            f"(a) PID on `full` works: {WORKS}; (b) setting mount_friction = 0 on `full` raises the "
-            f"rms error at least {FRICTION_EFFECT:g}x. Reproduced: (a) and (b); partly: one of them, "
-            f"or neither but the coupling-friction run (mount_friction = {friction_high:g} N m) "
-            f"works and beats the frictionless one {FRICTION_EFFECT:g}x; not reproduced: otherwise."
-        ),
-        "measured": measured,
-        "verdict": verdict,
-        "mechanism": " ".join(mechanism) or "As the thesis says.",
-    }
 
 
 def finding_robust_vs_adaptive(v: OutcomeView) -> dict[str, str]:

@@ -1,6 +1,7 @@
 """Chapter 4's run list: every registered law on ``track_sine`` at every fidelity, and the
 runs behind the findings (the optimal law's gap estimates, PID with and without the
-mount's friction, the inverse with its load-branch rule)."""
+mount's friction, PID, robust and adaptive without the mount's clamp, the inverse with its
+load-branch rule)."""
 
 from __future__ import annotations
 
@@ -76,6 +77,10 @@ def coupling_friction() -> float:
     return COUPLING_MARGIN * p.shank_mass * p.gravity * p.leg_length * math.sin(amplitude)
 
 
+CLAMP_OFF_LAWS: tuple[str, ...] = ("pid", "robust", "adaptive")
+"""Laws also run on ``full`` with no set-screw clamp, to show what the clamp does."""
+
+
 FIGURE_RUNS: tuple[tuple[str, str], ...] = (
     ("pid", "full"),
     ("robust", "full"),
@@ -115,6 +120,9 @@ def run_list(duration: float) -> list[ThesisRun]:
     if "pid" in controllers.REGISTRY:
         for friction in (0.0, round(coupling_friction(), 2)):
             add(ThesisRun("pid", "full", duration, params=(("mount_friction", friction),)))
+    for name in CLAMP_OFF_LAWS:
+        if name in controllers.REGISTRY:
+            add(ThesisRun(name, "full", duration, params=(("mount_clamp_torque", 0.0),)))
     return list(specs.values())
 
 

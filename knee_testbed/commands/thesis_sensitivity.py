@@ -1,0 +1,46 @@
+"""``knee-testbed thesis sensitivity``: chapter 4's loosening findings over the plausible
+ranges of the clamp, the loosening rates, the shank and the mount friction
+(``knee_testbed.thesis.ch4.sensitivity``)."""
+
+from __future__ import annotations
+
+import argparse
+
+from knee_testbed.commands.arguments import positive_number
+from knee_testbed.commands.thesis_ch4 import add_chapter_run_arguments
+from knee_testbed.thesis.ch4.sensitivity import DEFAULT_OUT, DEFAULT_POINTS, DEFAULT_SEEDS
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--out", default=str(DEFAULT_OUT), help=f"sweep folder (default {DEFAULT_OUT})"
+    )
+    parser.add_argument(
+        "--points",
+        type=positive_number(int, "--points"),
+        default=DEFAULT_POINTS,
+        help=f"plants sampled from the plausible ranges (default {DEFAULT_POINTS})",
+    )
+    parser.add_argument(
+        "--seeds",
+        type=positive_number(int, "--seeds"),
+        default=DEFAULT_SEEDS,
+        help=f"seeds per plant (default {DEFAULT_SEEDS})",
+    )
+    add_chapter_run_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from knee_testbed.thesis.ch4.sensitivity_study import study
+
+    folder = study(
+        args.out,
+        points=args.points,
+        seeds=args.seeds,
+        duration=args.duration,
+        workers=args.workers,
+        quiet=args.quiet,
+    )
+    print((folder / "sensitivity.md").read_text().rstrip())
+    print(f"wrote {folder}")
+    return 0
