@@ -10,10 +10,10 @@ import pytest
 from knee_testbed.cli import main
 from knee_testbed.thesis.ch4.sensitivity import (
     FINDINGS,
-    PLAUSIBLE_RANGES,
     fractions,
     split_by_parameter,
 )
+from knee_testbed.thesis.ch4.sensitivity_plan import PLAUSIBLE_RANGES
 
 
 def test_a_small_study_runs_every_law_on_sampled_plants(tmp_path, capsys):

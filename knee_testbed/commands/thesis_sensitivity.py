@@ -8,7 +8,7 @@ import argparse
 
 from knee_testbed.commands.arguments import positive_number
 from knee_testbed.commands.thesis_ch4 import add_chapter_run_arguments
-from knee_testbed.thesis.ch4.sensitivity import DEFAULT_OUT, DEFAULT_POINTS, DEFAULT_SEEDS
+from knee_testbed.thesis.ch4.sensitivity_plan import DEFAULT_OUT, DEFAULT_POINTS, DEFAULT_SEEDS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -14,7 +14,6 @@ seed with its verdicts and numbers), ``sensitivity.md`` (the fractions) and
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -30,36 +29,8 @@ from knee_testbed.thesis.ch4.findings_loosening import (
 from knee_testbed.thesis.ch4.findings_tracking import finding_neural_jitter
 from knee_testbed.thesis.ch4.loosening import loosening_record
 from knee_testbed.thesis.ch4.runs import TASK, coupling_friction
+from knee_testbed.thesis.ch4.sensitivity_plan import LAWS, PLAUSIBLE_RANGES, SAMPLE_SEED
 from knee_testbed.thesis.ch4.signals import signal_stats
-
-DEFAULT_OUT = Path("renders") / "study-clamp"
-
-LAWS: tuple[str, ...] = ("pid", "robust", "adaptive", "neural")
-
-DEFAULT_POINTS = 12
-DEFAULT_SEEDS = 3
-SAMPLE_SEED = 0
-
-
-@dataclasses.dataclass(frozen=True)
-class PlausibleRange:
-    """A parameter's plausible range (models/README.md gives each one's reasoning)."""
-
-    name: str
-    low: float
-    high: float
-    log: bool
-
-
-PLAUSIBLE_RANGES: tuple[PlausibleRange, ...] = (
-    PlausibleRange("mount_clamp_torque", 0.5, 7.0, log=True),
-    PlausibleRange("clamp_slip_loosening_angle", 0.05, 5.0, log=True),
-    PlausibleRange("clamp_loosening_cycles", 30.0, 3000.0, log=True),
-    PlausibleRange("shank_stiffness", 750.0, 3000.0, log=True),
-    PlausibleRange("mount_friction_coefficient", 0.05, 0.25, log=False),
-)
-"""The swept parameters and their plausible ranges (models/README.md)."""
-
 
 FINDINGS: tuple[tuple[str, Callable[[OutcomeView], dict[str, str]]], ...] = (
     ("pid_tracks", lambda v: finding_pid_tracks(v, round(coupling_friction(), 2))),

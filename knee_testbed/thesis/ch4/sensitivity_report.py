@@ -10,10 +10,10 @@ from typing import Any
 
 from knee_testbed.thesis.ch4.sensitivity import (
     FINDINGS,
-    PLAUSIBLE_RANGES,
     fractions,
     split_by_parameter,
 )
+from knee_testbed.thesis.ch4.sensitivity_plan import PLAUSIBLE_RANGES
 
 PANELS: tuple[tuple[str, str, str], ...] = (
     ("pid_tracks", "pid_jerks", "PID's jerks"),

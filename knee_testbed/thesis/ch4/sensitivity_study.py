@@ -7,12 +7,11 @@ from pathlib import Path
 
 from knee_testbed.output import provenance, staged_folder, write_json
 from knee_testbed.thesis.ch4.sensitivity import (
-    PLAUSIBLE_RANGES,
-    SAMPLE_SEED,
     fractions,
     judge,
     sensitivity_spec,
 )
+from knee_testbed.thesis.ch4.sensitivity_plan import PLAUSIBLE_RANGES, SAMPLE_SEED
 from knee_testbed.thesis.ch4.sensitivity_report import figure, markdown
 
 KIND = "thesis_ch4_sensitivity"
