@@ -480,7 +480,7 @@ def test_a_steady_level_inside_the_gap_is_not_taken_for_an_end():
     (friction holding the shank inside the gap). Refused, not a 0.65 c gap."""
     c, h = math.radians(13.0), 1e-3
     rest_up, rest_inside = np.full(3000, c), np.full(3000, -0.3 * c)
-    rattle = -0.65 * c - 0.35 * c * np.cos(2 * math.pi * 4.0 * np.arange(2000) * h)
+    rattle = -0.65 * c - 0.35 * c * np.cos(2 * math.pi * 4.0 * np.arange(1000) * h)
     psi = np.concatenate([rest_up, rattle, rest_inside, rest_up, rattle, rest_inside, rest_up])
     t = np.arange(len(psi)) * h
     knee = 0.1 * np.sin(t)

@@ -19,7 +19,8 @@ from knee_testbed.thesis.ch4.sensitivity_plan import PLAUSIBLE_RANGES
 def test_a_small_study_runs_every_law_on_sampled_plants(tmp_path, capsys):
     out = tmp_path / "study"
     args = ["thesis", "sensitivity", "--out", str(out), "--points", "2", "--seeds", "1"]
-    assert main([*args, "--duration", "2", "--quiet"]) == 0
+    args += ["--workers", "1"]
+    assert main([*args, "--duration", "0.5", "--quiet"]) == 0
     assert "| pid_tracks |" in capsys.readouterr().out
     data = json.loads((out / "sensitivity" / "sensitivity.json").read_text())
     cells = data["cells"]
@@ -33,17 +34,17 @@ def test_a_small_study_runs_every_law_on_sampled_plants(tmp_path, capsys):
     rows = (out / "results.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 4  # two plants, four laws
     # The same command again resumes: nothing is rerun, the study's files are rewritten.
-    assert main([*args, "--duration", "2", "--quiet"]) == 0
+    assert main([*args, "--duration", "0.5", "--quiet"]) == 0
     assert (out / "results.csv").read_text().splitlines() == rows
 
 
 def test_a_different_study_into_the_same_folder_is_refused(tmp_path, capsys):
     out = tmp_path / "study"
-    args = ["thesis", "sensitivity", "--out", str(out), "--seeds", "1", "--quiet"]
-    assert main([*args, "--points", "1", "--duration", "1"]) == 0
+    args = ["thesis", "sensitivity", "--out", str(out), "--seeds", "1", "--quiet", "--workers", "1"]
+    assert main([*args, "--points", "1", "--duration", "0.2"]) == 0
     capsys.readouterr()
     before = sorted(p.relative_to(out) for p in out.rglob("*"))
-    assert main([*args, "--points", "2", "--duration", "1"]) == 2
+    assert main([*args, "--points", "2", "--duration", "0.2"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "holds a different sweep" in err[0]
     assert sorted(p.relative_to(out) for p in out.rglob("*")) == before

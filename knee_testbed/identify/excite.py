@@ -19,7 +19,7 @@ import numpy as np
 
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
-from knee_testbed.identify.motor import from_motor
+from knee_testbed.identify.motor import check_motor_only, from_motor
 from knee_testbed.params import KneeParams
 from knee_testbed.tasks import load
 
@@ -82,6 +82,8 @@ def excite(
     params = params or KneeParams()
     if not (speed > 0 and lift_deg > 0 and margin >= 1):
         raise ValueError("excite: speed and lift_deg must be positive, margin at least 1")
+    if motor_only:
+        check_motor_only(params, fidelity, "excite")
     amplitude = math.radians(margin * params.total_gap_deg + lift_deg)
     duration = 5 * amplitude / speed + turn
     env = load(

@@ -103,6 +103,22 @@ MOVING_RATE = 0.01
 """|theta_m'| below this (rad/s) is no motion: the dry friction's sign is unknown."""
 
 
+def check_motor_only(params: KneeParams, fidelity: str | Fidelity, where: str) -> None:
+    """ValueError (its message starting ``where``) if the motor alone cannot identify this
+    drive train: a fitted mount clamp on a fidelity with dry friction.
+
+    Inside the gap the clamp passes the shank's load to the motor as an end stop would, at
+    a place that moves only when it slips: from the motor alone the two look alike.
+    """
+    if fidelity_features(fidelity).dry_friction and params.mount_clamp_torque > 0:
+        raise ValueError(
+            f"{where}: the mount's set-screw clamp (mount_clamp_torque ="
+            f" {params.mount_clamp_torque:g} N m) carries the shank inside the gap, and from the"
+            " motor alone that load looks like a gap end's; identify with both encoders, or on"
+            " a run with mount_clamp_torque = 0"
+        )
+
+
 def from_motor(
     t: np.ndarray,
     u: np.ndarray,
@@ -125,15 +141,7 @@ def from_motor(
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(motor))):
         raise ValueError("log: the command or motor encoder holds non-finite values")
     sample_period(t)
-    if fidelity_features(fidelity).dry_friction and params.mount_clamp_torque > 0:
-        # Inside the gap the clamp passes the shank's load to the motor as an end stop
-        # would, at a position that moves only when it slips: the motor cannot tell them apart.
-        raise ValueError(
-            f"log: the mount's set-screw clamp (mount_clamp_torque = {params.mount_clamp_torque:g}"
-            " N m) carries the shank inside the gap, and from the motor alone that load looks"
-            " like a gap end's; identify with both encoders, or on a run with"
-            " mount_clamp_torque = 0"
-        )
+    check_motor_only(params, fidelity, "log")
     try:
         return _from_loads(t, u, motor, params)
     except ValueError as error:

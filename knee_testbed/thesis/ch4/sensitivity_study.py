@@ -48,13 +48,14 @@ def study(
     ValueError
         If ``out`` holds another sweep or files the testbed did not write.
     """
-    from knee_testbed.executors import make_executor
+    from knee_testbed.executors import InlineExecutor, make_executor
     from knee_testbed.sweep.runner import prepare, run_sweep
 
     spec = sensitivity_spec(points, seeds, duration)
     prepared = prepare(spec, out)
     folder = prepared[0]
-    with make_executor(workers=workers) as executor:
+    # One worker runs here, as the chapter's runs do (no process to spawn).
+    with InlineExecutor() if workers <= 1 else make_executor(workers=workers) as executor:
         if not quiet:
             print(f"thesis sensitivity: {len(prepared[1])} runs -> {folder}", file=sys.stderr)
         summary = run_sweep(spec, folder, executor, progress=not quiet, prepared=prepared)
