@@ -23,7 +23,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check knee_testbed controllers tests
 	$(BIN)/ruff format --check knee_testbed controllers tests
-	$(BIN)/python -m pytest -q -n auto  # one process per core (xdist): 8.8 min on 2 cores (2026-12-17)
+	$(BIN)/python -m pytest -q -n auto  # one process per core (xdist): about 10 min on 2 cores from a fresh clone (2026-12-17)
 
 bench: $(STAMP)
 	$(BIN)/knee-testbed bench

@@ -370,7 +370,7 @@ def test_a_diverged_run_is_reported_as_diverged_in_the_table():
     assert rows[("pid", "ideal")]["error"] == "not run"
     line = table_csv([rows[("pid", "full")]]).splitlines()[1]
     assert line == "pid,full,,,,,,true"
-    assert any("diverged at t = 12.50 s" in n for n in anomalies(outcomes))
+    assert any("diverged at t = 12.50 s" in n for _, n in anomalies(outcomes))
 
 
 def test_a_real_divergence_is_detected_and_reported(allow_unstable_timestep):
@@ -388,7 +388,7 @@ def test_a_real_divergence_is_detected_and_reported(allow_unstable_timestep):
     outcomes = {"pid/full": {**outcome, "key": "pid/full"}}
     rows = {(r["controller"], r["fidelity"]): r for r in table_rows(outcomes)}
     assert rows[("pid", "full")]["diverged"] is True
-    assert "diverged" in anomalies(outcomes)[0]
+    assert anomalies(outcomes)[0][0] == "pid/full" and "diverged" in anomalies(outcomes)[0][1]
     findings = {f["id"]: f for f in build_findings(outcomes)}
     assert "diverged at t =" in findings["pid_tracks"]["measured"]
 

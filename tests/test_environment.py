@@ -227,7 +227,17 @@ def test_a_timestep_too_large_for_the_contact_is_refused(fidelity, changes):
 
 
 def test_the_ideal_contact_follows_the_timestep():
-    knee_testbed.load(fidelity="ideal", params=KneeParams(timestep=0.001)).reset()
+    """The rigid gap of ``ideal`` has no spring for the step to resolve: 1 ms is accepted,
+    stepped at 1 ms, and the play stays within its ends under a full command."""
+    env = knee_testbed.load(fidelity="ideal", params=KneeParams(timestep=0.001))
+    env.reset()
+    physics = env.physics
+    assert physics.model.opt.timestep == 0.001
+    for volts in np.sign(np.sin(np.arange(1000) * 0.01)):
+        env.step([volts])
+    assert physics.time() == pytest.approx(1.0)
+    low, high = physics.nominal_gap_ends("mount_play")
+    assert low - 0.01 <= physics.play_angle() <= high + 0.01
 
 
 def _episode(env, seed: int, steps: int = 1500) -> np.ndarray:

@@ -33,9 +33,14 @@ def pid_run():
     return run_experiment("pid", task="track_sine", duration=2.0, seed=3)
 
 
-def test_exported_from_the_package():
-    assert knee_testbed.run_experiment is run_experiment
-    assert knee_testbed.Result.__name__ == "Result"
+def test_the_package_exports_its_public_names_documented():
+    """Every name of ``knee_testbed.__all__`` resolves; its functions and classes say what
+    they are."""
+    for name in knee_testbed.__all__:
+        value = getattr(knee_testbed, name)
+        if callable(value):
+            assert (value.__doc__ or "").strip(), name
+    assert {"run_experiment", "load", "KneeParams", "Result"} <= set(knee_testbed.__all__)
 
 
 def test_timeseries_has_the_design_columns_once_per_control_step(pid_run):

@@ -52,21 +52,27 @@ def build_findings(outcomes: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
     return findings
 
 
-def anomalies(outcomes: dict[str, dict[str, Any]]) -> list[str]:
-    """Runs that diverged, failed, or saturated at least 90 % of the time."""
+def anomalies(outcomes: dict[str, dict[str, Any]]) -> list[tuple[str, str]]:
+    """(key, note) of the runs that diverged, failed, or saturated at least 90 % of the time."""
     notes = []
     for key, o in outcomes.items():
         m = o.get("metrics") or {}
         if o["error"]:
-            notes.append(f"`{key}` raised {o['error']}")
+            notes.append((key, f"`{key}` raised {o['error']}"))
         elif m.get("diverged"):
             notes.append(
-                f"`{key}` diverged at t = {m['diverged_at']:.2f} s ({m.get('divergence')})"
+                (
+                    key,
+                    f"`{key}` diverged at t = {m['diverged_at']:.2f} s ({m.get('divergence')})",
+                )
             )
         elif (m.get("saturation_fraction") or 0.0) >= 0.9:
             notes.append(
-                f"`{key}` saturated {100 * m['saturation_fraction']:.1f} % of the time "
-                f"(rms {format_degrees(m['rms_error'])} deg)"
+                (
+                    key,
+                    f"`{key}` saturated {100 * m['saturation_fraction']:.1f} % of the time "
+                    f"(rms {format_degrees(m['rms_error'])} deg)",
+                )
             )
     return notes
 
@@ -134,8 +140,8 @@ def findings_markdown(
     notes = anomalies(outcomes)
     lines += ["## Diverged, failed or saturated runs", ""]
     if notes:
-        for note in notes:
-            name = _law(note.split("`")[1])
+        for key, note in notes:
+            name = _law(key)
             extra = f": {LAW_NOTES[name]}" if name in LAW_NOTES else ""
             lines.append(f"- {note}{extra}")
     else:
