@@ -220,8 +220,7 @@ static int parse_friction(const mjModel* m, int instance, DriveTrain* p) {
   if (!name) return 0;
   int id = mj_name2id(m, mjOBJ_JOINT, name);
   if (id < 0) return fail("friction_joint", "no such joint", name);
-  int dof = m->jnt_dofadr[id];
-  p->friction_dof = dof;
+  p->friction_dof = m->jnt_dofadr[id];
   int load = listed_joint(m, instance, p, "friction_load_joint");
   if (load == -2) return -1;
   if (load == -1) {
@@ -240,10 +239,6 @@ static int parse_friction(const mjModel* m, int instance, DriveTrain* p) {
   if (!(c1 >= 0 && c1 < 1)) {
     return fail("friction_coefficient", "must be in [0, 1): at 1 the joint locks itself",
                 config(m, instance, "friction_coefficient"));
-  }
-  if (c1 > 0 && !(m->dof_frictionloss[dof] > 0)) {
-    // MuJoCo makes a friction row only for a nonzero frictionloss.
-    return fail("friction_joint", "needs frictionloss > 0 (its constant part)", name);
   }
   p->load_index = load;
   return 0;
@@ -309,11 +304,6 @@ static int parse_clamp(const mjModel* m, int instance, DriveTrain* p) {
   if (!(p->clamp_onset >= 0 && p->clamp_onset <= 1)) {
     return fail("clamp_onset", "must be in [0, 1]", config(m, instance, "clamp_onset"));
   }
-  if (p->clamp_torque > 0 && !(m->dof_frictionloss[p->friction_dof] > 0)) {
-    // MuJoCo makes a friction row only for a nonzero frictionloss.
-    return fail("friction_joint", "needs frictionloss > 0 (its constant part)",
-                config(m, instance, "friction_joint"));
-  }
   p->clamp = p->clamp_torque > 0;
   return 0;
 }
@@ -328,6 +318,11 @@ static int parse(const mjModel* m, int instance, DriveTrain* p) {
   if (parse_friction(m, instance, p)) return -1;
   if (parse_drift(m, instance, p)) return -1;
   if (parse_clamp(m, instance, p)) return -1;
+  if ((p->friction_coefficient > 0 || p->clamp) && !(m->dof_frictionloss[p->friction_dof] > 0)) {
+    // The limit is written into MuJoCo's friction row, made only for a nonzero frictionloss.
+    return fail("friction_joint", "needs frictionloss > 0 (its constant part)",
+                config(m, instance, "friction_joint"));
+  }
   return 0;
 }
 

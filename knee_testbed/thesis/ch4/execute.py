@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,6 +24,25 @@ SERIES_KEYS: tuple[str, ...] = (
     "motor_velocity",
     "clamp_preload",
 )
+
+
+def series_statistics(series: Mapping[str, np.ndarray], fs: float) -> dict[str, Any]:
+    """What the findings read from a run's timeseries besides its metrics: ``signals``
+    (``signals.signal_stats``) and ``loosening`` (``loosening.loosening_record``).
+
+    Parameters
+    ----------
+    series : mapping of str to ndarray
+        The run's timeseries.
+    fs : float
+        Its sampling rate (the control rate), Hz.
+
+    Returns
+    -------
+    dict
+        ``{"signals": ..., "loosening": ...}``.
+    """
+    return {"signals": signal_stats(series, fs), "loosening": loosening_record(series)}
 
 
 def execute(spec: ThesisRun) -> dict[str, Any]:
@@ -59,9 +78,8 @@ def execute(spec: ThesisRun) -> dict[str, Any]:
         return outcome
     fs = KneeParams().replace(**dict(spec.params)).control_rate
     outcome["metrics"] = result.metrics
-    outcome["signals"] = signal_stats(result.timeseries, fs)
+    outcome.update(series_statistics(result.timeseries, fs))
     outcome["gap_ends"] = list(result.gap_ends)
-    outcome["loosening"] = loosening_record(result.timeseries)
     outcome["series"] = (
         {k: np.asarray(result.timeseries[k], dtype=float) for k in SERIES_KEYS}
         if spec.keep_series

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from knee_testbed.metrics import JERK_SECONDS
 from knee_testbed.reports.style import format_number as _fmt
 from knee_testbed.thesis.ch4.criteria import (
     APPARENT_GAP_SHARE,
@@ -99,7 +102,8 @@ def finding_pid_tracks(v: OutcomeView, friction_high: float) -> dict[str, str]:
         "(sec. 4.4.2, Fig. 4.12)",
         "criterion": (
             f"(a) PID on `full` works: {WORKS}; (b) at most {PID_JERKS_ALLOWED} jerks (a "
-            "traversal of the whole dead zone by the motor in under metrics.JERK_SECONDS = 0.5 s). "
+            "traversal of the whole dead zone by the motor in under metrics.JERK_SECONDS = "
+            f"{JERK_SECONDS:g} s). "
             "Reproduced: (a) and (b); partly: one; not reproduced: neither."
         ),
         "measured": measured,
@@ -116,7 +120,8 @@ def finding_oscillation_loosening(v: OutcomeView) -> dict[str, str]:
         oscillates = v.has(key) and v.signal(key, "knee_osc_rms_deg") >= VAGUE_OSCILLATION_DEG
         jerked = v.has(key) and _jerks(v, key) >= 1
         score += int(oscillates) + int(jerked)
-        times = v.loosening(key).get("jerk_times") or []
+        rec = v.loosening(key)
+        times = rec.get("jerk_times") or []
         near = [
             min((abs(t - target) for t in times), default=math.inf)
             for target in THESIS_JERK_TIMES_S
@@ -136,15 +141,17 @@ def finding_oscillation_loosening(v: OutcomeView) -> dict[str, str]:
             f"{format_count(_jerks(v, clamp_off_key(law)))} jerks, rms "
             f"{_fmt(v.rms_deg(clamp_off_key(law)))} deg"
         )
-        rec = v.loosening(key)
         if times and rec.get("preload"):
-            index = min(int(times[0] // 10.0), len(rec["preload"]) - 1)
+            # The last preload sample at or before the first jerk.
+            index = max(int(np.searchsorted(rec["preload_times"], times[0], "right")) - 1, 0)
             mechanism.append(
                 f"{law}'s first jerk comes at {times[0]:.1f} s, when the preload is "
                 f"{rec['preload'][index]:.2f} (sampled at {rec['preload_times'][index]:g} s)."
             )
         elif not times:
-            mechanism.append(f"{law}'s motor never crosses the whole gap in under 0.5 s.")
+            mechanism.append(
+                f"{law}'s motor never crosses the whole gap in under {JERK_SECONDS:g} s."
+            )
     mechanism.append(
         "The clamp's loosening law (models/README.md: preload lost per radian of slip and per "
         "load reversal above the micro-slip onset, after Junker's transverse-vibration test) is "
@@ -159,7 +166,7 @@ def finding_oscillation_loosening(v: OutcomeView) -> dict[str, str]:
         "criterion": (
             f"For each of robust and adaptive on `full`: oscillates (knee angle's RMS above "
             f"{OSCILLATION_CUTOFF_HZ:g} Hz at least {VAGUE_OSCILLATION_DEG:g} deg) and jerks (at "
-            "least one traversal of the whole dead zone in under 0.5 s). Reproduced: 4 of 4; "
+            f"least one traversal of the whole dead zone in under {JERK_SECONDS:g} s). Reproduced: 4 of 4; "
             "partly: 1-3; not reproduced: 0. The jerks' times are reported against the thesis's."
         ),
         "measured": "; ".join(lines) + ".",

@@ -21,16 +21,15 @@ from pathlib import Path
 from typing import Any
 
 from knee_testbed.thesis.ch4.criteria import OutcomeView
+from knee_testbed.thesis.ch4.execute import series_statistics
 from knee_testbed.thesis.ch4.findings_loosening import (
     finding_first_half_gap,
     finding_oscillation_loosening,
     finding_pid_tracks,
 )
 from knee_testbed.thesis.ch4.findings_tracking import finding_neural_jitter
-from knee_testbed.thesis.ch4.loosening import loosening_record
 from knee_testbed.thesis.ch4.runs import TASK, coupling_friction
 from knee_testbed.thesis.ch4.sensitivity_plan import LAWS, PLAUSIBLE_RANGES, SAMPLE_SEED
-from knee_testbed.thesis.ch4.signals import signal_stats
 
 FINDINGS: tuple[tuple[str, Callable[[OutcomeView], dict[str, str]]], ...] = (
     ("pid_tracks", lambda v: finding_pid_tracks(v, round(coupling_friction(), 2))),
@@ -84,13 +83,7 @@ def _outcome(folder: Path, row: Mapping[str, str], fs: float) -> dict[str, Any]:
     run = folder / row["run_dir"]
     metrics = json.loads((run / "metrics.json").read_text())
     series = timeseries.read(timeseries.find(run))
-    return {
-        "key": key,
-        "error": None,
-        "metrics": metrics,
-        "signals": signal_stats(series, fs),
-        "loosening": loosening_record(series),
-    }
+    return {"key": key, "error": None, "metrics": metrics, **series_statistics(series, fs)}
 
 
 def judge(folder: str | Path) -> list[dict[str, Any]]:
