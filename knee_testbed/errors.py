@@ -1,10 +1,62 @@
-"""The testbed's own exceptions: a caller can tell bad input from a broken install or a bug."""
+"""The testbed's own exceptions: a caller can tell bad input from a broken install or a bug.
+
+Every error the testbed raises on purpose derives from :class:`KneeTestbedError`. The
+command line shows these as one line with exit status 2; any other exception is a bug
+and keeps its traceback (exit status 1).
+
+Messages name Python arguments (``out``, ``seeds``, ``gains["kp"]``). An error about one
+argument carries its name in ``argument``, so that the command line can show the flag a
+user typed instead (``--out``) from one mapping, ``knee_testbed.commands.flags``.
+
+Examples
+--------
+>>> from knee_testbed.errors import InvalidInputError
+>>> try:
+...     raise InvalidInputError("the path is empty", argument="out")
+... except InvalidInputError as error:
+...     print(error.argument, "-", error.reason)
+out - the path is empty
+"""
 
 from __future__ import annotations
 
 
 class KneeTestbedError(Exception):
-    """Base of every error the testbed raises on purpose (the CLI shows it as one line)."""
+    """Base of every error the testbed raises on purpose (the CLI shows it as one line).
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong, in one sentence without the argument's name.
+    argument : str, optional
+        The Python argument the error is about (``"out"``, ``"gains"``), if any.
+    """
+
+    def __init__(self, reason: str, argument: str | None = None) -> None:
+        self.reason = reason
+        self.argument = argument
+        super().__init__(f"{argument}: {reason}" if argument else reason)
+
+    def __reduce__(self):
+        # Errors cross process pools: rebuild from the reason and argument, not the message.
+        return (type(self), (self.reason, self.argument))
+
+
+class InvalidInputError(KneeTestbedError, ValueError):
+    """A value given to the testbed is out of its range, of the wrong type or unknown.
+
+    Also a :class:`ValueError`, so that ``except ValueError`` keeps working.
+    """
+
+
+class UnsafeOutputError(KneeTestbedError, ValueError):
+    """An output folder or file the testbed must not write (it is not the testbed's own,
+    or holds a user's files)."""
+
+
+class InvalidRunFolderError(KneeTestbedError, ValueError):
+    """A run, comparison or sweep folder (or one of its files) that the testbed cannot read
+    as one it wrote."""
 
 
 class PlantLibraryError(KneeTestbedError):
