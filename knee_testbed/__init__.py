@@ -30,8 +30,9 @@ with contextlib.suppress(PlantLibraryError):
     plant_library.load()
 
 from knee_testbed.model import build_model, build_spec
-from knee_testbed.params import FIDELITIES, KneeParams
+from knee_testbed.params import FIDELITIES, Fidelity, KneeParams
 from knee_testbed.physics import KneePhysics
+from knee_testbed.task_registry import TaskInfo, task_info
 from knee_testbed.tasks import TASKS, load
 
 __version__ = "0.1.0"
@@ -39,25 +40,35 @@ __version__ = "0.1.0"
 __all__ = [
     "FIDELITIES",
     "TASKS",
+    "Fidelity",
     "KneeParams",
     "KneeTestbedError",
     "PlantLibraryError",
     "KneePhysics",
     "Result",
+    "TaskInfo",
     "build_model",
     "build_spec",
+    "excite",
+    "identify",
     "load",
     "load_result",
     "rerun",
     "run_experiment",
+    "task_info",
 ]
 
 
 def __getattr__(name: str):
-    """``run_experiment``, ``Result``, ``load_result`` and ``rerun`` are imported on first use
-    (they pull in rendering)."""
+    """``run_experiment``, ``Result``, ``load_result`` and ``rerun`` (they pull in rendering),
+    ``identify`` and ``excite`` (matplotlib) are imported on first use."""
     if name in ("run_experiment", "Result", "load_result", "rerun"):
         from knee_testbed import experiment
 
         return getattr(experiment, name)
+    if name in ("identify", "excite"):
+        import importlib
+
+        identification = importlib.import_module("knee_testbed.identify")  # callable: identify()
+        return identification if name == "identify" else identification.excite
     raise AttributeError(f"module 'knee_testbed' has no attribute {name!r}")

@@ -35,8 +35,9 @@ import numpy as np
 
 from knee_testbed import metrics as metrics_module
 from knee_testbed import timeseries as timeseries_module
+from knee_testbed.errors import InvalidInputError, InvalidRunFolderError
 from knee_testbed.output import CONFIG_FILE, check_out, provenance, staged_folder, write_json
-from knee_testbed.params import KneeParams, validate_fidelity
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 from knee_testbed.run_inputs import (
     command_line,
     make_controller,
@@ -120,7 +121,7 @@ def run_experiment(
     controller: Any = "pid",
     task: str = "track_sine",
     duration: float | None = None,
-    fidelity: str = "full",
+    fidelity: str | Fidelity = "full",
     params: KneeParams | Mapping[str, Any] | None = None,
     seed: int = 0,
     *,
@@ -142,16 +143,25 @@ def run_experiment(
     here and the perturbed plant in ``params``. With
     ``out`` the run folder is written there (with ``video.mp4`` unless ``video`` is
     False; a ``VideoSettings`` sets fps, size and quality) and the timeseries as
-    ``timeseries.csv`` or, with ``timeseries="npz"``, ``timeseries.npz``. Bad input raises
-    ValueError before anything is simulated or written.
+    ``timeseries.csv`` or, with ``timeseries="npz"``, ``timeseries.npz``. ``fidelity`` is
+    a level's name or a ``Fidelity``; the config records its name.
+
+    Raises
+    ------
+    InvalidInputError
+        On bad input (naming the argument: ``task``, ``fidelity``, ``duration``, ``seed``,
+        ``task_kwargs``...), before anything is simulated or written.
+    UnsafeOutputError
+        If ``out`` is a folder the testbed did not write.
     """
     from knee_testbed.tasks import load, validate_task
 
     validate_task(task)
-    validate_fidelity(fidelity)
+    features = fidelity_features(fidelity)
     if timeseries not in timeseries_module.FORMATS:
-        raise ValueError(
-            f"timeseries: choose one of {', '.join(timeseries_module.FORMATS)}, got {timeseries!r}"
+        raise InvalidInputError(
+            f"choose one of {', '.join(timeseries_module.FORMATS)}, got {timeseries!r}",
+            argument="timeseries",
         )
     plant = resolve_params(params)
     duration = resolve_duration(task, duration, plant.control_period)
@@ -162,7 +172,7 @@ def run_experiment(
     task_kwargs = resolve_task_kwargs(task, task_kwargs)
     env = load(
         task,
-        fidelity=fidelity,
+        fidelity=features,
         params=plant,
         seed=seed,
         environment_kwargs={"time_limit": math.inf},
@@ -176,7 +186,7 @@ def run_experiment(
         "task": task,
         "task_kwargs": task_kwargs,
         "duration": duration,
-        "fidelity": fidelity,
+        "fidelity": features.name,
         "seed": seed,
         "params": dataclasses.asdict(plant),
         "param_overrides": param_overrides(plant),
@@ -320,7 +330,7 @@ def _simulate(
             recorder.close()
     series = table.columns()
     table.discard_file()
-    step = _step_spec(task)
+    step = task.arguments.step_target()
     if divergence is None:
         metrics = metrics_module.compute_metrics(
             series,
@@ -347,17 +357,6 @@ def _simulate(
     return Result(metrics=metrics, timeseries=series, config=config, gap_ends=gap)
 
 
-def _step_spec(task: Any) -> tuple[float, float] | None:
-    """(target, step_time) for step-like tasks (a constant reference from some time on)."""
-    from knee_testbed.tasks import Hold, Step
-
-    if isinstance(task, Step):
-        return float(task.target), float(task.step_time)
-    if isinstance(task, Hold):
-        return float(task.angle), 0.0
-    return None
-
-
 def _write_folder(result: Result, folder: Path, timeseries: str) -> None:
     from knee_testbed.reports.run_plots import plot_run
 
@@ -374,7 +373,7 @@ def load_result(folder: str | Path) -> Result:
         config = json.loads((folder / CONFIG_FILE).read_text())
         metrics = json.loads((folder / "metrics.json").read_text())
     except (OSError, ValueError) as error:
-        raise ValueError(f"{folder}: not a run folder ({error})") from None
+        raise InvalidRunFolderError(f"{folder}: not a run folder ({error})") from None
     series = timeseries_module.read(timeseries_module.find(folder))
     return Result(
         metrics=metrics, timeseries=series, config=config, path=folder, gap_ends=_gap_ends(config)
@@ -386,7 +385,9 @@ def _gap_ends(config: Mapping[str, Any]) -> tuple[float, float]:
     from knee_testbed.physics import KneePhysics
 
     try:
-        physics = KneePhysics.from_params(KneeParams(**config["params"]), config["fidelity"])
+        physics = KneePhysics.from_params(
+            KneeParams(**config["params"]), fidelity_features(config["fidelity"])
+        )
     except (KeyError, TypeError, ValueError):  # a config of another version: no gap lines
         return (math.nan, math.nan)
     low, high = physics.gap_ends("mount_play")
@@ -410,12 +411,16 @@ def rerun(
         try:
             config = json.loads((path / CONFIG_FILE if path.is_dir() else path).read_text())
         except (OSError, ValueError) as error:
-            raise ValueError(f"{path}: no readable {CONFIG_FILE} ({error})") from None
+            raise InvalidRunFolderError(
+                f"{path}: no readable {CONFIG_FILE} ({error})", argument="config"
+            ) from None
     if config.get("kind", "run") != "run":
-        raise ValueError(f"rerun: the folder holds a {config.get('kind')!r}, not a run")
+        raise InvalidRunFolderError(
+            f"the folder holds a {config.get('kind')!r}, not a run", argument="config"
+        )
     if controller is None:
         if config.get("python_policy"):
-            raise ValueError(f"rerun: {config['rerun']}")
+            raise InvalidInputError(config["rerun"], argument="controller")
         controller = config["controller"]
     gains = config["gains"] if isinstance(controller, str) else None
     if video is None:

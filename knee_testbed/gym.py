@@ -97,10 +97,7 @@ def make_env(
             f"render_mode: {render_mode!r} is not supported; use None or 'rgb_array'"
             " (frames are rendered offscreen)"
         )
-    try:
-        env = load(task, fidelity=fidelity, params=params, seed=seed, task_kwargs=task_kwargs)
-    except TypeError as error:  # an unknown task keyword
-        raise ValueError(f"task_kwargs: {error}") from None
+    env = load(task, fidelity=fidelity, params=params, seed=seed, task_kwargs=task_kwargs)
     render_kwargs = {"width": int(width), "height": int(height), "camera_id": "side"}
     wrapped = KneeEnv(env, render_mode=render_mode, render_kwargs=render_kwargs)
     return FlattenObservation(wrapped) if flatten else wrapped

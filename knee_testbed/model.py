@@ -22,7 +22,7 @@ from pathlib import Path
 import mujoco
 
 from knee_testbed import plant_library
-from knee_testbed.errors import ModelFileError
+from knee_testbed.errors import InvalidInputError, ModelFileError
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
 PLAY_JOINTS: tuple[str, ...] = ("gearhead_play", "mount_play", "mesh_play")
@@ -117,15 +117,17 @@ def _lend_light_inertia(spec: mujoco.MjSpec, params: KneeParams, gaps: dict[str,
     load_extra = extra.get("coupling_pipe", 0.0) + extra.get("knee_gear", 0.0)
     shank_about_com = params.shank_mass * params.shank_gyration_radius**2
     if params.motor_armature <= motor_extra:
-        raise ValueError(
-            f"gear_ratio: {params.gear_ratio:g} leaves the motor lighter ({params.motor_armature:.3g}"
-            f" kg m^2) than the gearhead shaft's lumped inertia {motor_extra:.3g} kg m^2"
+        raise InvalidInputError(
+            f"{params.gear_ratio:g} leaves the motor lighter ({params.motor_armature:.3g}"
+            f" kg m^2) than the gearhead shaft's lumped inertia {motor_extra:.3g} kg m^2",
+            argument="gear_ratio",
         )
     if shank_about_com <= load_extra:
-        raise ValueError(
-            f"shank_gyration_radius: {params.shank_gyration_radius:g} m leaves the shank lighter"
+        raise InvalidInputError(
+            f"{params.shank_gyration_radius:g} m leaves the shank lighter"
             f" ({shank_about_com:.3g} kg m^2 about its centre) than the socket's and knee gear's"
-            f" lumped inertia {load_extra:.3g} kg m^2"
+            f" lumped inertia {load_extra:.3g} kg m^2",
+            argument="shank_gyration_radius",
         )
     spec.joint("motor").armature = params.motor_armature - motor_extra
     i_com = shank_about_com - load_extra
@@ -140,22 +142,21 @@ def _lent_inertia(gaps: dict[str, float], real: dict[str, float]) -> dict[str, f
     return {body: LIGHT_STAGE_INERTIA - real[body] for body in light}
 
 
-def chain_inertias(params: KneeParams, fidelity: str | Fidelity) -> tuple[float, float, float]:
+def chain_inertias(params: KneeParams, fidelity: Fidelity) -> tuple[float, float, float]:
     """Inertia about the knee axis (kg m^2) of the drive train's three parts as
     ``build_spec`` builds them: the motor side of the gaps (armature, rotor and gearhead
     shaft: the gearhead's own gap is closed while the motor pushes), the parts beyond
     the mount gap up to the shank flex (socket and knee gear, lumped: the mesh gap
     between them is closed in a strike), and the shank beyond the flex. Without a flex hinge the parts between turn with the shank and count with it.
     """
-    features = fidelity_features(fidelity)
-    gaps = fidelity_gaps(params, features)
+    gaps = fidelity_gaps(params, fidelity)
     real = _drive_inertias()
-    extra = {} if features.lumped_play else _lent_inertia(gaps, real)
+    extra = {} if fidelity.lumped_play else _lent_inertia(gaps, real)
     motor_side = params.motor_armature + real["rotor"] + real["motor_shaft"]
     lent = extra.get("coupling_pipe", 0.0) + extra.get("knee_gear", 0.0)
     between = real["coupling_pipe"] + real["knee_gear"] + lent
     shank = params.shank_inertia_about_knee - lent
-    if not features.shank_flex:
+    if not fidelity.shank_flex:
         return motor_side, 0.0, shank + between
     return motor_side, between, shank
 
@@ -164,15 +165,14 @@ def half_gap_rad(total_gap_deg: float) -> float:
     return math.radians(total_gap_deg) / 2.0
 
 
-def fidelity_gaps(params: KneeParams, fidelity: str | Fidelity) -> dict[str, float]:
+def fidelity_gaps(params: KneeParams, fidelity: Fidelity) -> dict[str, float]:
     """Total gap (deg) of each play hinge present at a fidelity level.
 
     ``ideal`` and ``sandwiched`` lump all the play into the mount hinge (one gap, as in
     the static and sandwiched models of thesis sec. 2.1); ``full`` keeps the three stages.
     A stage without play is no hinge at all: its two sides are one rigid body.
     """
-    features = fidelity_features(fidelity)
-    if features.lumped_play:
+    if fidelity.lumped_play:
         gaps = {"mount_play": params.total_gap_deg}
     else:
         gaps = {
@@ -199,7 +199,8 @@ def build_spec(
     params : KneeParams, optional
         The plant's parameters (default: nominal).
     fidelity : str or Fidelity
-        ``ideal``, ``sandwiched`` or ``full`` (default).
+        A fidelity level's name (``ideal``, ``sandwiched``, ``full``: the default) or the
+        level itself.
 
     Returns
     -------
@@ -210,7 +211,7 @@ def build_spec(
     ------
     PlantLibraryError
         If the drive-train plugin library is missing or built for another MuJoCo.
-    ValueError
+    InvalidInputError
         If the fidelity is unknown or the parameters leave a body without inertia.
     """
     plant_library.load()
@@ -376,12 +377,30 @@ def _place_slot_walls(spec: mujoco.MjSpec, half_gap: float) -> None:
         wall.quat = [math.cos(angle / 2), 0.0, -math.sin(angle / 2), 0.0]
 
 
-def compile_model(
-    spec: mujoco.MjSpec, params: KneeParams, fidelity: str | Fidelity
-) -> mujoco.MjModel:
-    """Compiles ``spec``; ValueError (``check_stability``) if the step cannot carry the springs."""
+def compile_model(spec: mujoco.MjSpec, params: KneeParams, fidelity: Fidelity) -> mujoco.MjModel:
+    """Compiles ``spec`` built for ``params`` at ``fidelity``.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        From ``build_spec(params, fidelity)``.
+    params : KneeParams
+        Its parameters.
+    fidelity : Fidelity
+        Its fidelity level, resolved (``knee_testbed.params.fidelity_features``).
+
+    Returns
+    -------
+    mujoco.MjModel
+        The model.
+
+    Raises
+    ------
+    InvalidInputError
+        If the step cannot carry the springs (``check_stability``).
+    """
     model = spec.compile()
-    check_stability(model, params, fidelity_features(fidelity))
+    check_stability(model, params, fidelity)
     return model
 
 
@@ -424,7 +443,7 @@ OUTSIDE_THE_STABILITY_CHECK = frozenset(
 (the dampers are implicit, the rest acts through forces, limits or the sensors)."""
 
 
-def stability_key(params: KneeParams, fidelity: str | Fidelity) -> tuple:
+def stability_key(params: KneeParams, fidelity: Fidelity) -> tuple:
     """What ``check_stability`` depends on: equal keys, equal verdicts. A gap enters only by
     being there or not (a stage without play is no hinge), not by its width."""
     values = dataclasses.asdict(params)
@@ -434,11 +453,12 @@ def stability_key(params: KneeParams, fidelity: str | Fidelity) -> tuple:
         for name, value in sorted(values.items())
         if name not in OUTSIDE_THE_STABILITY_CHECK and name not in GAP_FIELDS
     ]
-    return (fidelity_features(fidelity), *key)
+    return (fidelity, *key)
 
 
 def check_stability(model: mujoco.MjModel, params: KneeParams, features: Fidelity) -> None:
-    """ValueError naming the timestep if a gap end or the shank's flex is too stiff for it.
+    """``InvalidInputError`` naming the timestep if a gap end or the shank's flex is too
+    stiff for it.
 
     A spring of stiffness K on a hinge of inverse weight w (``dof_invweight0``: the
     hinge's inverse inertia with the rest of the chain free, which the contact stiffness,
@@ -458,19 +478,43 @@ def check_stability(model: mujoco.MjModel, params: KneeParams, features: Fidelit
     omega, name = stiffest
     limit = math.sqrt(STABILITY_LIMIT)
     if omega * params.timestep > limit:
-        raise ValueError(
-            f"timestep: {params.timestep * 1e3:g} ms makes the model unstable: {name} oscillates"
+        raise InvalidInputError(
+            f"{params.timestep * 1e3:g} ms makes the model unstable: {name} oscillates"
             f" at {omega:.0f} rad/s and needs a step of at most {limit / omega * 1e3:.3g} ms"
-            " (or softer springs)"
+            " (or softer springs)",
+            argument="timestep",
         )
 
 
 def build_model(
     params: KneeParams | None = None, fidelity: str | Fidelity = "full"
 ) -> mujoco.MjModel:
-    """The compiled knee model for ``params`` at ``fidelity``."""
+    """The compiled knee model for ``params`` at ``fidelity``.
+
+    Parameters
+    ----------
+    params : KneeParams, optional
+        The plant's parameters (default: nominal).
+    fidelity : str or Fidelity
+        A fidelity level's name (``ideal``, ``sandwiched``, ``full``: the default) or the
+        level itself.
+
+    Returns
+    -------
+    mujoco.MjModel
+        The compiled model.
+
+    Raises
+    ------
+    PlantLibraryError
+        If the drive-train plugin library is missing or built for another MuJoCo.
+    InvalidInputError
+        If the fidelity is unknown, the parameters leave a body without inertia, or the
+        timestep cannot carry the springs.
+    """
     params = params or KneeParams()
-    return compile_model(build_spec(params, fidelity), params, fidelity)
+    features = fidelity_features(fidelity)
+    return compile_model(build_spec(params, features), params, features)
 
 
 def load_mjcf(path: str | Path) -> mujoco.MjModel:

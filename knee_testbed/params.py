@@ -11,6 +11,8 @@ import dataclasses
 import math
 from typing import Any
 
+from knee_testbed.errors import InvalidInputError
+
 
 @dataclasses.dataclass(frozen=True)
 class Fidelity:
@@ -85,7 +87,8 @@ finer than that: anything smaller only makes a run that cannot finish."""
 
 @dataclasses.dataclass(frozen=True)
 class KneeParams:
-    """Parameters of the NUSBIP-I knee testbed (validated; a bad value raises ValueError)."""
+    """Parameters of the NUSBIP-I knee testbed (validated: a bad value raises
+    ``InvalidInputError`` naming the field)."""
 
     # Backlash: total gap widths (both sides together), degrees.
     gearhead_gap_deg: float = _field(
@@ -232,31 +235,35 @@ class KneeParams:
             meta: Field = spec.metadata["meta"]
             value = getattr(self, spec.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{spec.name}: expected a number, got {value!r}")
+                raise InvalidInputError(f"expected a number, got {value!r}", argument=spec.name)
             if not math.isfinite(value):
-                raise ValueError(f"{spec.name}: must be finite, got {value!r}")
+                raise InvalidInputError(f"must be finite, got {value!r}", argument=spec.name)
             below = value < meta.low if meta.low_inclusive else value <= meta.low
             if below or value > meta.high:
                 bracket = "[" if meta.low_inclusive else "("
-                raise ValueError(
-                    f"{spec.name}: {value!r} {meta.unit} is outside {bracket}{meta.low}, {meta.high}]"
+                raise InvalidInputError(
+                    f"{value!r} {meta.unit} is outside {bracket}{meta.low}, {meta.high}]",
+                    argument=spec.name,
                 )
         steps = self.control_period / self.timestep
         if steps > MAX_SUB_STEPS:
-            raise ValueError(
-                f"timestep: {self.timestep:g} s is {steps:.3g} physics steps per control period"
+            raise InvalidInputError(
+                f"{self.timestep:g} s is {steps:.3g} physics steps per control period"
                 f" (1/{self.control_rate:g} s); at most {MAX_SUB_STEPS}, a step of at least"
-                f" {self.control_period / MAX_SUB_STEPS:g} s (the physics tests use 0.25 ms)"
+                f" {self.control_period / MAX_SUB_STEPS:g} s (the physics tests use 0.25 ms)",
+                argument="timestep",
             )
         if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
-            raise ValueError(
-                f"control_rate: the control period 1/{self.control_rate} s must be a whole number"
-                f" of timesteps ({self.timestep} s)"
+            raise InvalidInputError(
+                f"the control period 1/{self.control_rate} s must be a whole number"
+                f" of timesteps ({self.timestep} s)",
+                argument="control_rate",
             )
         if self.mesh_gap_drift_deg > self.mesh_gap_deg / 2:
-            raise ValueError(
-                f"mesh_gap_drift_deg: {self.mesh_gap_drift_deg} deg drift exceeds half the mesh gap"
-                f" ({self.mesh_gap_deg} deg)"
+            raise InvalidInputError(
+                f"{self.mesh_gap_drift_deg} deg drift exceeds half the mesh gap"
+                f" ({self.mesh_gap_deg} deg)",
+                argument="mesh_gap_drift_deg",
             )
 
     # Derived quantities.
@@ -288,11 +295,30 @@ class KneeParams:
         return self.gearhead_gap_deg + self.mount_gap_deg + self.mesh_gap_deg
 
     def replace(self, **changes: Any) -> KneeParams:
-        """A copy with some fields changed (validated)."""
+        """A copy with some fields changed (validated).
+
+        Parameters
+        ----------
+        **changes : float
+            New values of fields, by name.
+
+        Returns
+        -------
+        KneeParams
+            The copy.
+
+        Raises
+        ------
+        InvalidInputError
+            If a name is not a field, or a value is out of its range.
+        """
         unknown = sorted(set(changes) - set(field_names()))
         if unknown:
-            raise ValueError(f"{unknown[0]}: unknown parameter (see `knee-testbed list`)")
+            raise InvalidInputError(UNKNOWN_PARAMETER, argument=unknown[0])
         return dataclasses.replace(self, **changes)
+
+
+UNKNOWN_PARAMETER = "unknown parameter (KneeParams has no such field)"
 
 
 def field_names() -> tuple[str, ...]:
@@ -303,21 +329,58 @@ def field_info(name: str) -> Field:
     for spec in dataclasses.fields(KneeParams):
         if spec.name == name:
             return spec.metadata["meta"]
-    raise ValueError(f"{name}: unknown parameter (see `knee-testbed list`)")
+    raise InvalidInputError(UNKNOWN_PARAMETER, argument=name)
 
 
 def fidelity_features(fidelity: str | Fidelity) -> Fidelity:
-    """The features of a fidelity level (its name or the level itself); ValueError if unknown."""
+    """The fidelity level a public entry point was given, resolved once.
+
+    The public functions (``load``, ``build_model``, ``KneePhysics.from_params``,
+    ``run_experiment``, the identification's) call this at their boundary and pass the
+    ``Fidelity`` it returns down; the functions beneath them take a ``Fidelity`` only.
+
+    Parameters
+    ----------
+    fidelity : str or Fidelity
+        A level's name (one of ``FIDELITIES``) or the level itself.
+
+    Returns
+    -------
+    Fidelity
+        The level's features.
+
+    Raises
+    ------
+    InvalidInputError
+        If the name is not a known level (``argument="fidelity"``).
+    """
     if isinstance(fidelity, Fidelity):
         return fidelity
     level = FIDELITY_TABLE.get(fidelity) if isinstance(fidelity, str) else None
     if level is None:
-        raise ValueError(
-            f"fidelity: unknown fidelity {fidelity!r}; choose one of {', '.join(FIDELITIES)}"
+        raise InvalidInputError(
+            f"unknown fidelity {fidelity!r}; choose one of {', '.join(FIDELITIES)}",
+            argument="fidelity",
         )
     return level
 
 
 def validate_fidelity(fidelity: str | Fidelity) -> str:
-    """The name of a known fidelity level; ValueError naming the problem otherwise."""
+    """The name of a known fidelity level (``fidelity_features(fidelity).name``).
+
+    Parameters
+    ----------
+    fidelity : str or Fidelity
+        A level's name or the level itself.
+
+    Returns
+    -------
+    str
+        The level's name.
+
+    Raises
+    ------
+    InvalidInputError
+        If the name is not a known level.
+    """
     return fidelity_features(fidelity).name

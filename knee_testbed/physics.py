@@ -10,6 +10,7 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco.wrapper import MjModel
 from dm_control.rl import control
 
+from knee_testbed.errors import ModelFileError
 from knee_testbed.model import CHAIN_JOINTS, PLAY_JOINTS, build_model
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
@@ -44,12 +45,18 @@ class KneePhysics(dm_mujoco.Physics):
         params : KneeParams, optional
             The plant's parameters (default: nominal).
         fidelity : str or Fidelity
-            ``ideal``, ``sandwiched`` or ``full`` (default).
+            A fidelity level's name (``ideal``, ``sandwiched``, ``full``: the default) or
+            the level itself.
 
         Returns
         -------
         KneePhysics
             At the model's initial state.
+
+        Raises
+        ------
+        InvalidInputError
+            If the fidelity is unknown or the parameters do not build a stable model.
         """
         params = params or KneeParams()
         features = fidelity_features(fidelity)
@@ -93,7 +100,7 @@ class KneePhysics(dm_mujoco.Physics):
         # (checked here, so a model change cannot silently break it).
         adrs = [int(model.jnt_qposadr[ids[name]]) for name in CHAIN_JOINTS if name in ids]
         if adrs != list(range(model.nq)) or model.nq != model.nv:
-            raise ValueError("model: the knee chain must be the model's only (hinge) joints")
+            raise ModelFileError("the knee chain must be the model's only (hinge) joints")
         self._knee_count = model.nq - (1 if self._flex_q >= 0 else 0)
         self._actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "knee_motor")
         self._ctrl = self._raw_data.ctrl

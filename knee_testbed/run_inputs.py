@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import inspect
 import math
 import shlex
 from collections.abc import Mapping
@@ -15,7 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.params import KneeParams
+from knee_testbed.task_registry import task_info
 from knee_testbed.video.settings import VideoSettings
 
 
@@ -70,50 +71,75 @@ def resolve_params(params: KneeParams | Mapping[str, Any] | None) -> KneeParams:
         return params
     if isinstance(params, Mapping):
         return KneeParams().replace(**dict(params))
-    raise ValueError(f"params: expected KneeParams or a mapping, got {type(params).__name__}")
+    raise InvalidInputError(
+        f"expected KneeParams or a mapping, got {type(params).__name__}", argument="params"
+    )
 
 
 def resolve_duration(task: str, duration: float | None, control_period: float = 0.0) -> float:
-    """The run's duration, s: the task's default, or ``duration`` checked (positive, at
-    least one ``control_period``, at most 100000 s)."""
-    from knee_testbed.tasks import default_duration
+    """The run's duration, s: the task's default, or ``duration`` checked.
 
+    Parameters
+    ----------
+    task : str
+        The task (its default duration when ``duration`` is None).
+    duration : float, optional
+        Simulated seconds: positive, at least one ``control_period``, at most 100000 s.
+    control_period : float
+        The controller's period, s.
+
+    Returns
+    -------
+    float
+        The duration, s.
+
+    Raises
+    ------
+    InvalidInputError
+        If the task is unknown (``argument="task"``) or the duration is not a number in
+        range (``argument="duration"``).
+    """
     if duration is None:
-        return float(default_duration(task))
+        return float(task_info(task).default_duration)
     if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating)):
-        raise ValueError(f"duration: expected seconds, got {duration!r}")
+        raise InvalidInputError(f"expected seconds, got {duration!r}", argument="duration")
     duration = float(duration)
     if not math.isfinite(duration) or duration <= 0:
-        raise ValueError(f"duration: must be a positive number of seconds, got {duration:g}")
+        raise InvalidInputError(
+            f"must be a positive number of seconds, got {duration:g}", argument="duration"
+        )
     if duration > 1.0e5:
-        raise ValueError(f"duration: at most 100000 s, got {duration:g}")
+        raise InvalidInputError(f"at most 100000 s, got {duration:g}", argument="duration")
     if duration < control_period:
-        raise ValueError(
-            f"duration: {duration:g} s is shorter than one control period ({control_period:g} s)"
+        raise InvalidInputError(
+            f"{duration:g} s is shorter than one control period ({control_period:g} s)",
+            argument="duration",
         )
     return duration
 
 
-def resolve_task_kwargs(task: str, task_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The task's keyword arguments, checked by building the task once (names and values);
-    ValueError naming the bad one."""
-    from knee_testbed import tasks as tasks_module
+def resolve_task_kwargs(task: str, task_kwargs: Mapping[str, Any] | None) -> dict[str, float]:
+    """The task's keyword arguments, checked against its declared ones without building it.
 
-    kwargs = dict(task_kwargs or {})
-    task_class = tasks_module._TASK_CLASSES[tasks_module.validate_task(task)]
-    try:
-        task_class(KneeParams(), "ideal", **kwargs)
-    except TypeError:
-        known = sorted(set(inspect.signature(task_class.__init__).parameters) - NOT_TASK_ARGUMENTS)
-        unknown = sorted(set(kwargs) - set(known))
-        raise ValueError(
-            f"task_kwargs: {task} takes {', '.join(known) or 'no arguments'}, not"
-            f" {', '.join(unknown) or kwargs}"
-        ) from None
-    return kwargs
+    Parameters
+    ----------
+    task : str
+        The task.
+    task_kwargs : mapping of str to float, optional
+        Some of its arguments.
 
+    Returns
+    -------
+    dict of str to float
+        The given arguments, each a float in its range.
 
-NOT_TASK_ARGUMENTS = frozenset({"self", "params", "fidelity", "random"})
+    Raises
+    ------
+    InvalidInputError
+        If the task is unknown (``argument="task"``), or a key is unknown or its value
+        not a number in range (``argument="task_kwargs"``, naming the key).
+    """
+    return task_info(task).check_arguments(task_kwargs)
 
 
 def make_controller(
@@ -127,9 +153,13 @@ def make_controller(
         policy = controllers.make(controller, params, **gains)
         return policy, controller, dict(policy.gains), gains
     if not callable(controller):
-        raise ValueError(f"controller: expected a registry name or a policy, got {controller!r}")
+        raise InvalidInputError(
+            f"expected a registry name or a policy, got {controller!r}", argument="controller"
+        )
     if gains:
-        raise ValueError("gains: give gains to the controller object itself, not to run_experiment")
+        raise InvalidInputError(
+            "give gains to the controller object itself, not to run_experiment", argument="gains"
+        )
     name = getattr(controller, "name", "") or type(controller).__name__
     return controller, str(name), dict(getattr(controller, "gains", {}) or {}), {}
 
@@ -139,12 +169,33 @@ MAX_SEED = 2**32 - 1
 
 
 def validate_seed(seed: Any, name: str = "seed") -> int:
+    """``seed`` as an int, checked.
+
+    Parameters
+    ----------
+    seed : int
+        An integer in [0, ``MAX_SEED``].
+    name : str
+        The argument's name in the error.
+
+    Returns
+    -------
+    int
+        The seed.
+
+    Raises
+    ------
+    InvalidInputError
+        If it is not an integer in range (``argument=name``).
+    """
     if (
         isinstance(seed, bool)
         or not isinstance(seed, (int, np.integer))
         or not 0 <= seed <= MAX_SEED
     ):
-        raise ValueError(f"{name}: expected an integer in [0, {MAX_SEED}], got {seed!r}")
+        raise InvalidInputError(
+            f"expected an integer in [0, {MAX_SEED}], got {seed!r}", argument=name
+        )
     return int(seed)
 
 
@@ -177,4 +228,6 @@ def video_settings(video: bool | VideoSettings | None) -> VideoSettings | None:
         return VideoSettings()
     if isinstance(video, VideoSettings):
         return video
-    raise ValueError(f"video: expected True, False or VideoSettings, got {video!r}")
+    raise InvalidInputError(
+        f"expected True, False or VideoSettings, got {video!r}", argument="video"
+    )

@@ -2,7 +2,8 @@
 
 After dm_control's suite (``suite/pendulum.py``): one Physics subclass, Task classes with
 ``initialize_episode`` / ``get_observation`` / ``get_reward``, and ``load`` returning a
-``control.Environment``.
+``control.Environment``. What each task is (kind, arguments, default duration, metrics)
+is declared in ``knee_testbed.task_registry``; each class here builds one of them.
 """
 
 from __future__ import annotations
@@ -16,11 +17,19 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 from knee_testbed.physics import KneePhysics
-
-TASKS: tuple[str, ...] = ("track_sine", "step", "hold")
-"""Task names accepted by ``load``."""
+from knee_testbed.task_registry import (
+    TASKS,
+    HoldArguments,
+    StepArguments,
+    TaskArguments,
+    TaskInfo,
+    TrackSineArguments,
+    task_info,
+    validate_task,
+)
 
 _TOLERANCE = math.radians(1.0)
 """Tracking error (rad) that earns the full reward."""
@@ -51,16 +60,43 @@ class KneeTask(base.Task):
     The drift itself is the model's (the drive-train plugin's); the task draws its terms.
     The hot path (``before_step``, ``after_step``, observation, reward) works on
     Python floats: this loop runs at the control rate.
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters (the encoders' resolutions, the control period, the drift).
+    fidelity : Fidelity
+        The level, resolved (``knee_testbed.params.fidelity_features``).
+    random : int or numpy.random.RandomState, optional
+        The episode's seed.
+    arguments : TaskArguments, optional
+        The task's arguments, checked (its ``task_info(name).arguments``); the defaults
+        if omitted.
     """
 
-    default_duration: float = 10.0
+    name: str = ""
+    """The task's name in ``knee_testbed.task_registry.TASK_INFO``."""
 
-    def __init__(self, params: KneeParams, fidelity: str | Fidelity, random=None) -> None:
+    def __init__(
+        self,
+        params: KneeParams,
+        fidelity: Fidelity,
+        random=None,
+        arguments: TaskArguments | None = None,
+    ) -> None:
         super().__init__(random=random)
-        features = fidelity_features(fidelity)
+        self.info: TaskInfo = task_info(self.name)
+        if arguments is None:
+            arguments = self.info.defaults
+        if not isinstance(arguments, self.info.arguments):
+            raise InvalidInputError(
+                f"{self.name} takes {self.info.arguments.__name__}, got {arguments!r}",
+                argument="arguments",
+            )
+        self.arguments = arguments
         self.params = params
-        self.fidelity = features.name
-        self._realistic_sensors = features.realistic_sensors
+        self.fidelity = fidelity.name
+        self._realistic_sensors = fidelity.realistic_sensors
         self._motor_resolution = math.radians(params.motor_encoder_resolution_deg)
         self._knee_resolution = math.radians(params.knee_encoder_resolution_deg)
         h = params.control_period
@@ -158,20 +194,14 @@ tip's angle (rad, exact: the knee joint's plus the flex; no sensor of the thesis
 
 
 class TrackSine(KneeTask):
-    """Track r(t) = A sin(2 pi t / P) about the hanging position (thesis sec. 4.4: 100 s runs)."""
+    """Track r(t) = A sin(2 pi t / P) about the hanging position (``TrackSineArguments``)."""
 
-    default_duration = 100.0
+    name = "track_sine"
 
-    def __init__(
-        self, params, fidelity, random=None, amplitude_deg: float = 30.0, period: float = 60.0
-    ):
-        super().__init__(params, fidelity, random)
-        if not (math.isfinite(amplitude_deg) and 0 <= amplitude_deg <= 90):
-            raise ValueError(f"amplitude_deg: must be in [0, 90], got {amplitude_deg!r}")
-        if not (math.isfinite(period) and period > 0):
-            raise ValueError(f"period: must be positive, got {period!r}")
-        self.amplitude = math.radians(amplitude_deg)
-        self.omega = 2 * math.pi / period
+    def __init__(self, params, fidelity, random=None, arguments=None):
+        super().__init__(params, fidelity, random, arguments)
+        self.amplitude = math.radians(self.arguments.amplitude_deg)
+        self.omega = 2 * math.pi / self.arguments.period
 
     def reference(self, t: float) -> tuple[float, float, float]:
         a, w = self.amplitude, self.omega
@@ -179,57 +209,38 @@ class TrackSine(KneeTask):
 
 
 class Step(KneeTask):
-    """Regulate to a step of ``target_deg`` at ``step_time``: overshoot, rise and settling time."""
+    """Regulate to a step of ``target_deg`` at ``step_time`` (``StepArguments``)."""
 
-    default_duration = 10.0
+    name = "step"
 
-    def __init__(
-        self, params, fidelity, random=None, target_deg: float = 20.0, step_time: float = 1.0
-    ):
-        super().__init__(params, fidelity, random)
-        if not (math.isfinite(target_deg) and abs(target_deg) <= 90):
-            raise ValueError(f"target_deg: must be in [-90, 90], got {target_deg!r}")
-        if not (math.isfinite(step_time) and step_time >= 0):
-            raise ValueError(f"step_time: must be non-negative, got {step_time!r}")
-        self.target = math.radians(target_deg)
-        self.step_time = step_time
+    def __init__(self, params, fidelity, random=None, arguments=None):
+        super().__init__(params, fidelity, random, arguments)
+        self.target, self.step_time = self.arguments.step_target()
 
     def reference(self, t: float) -> tuple[float, float, float]:
         return (self.target if t >= self.step_time else 0.0), 0.0, 0.0
 
 
 class Hold(KneeTask):
-    """Raise the shank to ``angle_deg`` and hold it there against gravity."""
+    """Raise the shank to ``angle_deg`` and hold it there against gravity (``HoldArguments``)."""
 
-    default_duration = 20.0
+    name = "hold"
 
-    def __init__(self, params, fidelity, random=None, angle_deg: float = 30.0):
-        super().__init__(params, fidelity, random)
-        if not (math.isfinite(angle_deg) and abs(angle_deg) <= 90):
-            raise ValueError(f"angle_deg: must be in [-90, 90], got {angle_deg!r}")
-        self.angle = math.radians(angle_deg)
+    def __init__(self, params, fidelity, random=None, arguments=None):
+        super().__init__(params, fidelity, random, arguments)
+        self.angle = math.radians(self.arguments.angle_deg)
 
     def reference(self, t: float) -> tuple[float, float, float]:
         return self.angle, 0.0, 0.0
 
 
-_TASK_CLASSES: dict[str, type[KneeTask]] = {"track_sine": TrackSine, "step": Step, "hold": Hold}
-
-
-def validate_task(task: str) -> str:
-    if task not in _TASK_CLASSES:
-        raise ValueError(f"task: unknown task {task!r}; choose one of {', '.join(TASKS)}")
-    return task
-
-
-def default_duration(task: str) -> float:
-    return _TASK_CLASSES[validate_task(task)].default_duration
+_TASK_CLASSES: dict[str, type[KneeTask]] = {cls.name: cls for cls in (TrackSine, Step, Hold)}
 
 
 def load(
     task: str = "track_sine",
     *,
-    fidelity: str = "full",
+    fidelity: str | Fidelity = "full",
     params: KneeParams | None = None,
     seed: int | np.random.RandomState | None = None,
     environment_kwargs: dict[str, Any] | None = None,
@@ -237,22 +248,67 @@ def load(
 ) -> control.Environment:
     """A dm_control Environment for ``task`` on the knee at ``fidelity``.
 
-    ``environment_kwargs`` go to ``control.Environment`` (e.g. ``time_limit``);
-    ``task_kwargs`` to the task (e.g. ``amplitude_deg`` for ``track_sine``).
+    Parameters
+    ----------
+    task : str
+        One of ``TASKS``.
+    fidelity : str or Fidelity
+        A fidelity level's name (``FIDELITIES``) or the level itself.
+    params : KneeParams, optional
+        The plant's parameters (default: ``KneeParams()``).
+    seed : int or numpy.random.RandomState, optional
+        The task's random state (the play hinges' start, the mesh gap's drift).
+    environment_kwargs : dict, optional
+        Passed to ``control.Environment`` (e.g. ``time_limit``; default: the task's
+        default duration).
+    task_kwargs : dict, optional
+        The task's arguments (e.g. ``amplitude_deg`` for ``track_sine``;
+        ``task_info(task).bounds`` lists them).
+
+    Returns
+    -------
+    dm_control.rl.control.Environment
+        The environment, not yet reset.
+
+    Raises
+    ------
+    InvalidInputError
+        If the task or the fidelity is unknown, ``params`` is not a ``KneeParams``, or a
+        task argument is unknown or out of its range (checked before anything is built).
     """
-    validate_task(task)
+    info = task_info(task)
+    arguments = info.arguments.from_kwargs(task_kwargs)
     features = fidelity_features(fidelity)
     params = params or KneeParams()
     if not isinstance(params, KneeParams):
-        raise ValueError(f"params: expected KneeParams, got {type(params).__name__}")
+        raise InvalidInputError(
+            f"expected KneeParams, got {type(params).__name__}", argument="params"
+        )
     physics = KneePhysics.from_params(params, features)
-    task_object = _TASK_CLASSES[task](params, features, random=seed, **(task_kwargs or {}))
+    task_object = _TASK_CLASSES[info.name](params, features, random=seed, arguments=arguments)
     # legacy_step=False: one mj_step per physics step; the accessors read qpos and qvel,
     # which are current after it (derived quantities are one physics step old).
     kwargs = {
-        "time_limit": task_object.default_duration,
+        "time_limit": info.default_duration,
         "n_sub_steps": params.n_sub_steps,
         "legacy_step": False,
     }
     kwargs.update(environment_kwargs or {})
     return control.Environment(physics, task_object, **kwargs)
+
+
+__all__ = [
+    "OBSERVATION_KEYS",
+    "TASKS",
+    "Hold",
+    "HoldArguments",
+    "KneeTask",
+    "Step",
+    "StepArguments",
+    "TaskInfo",
+    "TrackSine",
+    "TrackSineArguments",
+    "load",
+    "task_info",
+    "validate_task",
+]

@@ -32,7 +32,7 @@ from knee_testbed.identify.encoders import estimate_from_strikes, fit_ends
 from knee_testbed.identify.strikes import Strike
 from knee_testbed.model import chain_inertias
 from knee_testbed.output import foreign_entry
-from knee_testbed.params import FIDELITIES, KneeParams
+from knee_testbed.params import FIDELITIES, FIDELITY_TABLE, KneeParams
 
 SINE = {"amplitude_deg": 30.0, "period": 12.0}
 """A reversing reference that crosses the gap every 6 s (thesis sec. 4.4's 30 deg, faster)."""
@@ -100,7 +100,7 @@ def simulate(
 def load_side_angle(log, fidelity: str) -> np.ndarray:
     """What the knee reconstructed from the momentum is: the load side's inertia-weighted
     angle, the parts between at the joint and the shank at its tip (exact)."""
-    _, between, shank = chain_inertias(KneeParams(), fidelity)
+    _, between, shank = chain_inertias(KneeParams(), FIDELITY_TABLE[fidelity])
     return (between * log["knee_joint"] + shank * log["shank_tip"]) / (between + shank)
 
 
@@ -428,16 +428,16 @@ def test_a_folder_s_config_sets_the_drive_train(tmp_path, struck_logs):
     write_log(tmp_path, log)
     config = tmp_path / "config.json"
     config.write_text(json.dumps({"fidelity": "full", "params": {"shank_stiffness": 1650.0}}))
-    assert run_model(tmp_path) == (KneeParams(shank_stiffness=1650.0), "full")
+    assert run_model(tmp_path) == (KneeParams(shank_stiffness=1650.0), FIDELITY_TABLE["full"])
     with pytest.raises(ValueError, match="do not fit the drive train"):
         identify_folder(tmp_path)  # the config's stiffer flex is used: its chain misfits
     # A name from another version is left out.
     config.write_text(json.dumps({"fidelity": "full", "params": {"retired_name": 1.0}}))
-    assert run_model(tmp_path) == (KneeParams(), "full")
+    assert run_model(tmp_path) == (KneeParams(), FIDELITY_TABLE["full"])
     estimate, _ = identify_folder(tmp_path)
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
     config.write_text("not json")
-    assert run_model(tmp_path) == (KneeParams(), "full")
+    assert run_model(tmp_path) == (KneeParams(), FIDELITY_TABLE["full"])
     config.write_text(json.dumps({"fidelity": ["full"]}))
     with pytest.raises(ValueError, match="unknown fidelity"):
         run_model(tmp_path)

@@ -8,7 +8,6 @@ force (``gap_low``, ``gap_high``), the true width is printed beside the estimate
 from __future__ import annotations
 
 import argparse
-import math
 
 from knee_testbed.commands.arguments import seed_number
 from knee_testbed.params import FIDELITIES
@@ -34,29 +33,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=seed_number, default=0, help="--excite: random seed")
 
 
-def true_width_deg(log: dict) -> float | None:
-    """The simulator's mean dead-zone width over the log (deg), when it was recorded."""
-    if "gap_low" not in log or "gap_high" not in log:
-        return None
-    return math.degrees(float((log["gap_high"] - log["gap_low"]).mean()))
-
-
 def run(args: argparse.Namespace) -> int:
     from knee_testbed.experiment import format_path
-    from knee_testbed.identify import excite, identify_folder, save_excitation, write_identified
-    from knee_testbed.params import validate_fidelity
+    from knee_testbed.identify import excite, identify
 
     if args.excite:
-        fidelity = validate_fidelity(args.fidelity)
-        result = excite(fidelity, seed=args.seed, motor_only=args.motor_only)
-        folder = save_excitation(result, args.folder)
-        estimate, log = result.estimate, result.log
-        print(f"sweep of {result.duration:.2f} s simulated on {fidelity} -> {format_path(folder)}")
+        result = excite(args.fidelity, seed=args.seed, motor_only=args.motor_only, out=args.folder)
+        estimate = result.estimate
+        print(
+            f"sweep of {result.duration:.2f} s simulated on {result.settings['fidelity']}"
+            f" -> {format_path(result.path)}"
+        )
     else:
-        estimate, log = identify_folder(args.folder, motor_only=args.motor_only)
-        write_identified(estimate, log, args.folder)
+        estimate = identify(args.folder, motor_only=args.motor_only, out=args.folder)
     print(estimate.summary())
-    truth = true_width_deg(log)
+    truth = estimate.true_gap_deg
     if truth is not None:
         print(
             f"true width in the log {truth:.3f} deg (error {estimate.total_gap_deg - truth:+.3f} deg)"

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 
 from knee_testbed.params import FIDELITIES, KneeParams, field_info
-from knee_testbed.tasks import TASKS, default_duration
+from knee_testbed.task_registry import TASKS, task_info
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,9 +33,14 @@ def run(args: argparse.Namespace) -> int:
         return 0
     import controllers
 
-    print("tasks:")
+    print("tasks (--task-arg name=value):")
     for task in TASKS:
-        print(f"  {task:<12} default duration {default_duration(task):g} s")
+        info = task_info(task)
+        print(f"  {task:<12} {info.kind}, default duration {info.default_duration:g} s: {info.doc}")
+        defaults = info.defaults
+        for name, bound in info.bounds.items():
+            value = f"{getattr(defaults, name):g}"
+            print(f"    {name:<14} {value:<8} {bound.unit:<4} {bound.describe():<12} {bound.doc}")
     print("controllers (gain=default):")
     for name, cls in controllers.REGISTRY.items():
         gains = ", ".join(f"{key}={gain.default:g}" for key, gain in cls.GAINS.items())

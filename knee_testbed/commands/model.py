@@ -71,11 +71,11 @@ def replaceable(path: Path) -> bool:
 
 def write(args: argparse.Namespace) -> int:
     from knee_testbed.model import build_spec, compile_model
-    from knee_testbed.params import validate_fidelity
+    from knee_testbed.params import fidelity_features
     from knee_testbed.run_inputs import resolve_params
 
     params = resolve_params(parse_assignments(args.set, "--set"))
-    fidelity = validate_fidelity(args.fidelity)
+    fidelity = fidelity_features(args.fidelity)
     path = Path(args.xml).expanduser()
     if str(args.xml).strip() == "":
         raise ValueError("--xml: the path is empty")
@@ -86,7 +86,7 @@ def write(args: argparse.Namespace) -> int:
         )
     spec = build_spec(params, fidelity)
     compile_model(spec, params, fidelity)  # the stability check, and what to_xml writes
-    rest = header(fidelity) + spec.to_xml()
+    rest = header(fidelity.name) + spec.to_xml()
     text = f"{MARKER}{hashlib.sha256(rest.encode()).hexdigest()} -->\n{rest}"
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")

@@ -40,6 +40,7 @@ import math
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.identify.estimate import (
     MIN_CROSSINGS,
     GapEstimate,
@@ -55,7 +56,7 @@ from knee_testbed.identify.estimate import (
     summarise,
 )
 from knee_testbed.identify.strikes import ImpactChain, Strike, find_strikes
-from knee_testbed.params import Fidelity, KneeParams
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
 
 METHOD = "contact_ends"
 STRUCK_METHOD = "struck_ends"
@@ -87,11 +88,11 @@ ACCELERATION_WINDOW_S = 0.05
 """Savitzky-Golay window for the motor's acceleration, s."""
 
 
-class OnlyStruckError(ValueError):
+class OnlyStruckError(InvalidInputError):
     """An end of the dead zone is only struck, never rested against (a limit cycle)."""
 
 
-class NotReachedError(ValueError):
+class NotReachedError(InvalidInputError):
     """The turning points fitted as strikes at an end lie inside the range psi covers."""
 
 
@@ -108,19 +109,27 @@ def from_encoders(
 
     Resting contacts at both ends are used when the log has them, else its strikes,
     which need the ``command`` (V, applied from each sample on) and the nominal drive
-    train: that of ``params`` at ``fidelity``, the model the run was made on. ValueError
+    train: that of ``params`` at ``fidelity`` (a level's name or a ``Fidelity``), the model
+    the run was made on. ``InvalidInputError``
     if the arrays differ in length or are not finite, the run does not cross the gap
     twice, its strikes come without the command, or they do not fit the drive train.
     """
+    features = fidelity_features(fidelity)
     t, motor, knee = (np.asarray(a, dtype=float) for a in (t, motor, knee))
     if not (len(t) == len(motor) == len(knee)):
-        raise ValueError("log: t, motor and knee encoder columns differ in length")
+        raise InvalidInputError(
+            "t, motor and knee encoder columns differ in length", argument="log"
+        )
     if not (np.all(np.isfinite(motor)) and np.all(np.isfinite(knee))):
-        raise ValueError("log: the encoder columns hold non-finite values (a diverged run?)")
+        raise InvalidInputError(
+            "the encoder columns hold non-finite values (a diverged run?)", argument="log"
+        )
     if command is not None:
         command = np.asarray(command, dtype=float)
         if len(command) != len(t) or not np.all(np.isfinite(command)):
-            raise ValueError("log: the command column differs in length or is not finite")
+            raise InvalidInputError(
+                "the command column differs in length or is not finite", argument="log"
+            )
     h = sample_period(t)
     psi = motor - knee
     try:
@@ -131,14 +140,14 @@ def from_encoders(
     if swung < MIN_CROSSINGS:
         raise rests_error
     if command is None:
-        raise ValueError(
+        raise InvalidInputError(
             f"{rests_error}; its strikes (psi swings {swung} times) are measured with"
             " the command, which the log does not hold (column u)"
         ) from None
     params = params or KneeParams()
     drive = drive_acceleration(t, command, motor, params)
     try:
-        strikes = find_strikes(t, psi, drive, ImpactChain.of(params, fidelity))
+        strikes = find_strikes(t, psi, drive, ImpactChain.of(params, features))
         return estimate_from_strikes(t, psi, strikes, swung)
     except ValueError as error:
         # Ends only struck and never rested at, yet no strikes found at both: the rests'
@@ -157,19 +166,21 @@ def estimate_from_strikes(
     kept = [strike for strike, k in zip(strikes, keep, strict=True) if k]
     crossings = count_crossings([strike.side for strike in kept])
     if crossings < MIN_CROSSINGS:
-        raise ValueError(
-            f"log: the run never crosses the gap twice: psi swings {swung} times"
+        raise InvalidInputError(
+            f"the run never crosses the gap twice: psi swings {swung} times"
             " between the outer parts of its range but neither rests against"
             f" both ends (steady within {STEADY_DEG} deg for {DWELL_S} s) nor strikes them"
             f" (an impact fitted at each end) with {MIN_CROSSINGS} crossings between them"
-            f" (found {crossings})"
+            f" (found {crossings})",
+            argument="log",
         )
     residual = math.degrees(float(np.median([strike.rms for strike in kept])))
     if residual > CHAIN_RESIDUAL_DEG:
-        raise ValueError(
-            "log: the strikes do not fit the drive train they were measured with (median"
+        raise InvalidInputError(
+            "the strikes do not fit the drive train they were measured with (median"
             f" residual {residual:.3f} deg, above {CHAIN_RESIDUAL_DEG} deg): the fidelity or"
-            " parameters given are not the run's"
+            " parameters given are not the run's",
+            argument="log",
         )
     ends = np.array([strike.end for strike in kept])
     sides = np.array([strike.side for strike in kept])
@@ -220,9 +231,10 @@ def _check_strikes_reach_the_extremes(
         beyond = side * (extreme - end)
         if beyond > REACH_DEPTHS * depth + math.radians(STEADY_DEG):
             raise NotReachedError(
-                f"log: the turning points fitted as strikes at the {name} end"
+                f"the turning points fitted as strikes at the {name} end"
                 f" ({math.degrees(end):.2f} deg) lie inside the range psi covers (to"
-                f" {math.degrees(extreme):.2f} deg): the run never reaches that end"
+                f" {math.degrees(extreme):.2f} deg): the run never reaches that end",
+                argument="log",
             )
 
 
@@ -235,8 +247,9 @@ def _from_rests(
         require_crossings([], "log")
     high, low = np.quantile(psi[steady], [0.995, 0.005])
     if high - low < 0.5 * float(np.ptp(np.quantile(psi, [0.001, 0.999]))):
-        raise ValueError(
-            "log: the run never crosses the gap twice (steady contact at one end only)"
+        raise InvalidInputError(
+            "the run never crosses the gap twice (steady contact at one end only)",
+            argument="log",
         )
     band = END_BAND * (high - low) / 2
     _check_reaches_the_extremes(psi, high, low, band)
@@ -292,7 +305,8 @@ def _check_reaches_the_extremes(psi: np.ndarray, high: float, low: float, band: 
     for name, level, extreme in (("upper", high, top), ("lower", low, bottom)):
         if abs(extreme - level) > band:
             raise OnlyStruckError(
-                f"log: the steady contact at the {name} end ({math.degrees(level):.2f} deg)"
+                f"the steady contact at the {name} end ({math.degrees(level):.2f} deg)"
                 f" lies inside the range psi covers (to {math.degrees(extreme):.2f} deg): that"
-                " end is only struck, never driven against (a limit cycle?)"
+                " end is only struck, never driven against (a limit cycle?)",
+                argument="log",
             )

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 from scipy.signal import savgol_filter
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.model import nominal_damping
 from knee_testbed.params import KneeParams
 
@@ -59,6 +60,9 @@ class GapEstimate:
     psi: np.ndarray | None = None
     """Motor minus knee angle (rad, per log sample) the ends are measured in, where the
     estimate reconstructed it rather than read it (motor-only strikes)."""
+    true_gap_deg: float | None = None
+    """The simulator's mean total gap over the log (deg), where the log recorded the gap
+    ends in force (a simulated run's ``gap_low``, ``gap_high``); None otherwise."""
 
     def summary(self) -> str:
         """One line for a terminal."""
@@ -83,7 +87,9 @@ def sample_period(t: np.ndarray) -> float:
     """The log's (uniform) sample period, s; ValueError if t does not increase."""
     steps = np.diff(t)
     if len(t) < 3 or not np.all(steps > 0):
-        raise ValueError("t: the log needs at least 3 samples at increasing times")
+        raise InvalidInputError(
+            "the log needs at least 3 samples at increasing times", argument="t"
+        )
     return float(np.median(steps))
 
 
@@ -179,9 +185,10 @@ def require_crossings(sides: list[int], what: str) -> int:
     """Number of gap crossings in a sequence of phase sides; ValueError below MIN_CROSSINGS."""
     crossings = count_crossings(sides)
     if crossings < MIN_CROSSINGS:
-        raise ValueError(
-            f"{what}: the run never crosses the gap twice (found {crossings} crossing"
-            f"{'s' if crossings != 1 else ''} between contact phases; need {MIN_CROSSINGS})"
+        raise InvalidInputError(
+            f"the run never crosses the gap twice (found {crossings} crossing"
+            f"{'s' if crossings != 1 else ''} between contact phases; need {MIN_CROSSINGS})",
+            argument=what,
         )
     return crossings
 
@@ -225,7 +232,9 @@ def summarise(
 ) -> GapEstimate:
     """The GapEstimate of width samples (rad) and per-phase widths (rad)."""
     if len(sample_t) == 0:
-        raise ValueError(f"log: no contact phase usable for the {method} estimate")
+        raise InvalidInputError(
+            f"no contact phase usable for the {method} estimate", argument="log"
+        )
     grid, series = width_series(t, sample_t, sample_width)
     spread = float(np.std(phase_widths)) if len(phase_widths) > 1 else 0.0
     return GapEstimate(

@@ -13,14 +13,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.motor import check_motor_only, from_motor
-from knee_testbed.params import KneeParams
+from knee_testbed.params import Fidelity, KneeParams
 from knee_testbed.tasks import load
 
 SERVO_KP = 20.0
@@ -32,14 +34,16 @@ SERVO_KD = 0.5
 
 @dataclasses.dataclass(frozen=True)
 class Excitation:
-    """The estimate, the simulated time the experiment took (s), its log, and the
-    environment it ran on (whose physics and task hold the true gap, for checking)."""
+    """The estimate, the simulated time the experiment took (s), its log, the
+    environment it ran on (whose physics and task hold the true gap, for checking), its
+    settings, and the folder it was written to (None when it was not)."""
 
     estimate: GapEstimate
     duration: float
     log: dict[str, np.ndarray]
     environment: Any
     settings: dict[str, Any]
+    path: Path | None = None
 
 
 def sweep_reference(
@@ -62,8 +66,8 @@ def sweep_reference(
     return angle, rate
 
 
-def excite(
-    fidelity: str = "full",
+def run_excitation(
+    fidelity: Fidelity,
     *,
     params: KneeParams | None = None,
     seed: int = 0,
@@ -73,17 +77,19 @@ def excite(
     lift_deg: float = 20.0,
     margin: float = 1.15,
 ) -> Excitation:
-    """Runs the sweep on ``knee_testbed.load("hold", ...)`` and identifies the gap.
+    """Runs the sweep on ``knee_testbed.load("hold", ...)`` and identifies the gap
+    (``knee_testbed.identify.excite`` documents the arguments; this one writes nothing).
 
-    ``speed`` (rad/s) is the motor's sweep rate, ``turn`` (s) how long each reversal
-    takes; ``params`` the plant's (and nominal)
-    parameters. The log holds ``t``, ``u``, ``motor_encoder``, ``knee_encoder``.
+    The log holds ``t``, ``u``, ``motor_encoder``, ``knee_encoder``.
     """
     params = params or KneeParams()
-    if not (speed > 0 and lift_deg > 0 and margin >= 1):
-        raise ValueError("excite: speed and lift_deg must be positive, margin at least 1")
+    for name, value in (("speed", speed), ("lift_deg", lift_deg)):
+        if not value > 0:
+            raise InvalidInputError(f"must be positive, got {value!r}", argument=name)
+    if not margin >= 1:
+        raise InvalidInputError(f"must be at least 1, got {margin!r}", argument="margin")
     if motor_only:
-        check_motor_only(params, fidelity, "excite")
+        check_motor_only(params, fidelity, "motor_only")
     amplitude = math.radians(margin * params.total_gap_deg + lift_deg)
     duration = 5 * amplitude / speed + turn
     env = load(
@@ -116,7 +122,7 @@ def excite(
     else:
         estimate = from_encoders(t, motor, knee, command=u, fidelity=fidelity, params=params)
     settings = {
-        "fidelity": fidelity,
+        "fidelity": fidelity.name,
         "seed": seed,
         "motor_only": motor_only,
         "speed": speed,

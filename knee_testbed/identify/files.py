@@ -11,7 +11,9 @@ of the run's ``config.json``: its fidelity and parameters.
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -20,6 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from knee_testbed import timeseries
+from knee_testbed.errors import InvalidRunFolderError, UnsafeOutputError
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.excite import Excitation
@@ -35,7 +38,7 @@ from knee_testbed.output import (
     write_json,
     write_manifest,
 )
-from knee_testbed.params import FIDELITY_TABLE, KneeParams, field_names
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features, field_names
 
 DEFAULT_FIDELITY = "full"
 
@@ -52,71 +55,124 @@ def read_log(
     folder: str | Path, columns: tuple[str, ...], optional: tuple[str, ...] = ()
 ) -> dict[str, np.ndarray]:
     """The named columns of the folder's timeseries, and those of ``optional`` it holds;
-    ValueError naming what is missing."""
+    ``InvalidRunFolderError`` naming what is missing."""
     path = timeseries.find(folder)
     series = timeseries.read(path)
     missing = [name for name in columns if name not in series]
     if missing:
-        raise ValueError(
+        raise InvalidRunFolderError(
             f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
             " (a log from before the encoder readings were recorded?)"
         )
     if len(series[columns[0]]) < 3:
-        raise ValueError(f"{path}: fewer than 3 samples")
+        raise InvalidRunFolderError(f"{path}: fewer than 3 samples")
     return {name: series[name] for name in (*columns, *optional) if name in series}
 
 
-def run_model(folder: str | Path) -> tuple[KneeParams, str]:
-    """The parameters and fidelity the run was made with, from its config.json; the
-    defaults (``full``) when the folder has none (an ``--excite`` folder: its log rests
-    against the ends, which needs no drive train). ValueError if it names an unknown
-    fidelity or invalid parameters."""
+def run_model(folder: str | Path) -> tuple[KneeParams, Fidelity]:
+    """The parameters and fidelity the run was made with, from its config.json.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A run folder.
+
+    Returns
+    -------
+    tuple of KneeParams and Fidelity
+        The run's, or the defaults (``full``) when the folder has no config.json (an
+        excitation's folder: its log rests against the ends, which needs no drive train).
+
+    Raises
+    ------
+    InvalidRunFolderError
+        If the config names an unknown fidelity or invalid parameters.
+    """
+    default = fidelity_features(DEFAULT_FIDELITY)
     try:
         config = json.loads((Path(folder) / "config.json").read_text())
     except (OSError, ValueError):
-        return KneeParams(), DEFAULT_FIDELITY
+        return KneeParams(), default
     if not isinstance(config, dict):
-        return KneeParams(), DEFAULT_FIDELITY
+        return KneeParams(), default
     where = Path(folder) / "config.json"
-    fidelity = config.get("fidelity", DEFAULT_FIDELITY)
-    if not isinstance(fidelity, str) or fidelity not in FIDELITY_TABLE:
-        raise ValueError(f"{where}: unknown fidelity {fidelity!r}")
+    try:
+        fidelity = fidelity_features(config.get("fidelity", DEFAULT_FIDELITY))
+    except ValueError as error:
+        raise InvalidRunFolderError(f"{where}: {error}") from None
     values = config.get("params") or {}
     if not isinstance(values, dict):
-        raise ValueError(f"{where}: params is not a table of parameters")
+        raise InvalidRunFolderError(f"{where}: params is not a table of parameters")
     # Names this version does not have (a config from another version) are left out.
     known = {name: value for name, value in values.items() if name in field_names()}
     try:
         return KneeParams(**known), fidelity
     except (TypeError, ValueError) as error:
-        raise ValueError(f"{where}: params: {error}") from None
+        raise InvalidRunFolderError(f"{where}: params: {error}") from None
 
 
 def identify_folder(
-    folder: str | Path, *, motor_only: bool = False, params: KneeParams | None = None
+    folder: str | Path,
+    *,
+    motor_only: bool = False,
+    params: KneeParams | None = None,
+    fidelity: Fidelity | None = None,
 ) -> tuple[GapEstimate, dict[str, np.ndarray]]:
     """The gap estimate of a run folder and the log it came from (with the simulator's
     gap ends in force, ``TRUTH``, where the log recorded them).
 
     The estimates take the drive's part of the motion with the nominal drive train:
-    ``params`` if given, else the run's own (``run_model``). Of their gaps only which
+    ``params`` and ``fidelity`` if given, else the run's own (``run_model``). Of their gaps only which
     stages have one is used (the gap ends in series), never their widths.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A run folder (its timeseries and config.json).
+    motor_only : bool
+        From the command and the motor encoder alone.
+    params : KneeParams, optional
+        The nominal drive train's parameters (default: the run's).
+    fidelity : Fidelity, optional
+        The nominal drive train's fidelity level, resolved (default: the run's).
+
+    Returns
+    -------
+    tuple of GapEstimate and dict
+        The estimate (with ``true_gap_deg`` where the log recorded the gap) and the log.
+
+    Raises
+    ------
+    InvalidRunFolderError
+        If the folder's timeseries lacks a column or its config is unreadable.
+    InvalidInputError
+        If the log does not identify the gap (e.g. it never crosses it).
     """
-    run_params, fidelity = run_model(folder)
-    params = params or run_params
+    run_params, run_fidelity = run_model(folder)
+    log = read_log(folder, MOTOR_ONLY if motor_only else BOTH_ENCODERS, ("u", *TRUTH))
+    return estimate_log(log, motor_only, params or run_params, fidelity or run_fidelity), log
+
+
+def estimate_log(
+    log: dict[str, np.ndarray], motor_only: bool, params: KneeParams, fidelity: Fidelity
+) -> GapEstimate:
+    """The gap estimate of a log's columns (``BOTH_ENCODERS`` and ``u`` if it has it, or
+    ``MOTOR_ONLY``), with ``true_gap_deg`` from its ``TRUTH`` columns where it has them."""
     if motor_only:
-        log = read_log(folder, MOTOR_ONLY, TRUTH)
-        return from_motor(log["t"], log["u"], log["motor_encoder"], params, fidelity), log
-    log = read_log(folder, BOTH_ENCODERS, ("u", *TRUTH))
-    estimate = from_encoders(
-        log["t"],
-        log["motor_encoder"],
-        log["knee_encoder"],
-        command=log.get("u"),
-        fidelity=fidelity,
-        params=params,
-    )
-    return estimate, log
+        estimate = from_motor(log["t"], log["u"], log["motor_encoder"], params, fidelity)
+    else:
+        estimate = from_encoders(
+            log["t"],
+            log["motor_encoder"],
+            log["knee_encoder"],
+            command=log.get("u"),
+            fidelity=fidelity,
+            params=params,
+        )
+    if not all(name in log for name in TRUTH):
+        return estimate
+    width = math.degrees(float(np.mean(log["gap_high"] - log["gap_low"])))
+    return dataclasses.replace(estimate, true_gap_deg=width)
 
 
 def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: str | Path) -> None:
@@ -130,13 +186,15 @@ def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: 
     """
     folder = Path(folder)
     if not folder.is_dir():
-        raise ValueError(f"{folder}: not a folder")
+        raise UnsafeOutputError(f"{folder}: not a folder", argument="folder")
     manifest = read_manifest(folder)
     if manifest is None and (folder / MANIFEST_FILE).exists():
-        raise ValueError(f"{folder / MANIFEST_FILE}: exists and was not written by the testbed")
+        raise UnsafeOutputError(
+            f"{folder / MANIFEST_FILE}: exists and was not written by the testbed"
+        )
     for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
         if (folder / name).exists() and not _listed_unchanged(folder, name, manifest):
-            raise ValueError(f"{folder / name}: exists and was not written by the testbed")
+            raise UnsafeOutputError(f"{folder / name}: exists and was not written by the testbed")
     whole = manifest is not None and foreign_entry(folder) is None
     figure = plot_identified(estimate, log)
     with tempfile.TemporaryDirectory(dir=folder, prefix=".identify-") as staging:

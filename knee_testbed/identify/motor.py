@@ -50,6 +50,7 @@ import math
 import numpy as np
 from scipy.ndimage import label
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.identify.encoders import estimate_from_strikes, fit_ends, swings
 from knee_testbed.identify.estimate import (
     MIN_CROSSINGS,
@@ -103,19 +104,20 @@ MOVING_RATE = 0.01
 """|theta_m'| below this (rad/s) is no motion: the dry friction's sign is unknown."""
 
 
-def check_motor_only(params: KneeParams, fidelity: str | Fidelity, where: str) -> None:
-    """ValueError (its message starting ``where``) if the motor alone cannot identify this
+def check_motor_only(params: KneeParams, fidelity: Fidelity, argument: str) -> None:
+    """``InvalidInputError`` (about ``argument``) if the motor alone cannot identify this
     drive train: a fitted mount clamp on a fidelity with dry friction.
 
     Inside the gap the clamp passes the shank's load to the motor as an end stop would, at
     a place that moves only when it slips: from the motor alone the two look alike.
     """
-    if fidelity_features(fidelity).dry_friction and params.mount_clamp_torque > 0:
-        raise ValueError(
-            f"{where}: the mount's set-screw clamp (mount_clamp_torque ="
+    if fidelity.dry_friction and params.mount_clamp_torque > 0:
+        raise InvalidInputError(
+            f"the mount's set-screw clamp (mount_clamp_torque ="
             f" {params.mount_clamp_torque:g} N m) carries the shank inside the gap, and from the"
             " motor alone that load looks like a gap end's; identify with both encoders, or on"
-            " a run with mount_clamp_torque = 0"
+            " a run with mount_clamp_torque = 0",
+            argument=argument,
         )
 
 
@@ -130,31 +132,35 @@ def from_motor(
     motor encoder (rad); ``params`` and ``fidelity`` give the nominal drive train.
 
     Loaded contacts at both ends are used when the log has them, else its strikes, on
-    the knee angle the drive train's momentum gives (module docstring). ValueError if
+    the knee angle the drive train's momentum gives (module docstring). ``fidelity`` is
+    a level's name or a ``Fidelity``. ``InvalidInputError`` if
     the arrays differ in length, are not finite, or the run does not cross the gap twice,
     or if the drive train has a fitted mount clamp (its load inside the gap is an end's).
     """
     params = params or KneeParams()
+    features = fidelity_features(fidelity)
     t, u, motor = (np.asarray(a, dtype=float) for a in (t, u, motor))
     if not (len(t) == len(u) == len(motor)):
-        raise ValueError("log: t, u and motor encoder columns differ in length")
+        raise InvalidInputError("t, u and motor encoder columns differ in length", argument="log")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(motor))):
-        raise ValueError("log: the command or motor encoder holds non-finite values")
+        raise InvalidInputError(
+            "the command or motor encoder holds non-finite values", argument="log"
+        )
     sample_period(t)
-    check_motor_only(params, fidelity, "log")
+    check_motor_only(params, features, "params")
     try:
         return _from_loads(t, u, motor, params)
     except ValueError as error:
         loads_error = error
-    knee, per_angle, per_momentum, start = knee_from_motor(t, u, motor, params, fidelity)
+    knee, per_angle, per_momentum, start = knee_from_motor(t, u, motor, params, features)
     swung = swings(motor - knee)
     if swung < MIN_CROSSINGS:
         raise loads_error
     drive = drive_acceleration(t, u, motor, params)
-    motor_side, between, shank = chain_inertias(params, fidelity)
+    motor_side, between, shank = chain_inertias(params, features)
     # The reconstructed knee is the load side's inertia-weighted angle: the shank beyond
     # the flex moves it by its share of the load's inertia.
-    chain = ImpactChain.of(params, fidelity, flex_seen=shank / (between + shank))
+    chain = ImpactChain.of(params, features, flex_seen=shank / (between + shank))
     for _ in range(STRIKE_PASSES):
         strikes = find_strikes(t, motor - knee, drive, chain)
         if count_crossings([strike.side for strike in strikes]) < MIN_CROSSINGS:
@@ -165,7 +171,7 @@ def from_motor(
             change = fit_ends(strikes, extra)[0][-2:]
             start = (start[0] + float(change[0]), start[1] + float(change[1]))
             moved, per_angle, per_momentum, start = knee_from_motor(
-                t, u, motor, params, fidelity, start
+                t, u, motor, params, features, start
             )
             # psi = motor - knee: each end moves against the knee's change at its strike.
             strikes = [
@@ -207,17 +213,19 @@ def _from_loads(t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneePar
         name = "upper" if end > 0 else "lower"
         index = np.flatnonzero(side == end)
         if len(index) < MIN_SAMPLES:
-            raise ValueError(
-                f"log: only {len(index)} samples in contact under load at the {name} end"
-                f" (need {MIN_SAMPLES})"
+            raise InvalidInputError(
+                f"only {len(index)} samples in contact under load at the {name} end"
+                f" (need {MIN_SAMPLES})",
+                argument="log",
             )
         ends[end], keep, _ = _fit_end(motor[index], rate[index], acceleration[index], r[index])
         nearest = math.degrees(float(np.min(np.abs(motor[index[keep]] - ends[end]))))
         if nearest > NEAR_LEVEL_DEG:
-            raise ValueError(
-                f"log: in contact at the {name} end the shank never comes within"
+            raise InvalidInputError(
+                f"in contact at the {name} end the shank never comes within"
                 f" {NEAR_LEVEL_DEG:g} deg of hanging level (nearest {nearest:.1f} deg); the"
-                " motor-only estimate would extrapolate (an --excite run comes down to it)"
+                " motor-only estimate would extrapolate (an excitation run comes down to it)",
+                argument="log",
             )
         used_parts.append(index[keep])
     used = np.sort(np.concatenate(used_parts))
@@ -267,11 +275,14 @@ def _fit_end(
     """e_end of one end's contact samples (the model in the module docstring), the mask
     of the samples the robust fit kept, and the fitted dry friction F (N m)."""
     if len(r) < MIN_SAMPLES:
-        raise ValueError(f"log: fewer than {MIN_SAMPLES} samples in contact under load at an end")
+        raise InvalidInputError(
+            f"fewer than {MIN_SAMPLES} samples in contact under load at an end", argument="log"
+        )
     if np.all(rate > 0) or np.all(rate < 0):
-        raise ValueError(
-            "log: the motor moves one way only in contact at one end; the motor-only"
-            " estimate needs both directions at each end (an --excite run has them)"
+        raise InvalidInputError(
+            "the motor moves one way only in contact at one end; the motor-only"
+            " estimate needs both directions at each end (an excitation run has them)",
+            argument="log",
         )
     rows = np.column_stack([np.sin(motor), -np.cos(motor), np.sign(rate), acceleration])
     coefficients, keep = robust_lstsq(rows, r, floor=0.01)

@@ -32,7 +32,7 @@ import numpy as np
 
 from knee_testbed.identify.estimate import interval_rates, load_torque
 from knee_testbed.model import chain_inertias
-from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+from knee_testbed.params import Fidelity, KneeParams
 
 MOVING_RATE = 1e-3
 """|theta_m'| below this (rad/s) is the motor held: its dry friction is not counted. The
@@ -48,7 +48,7 @@ def knee_from_motor(
     u: np.ndarray,
     motor: np.ndarray,
     params: KneeParams,
-    fidelity: str | Fidelity,
+    fidelity: Fidelity,
     start: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
     """The knee angle (rad) at each sample from the command (V, applied from each sample
@@ -56,11 +56,10 @@ def knee_from_motor(
     momentum (N m s) at the first sample, by default the shank hanging at rest. Also its
     change per rad of the start angle and per N m s of the start momentum, and the start
     used."""
-    features = fidelity_features(fidelity)
-    motor_side, between, shank = chain_inertias(params, features)
+    motor_side, between, shank = chain_inertias(params, fidelity)
     h = np.diff(t)
     rate = interval_rates(t, motor)
-    friction = params.gearhead_friction if features.dry_friction else 0.0
+    friction = params.gearhead_friction if fidelity.dry_friction else 0.0
     outside = load_torque(np.asarray(u, dtype=float), rate, np.zeros_like(rate), params) - (
         friction * np.sign(rate) * (np.abs(rate) > MOVING_RATE)
     )

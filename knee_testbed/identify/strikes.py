@@ -54,7 +54,7 @@ from scipy.ndimage import maximum_filter1d
 from scipy.optimize import least_squares
 
 from knee_testbed.model import chain_inertias, fidelity_gaps
-from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+from knee_testbed.params import Fidelity, KneeParams
 
 APEX_ORDER_S = 0.01
 """A candidate apex is the largest s psi within this many seconds either side."""
@@ -109,24 +109,21 @@ class ImpactChain:
     load side's inertia-weighted angle, and sees the shank's share of it."""
 
     @classmethod
-    def of(
-        cls, params: KneeParams, fidelity: str | Fidelity, flex_seen: float = 0.0
-    ) -> ImpactChain:
+    def of(cls, params: KneeParams, fidelity: Fidelity, flex_seen: float = 0.0) -> ImpactChain:
         """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``, its
         strikes seen with ``flex_seen`` of the flex's deflection."""
-        features = fidelity_features(fidelity)
-        stages = max(1, len(fidelity_gaps(params, features)))
-        motor, between, shank = chain_inertias(params, features)
+        stages = max(1, len(fidelity_gaps(params, fidelity)))
+        motor, between, shank = chain_inertias(params, fidelity)
         return cls(
             motor_inertia=motor,
             between_inertia=between,
             shank_inertia=shank,
             contact_stiffness=params.contact_stiffness / stages,
             contact_damping=params.contact_damping / stages,
-            flex_stiffness=params.shank_stiffness if features.shank_flex else 0.0,
-            flex_damping=params.shank_damping if features.shank_flex else 0.0,
-            rigid=not features.elastic_gap_ends,
-            flex_seen=flex_seen if features.shank_flex else 0.0,
+            flex_stiffness=params.shank_stiffness if fidelity.shank_flex else 0.0,
+            flex_damping=params.shank_damping if fidelity.shank_flex else 0.0,
+            rigid=not fidelity.elastic_gap_ends,
+            flex_seen=flex_seen if fidelity.shank_flex else 0.0,
         )
 
     def contact_time(self) -> float:

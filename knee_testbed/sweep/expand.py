@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 import itertools
 import math
 import zlib
@@ -11,24 +10,21 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from knee_testbed.params import KneeParams
+from knee_testbed.errors import InvalidInputError
+from knee_testbed.params import KneeParams, fidelity_features
 from knee_testbed.sweep.axes import Axis, clean_float
 from knee_testbed.sweep.runs import RunSpec, canonical
+from knee_testbed.task_registry import TASK_INFO, task_info
 
 if TYPE_CHECKING:
     from knee_testbed.sweep.spec import SweepSpec
 
 
 def task_arguments(task: str) -> tuple[str, ...]:
-    """The keyword arguments a task's constructor takes (besides params, fidelity, random)."""
-    from knee_testbed import tasks as tasks_module
-
-    classes = getattr(tasks_module, "_TASK_CLASSES", {})
-    cls = classes.get(task)
-    if cls is None:
-        return ()
-    names = list(inspect.signature(cls.__init__).parameters)
-    return tuple(n for n in names if n not in ("self", "params", "fidelity", "random"))
+    """The arguments a task declares (none for a name that is not a task's: the spec
+    refuses unknown tasks by name)."""
+    info = TASK_INFO.get(task)
+    return info.argument_names if info is not None else ()
 
 
 def gain_names(controller: str) -> tuple[str, ...]:
@@ -114,17 +110,35 @@ def count_runs(spec: SweepSpec) -> int:
 
 
 def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
-    """The runs of ``spec`` in a fixed order, each validated (parameters, gains, task
-    arguments); ValueError naming the run and the bad value, or a sweep of more than
-    ``max_runs`` runs, before any is built."""
+    """The runs of ``spec`` in a fixed order, each validated before any is built.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    max_runs : int
+        Runs at most.
+
+    Returns
+    -------
+    list of RunSpec
+        The runs.
+
+    Raises
+    ------
+    InvalidInputError
+        A sweep of more than ``max_runs`` runs (``argument="max_runs"``); a run whose
+        parameters, gains or task arguments are refused, or two runs of the same spec
+        (``argument="spec"``, naming the run and the bad value).
+    """
     import controllers
-    from knee_testbed.tasks import default_duration
 
     planned = count_runs(spec)
     if planned > max_runs:
-        raise ValueError(
-            f"sweep: {planned} runs, more than --max-runs {max_runs}; raise --max-runs to run"
-            " them all, or sweep fewer points"
+        raise InvalidInputError(
+            f"{planned} runs, more than {max_runs}; raise max_runs to run them all, or sweep"
+            " fewer points",
+            argument="max_runs",
         )
 
     sampled = _points(spec) if spec.sample is not None else []
@@ -141,7 +155,9 @@ def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
                 fixed[gain] = value
         for task in spec.tasks:
             arguments = task_arguments(task)
-            duration = spec.duration if spec.duration is not None else default_duration(task)
+            duration = spec.duration
+            if duration is None:
+                duration = task_info(task).default_duration
             if spec.sample is None:
                 combos = list(itertools.product(_points(spec, arguments), gain_points))
             else:
@@ -185,7 +201,7 @@ def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
                         runs.append(run)
     ids = [run.run_id for run in runs]
     if len(set(ids)) != len(ids):
-        raise ValueError("sweep: two runs have the same spec (duplicate values?)")
+        raise InvalidInputError("two runs have the same spec (duplicate values?)", argument="spec")
     return runs
 
 
@@ -201,17 +217,11 @@ def _validate_run(
             made[key] = None
         from knee_testbed.model import build_model, stability_key
 
-        key = repr(stability_key(plant, run.fidelity))
+        fidelity = fidelity_features(run.fidelity)
+        key = repr(stability_key(plant, fidelity))
         if key not in made:  # e.g. a timestep too large for the swept stiffness
-            build_model(plant, run.fidelity)
+            build_model(plant, fidelity)
             made[key] = None
-        key = canonical(["task", run.task, run.task_kwargs])
-        if key not in made:
-            from knee_testbed import tasks as tasks_module
-
-            cls = getattr(tasks_module, "_TASK_CLASSES", {}).get(run.task)
-            if cls is not None:
-                cls(plant, run.fidelity, **run.task_kwargs)
-            made[key] = None
+        task_info(run.task).check_arguments(run.task_kwargs)
     except (ValueError, TypeError) as error:
-        raise ValueError(f"{run.describe()}: {error}") from None
+        raise InvalidInputError(f"{run.describe()}: {error}", argument="spec") from None

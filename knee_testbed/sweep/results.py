@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from knee_testbed.errors import InvalidRunFolderError
 from knee_testbed.sweep.runs import RunSpec
 from knee_testbed.sweep.spec import SweepSpec
+from knee_testbed.task_registry import task_info
 
 SPEC_FILE = "sweep.json"
 
@@ -36,7 +38,7 @@ comparing the rows of two executors."""
 
 def columns_for(spec: SweepSpec) -> list[str]:
     """results.csv's header for ``spec``: ids, the run's spec, its metrics, wall times."""
-    from knee_testbed.metrics import STEP_KEYS, TRACKING_KEYS
+    from knee_testbed.metrics import METRICS, TRACKING_KEYS
 
     names = ["run_id", "index", "status", "error", "controller", "task", "fidelity"]
     names += ["duration", "seed"]
@@ -49,19 +51,10 @@ def columns_for(spec: SweepSpec) -> list[str]:
         if column not in names:
             names.append(column)
     names += [*TRACKING_KEYS, "sim_time"]
-    if any(_is_step_task(task) for task in spec.tasks):
-        names += list(STEP_KEYS)
+    added = {key for task in spec.tasks for key in task_info(task).metrics}
+    names += [key for key in METRICS if key in added]
     names += ["diverged_at", "run_dir", *WALL_COLUMNS]
     return names
-
-
-def _is_step_task(task: str) -> bool:
-    from knee_testbed import tasks as tasks_module
-
-    classes = getattr(tasks_module, "_TASK_CLASSES", {})
-    steplike = tuple(getattr(tasks_module, n) for n in ("Step", "Hold") if hasattr(tasks_module, n))
-    cls = classes.get(task)
-    return cls is not None and bool(steplike) and issubclass(cls, steplike)
 
 
 def _cell(value: Any) -> str:
@@ -162,10 +155,12 @@ class ResultsFile:
         text = data.decode("utf-8", errors="replace")
         lines = text.splitlines(keepends=True)
         if not lines or not lines[0].endswith("\n"):
-            raise ValueError(f"{self.path}: no header line; remove the file to start over")
+            raise InvalidRunFolderError(
+                f"{self.path}: no header line; remove the file to start over"
+            )
         found = next(csv.reader([lines[0]]))
         if found != self.columns:
-            raise ValueError(
+            raise InvalidRunFolderError(
                 f"{self.path}: its columns differ from this sweep's (written by another version?)"
             )
         valid = set(valid_ids)
@@ -226,7 +221,9 @@ def read_results(folder: str | Path) -> tuple[list[str], list[dict[str, str]]]:
     """(columns, rows) of a sweep folder's results.csv, without a truncated last line."""
     path = Path(folder) / RESULTS_FILE
     if not path.is_file():
-        raise ValueError(f"{folder}: no {RESULTS_FILE} (not a sweep folder?)")
+        raise InvalidRunFolderError(
+            f"no {RESULTS_FILE} in {folder} (not a sweep folder?)", argument="folder"
+        )
     text = path.read_text(encoding="utf-8", errors="replace")
     lines = text.splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
