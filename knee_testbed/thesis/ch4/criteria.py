@@ -60,6 +60,22 @@ THESIS_JERK_TIMES_S = (40.0, 70.0)
 """Sec. 4.4.2: robust's and adaptive's motors jerked across the gap at about these times."""
 
 
+JERK_BURST_GAP_S = 2.0
+"""Jerks less than this many seconds apart are reported as one burst (a rattle, not two
+events of the kind sec. 4.4.2 times)."""
+
+
+IDENTIFIED_RATIO = 1.5
+"""Sec. 4.4.1: the identified law "answers" the missing gap if its RMS error is within this
+factor of the exact gap's (the fixed C/c = 1.1 law's error is several times that)."""
+
+
+SUSTAINED_OSCILLATION_DEG = 1.0
+"""... and its knee angle's RMS above OSCILLATION_CUTOFF_HZ stays below this, deg (ten times
+VAGUE_OSCILLATION_DEG: the vague oscillation at the zero crossings is allowed, a sustained
+chase across the gap is not)."""
+
+
 class OutcomeView:
     """Read access to the outcomes: NaN for what a diverged or failed run does not have."""
 
@@ -125,12 +141,6 @@ class OutcomeView:
             f"{100 * self.metric(key, 'saturation_fraction'):.1f} %, "
             f"{format_count(self.metric(key, 'gap_crossings'))} gap crossings"
         )
-
-
-def verdict_of(score: int, total: int) -> str:
-    if score >= total:
-        return "reproduced"
-    return "partly reproduced" if score > 0 else "not reproduced"
 
 
 def format_or_diverged(x: float, digits: int = 3) -> str:

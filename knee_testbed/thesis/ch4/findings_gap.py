@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from knee_testbed.reports.style import format_number as _fmt
 from knee_testbed.thesis.ch4.criteria import (
+    IDENTIFIED_RATIO,
     INSTABILITY_RATIO,
     SPIKE_RATIO,
+    SUSTAINED_OSCILLATION_DEG,
     VAGUE_OSCILLATION_DEG,
     WORKS,
     OutcomeView,
     default_gain,
     format_or_diverged,
     nominal_params,
-    verdict_of,
 )
 from knee_testbed.thesis.ch4.runs import GAP_RATIOS, OPTIMAL_FIDELITY, optimal_key
 from knee_testbed.thesis.ch4.signals import (
@@ -24,6 +25,7 @@ from knee_testbed.thesis.ch4.signals import (
     ZERO_BAND_DEG,
 )
 from knee_testbed.thesis.ch4.table import format_count
+from knee_testbed.thesis.verdicts import NOT_REPRODUCED, verdict_of
 
 
 def finding_optimal(v: OutcomeView) -> dict[str, str]:
@@ -39,7 +41,7 @@ def finding_optimal(v: OutcomeView) -> dict[str, str]:
         or crossings[2] >= INSTABILITY_RATIO * max(crossings[0], 1.0)
     )
     score = int(spike) + int(unstable)
-    verdict = "not reproduced" if not tracks else verdict_of(score, 2)
+    verdict = NOT_REPRODUCED if not tracks else verdict_of(score, 2)
     lines = [
         f"C/c = {r:g}: {v.summary(k)}, max |error| after {START_S:g} s {format_or_diverged(m)} deg"
         for r, k, m in zip(GAP_RATIOS, keys, late, strict=True)
@@ -144,10 +146,6 @@ def finding_zero_crossing_oscillation(v: OutcomeView) -> dict[str, str]:
     }
 
 
-IDENTIFIED_RATIO = 1.5
-"""The identified law "answers" sec. 4.4.1 if its RMS error is within this of the exact gap's."""
-
-
 def finding_gap_identification(v: OutcomeView) -> dict[str, str]:
     """Sec. 4.4.1: the optimal law was not run on the robot for want of the exact gap."""
     from knee_testbed.thesis.ch4.runs import ThesisRun
@@ -159,7 +157,7 @@ def finding_gap_identification(v: OutcomeView) -> dict[str, str]:
         ThesisRun("optimal_identified", "full", 1.0).key,
     )
     within = v.rms_deg(identified) <= IDENTIFIED_RATIO * v.rms_deg(exact)
-    calm = v.signal(identified, "knee_osc_rms_deg") < VAGUE_OSCILLATION_DEG * 10
+    calm = v.signal(identified, "knee_osc_rms_deg") < SUSTAINED_OSCILLATION_DEG
     verdict = (
         "answered"
         if v.has(identified) and within and calm and not v.diverged(identified)
@@ -179,7 +177,7 @@ def finding_gap_identification(v: OutcomeView) -> dict[str, str]:
             f"The law that identifies the gap online from the encoders, starting {_fmt(start)} x "
             f"the nominal gap, tracks within {IDENTIFIED_RATIO:g}x the RMS error of the exact gap on "
             f"`{OPTIMAL_FIDELITY}` with no sustained oscillation (knee above "
-            f"{OSCILLATION_CUTOFF_HZ:g} Hz under {VAGUE_OSCILLATION_DEG * 10:g} deg RMS): answered; "
+            f"{OSCILLATION_CUTOFF_HZ:g} Hz under {SUSTAINED_OSCILLATION_DEG:g} deg RMS): answered; "
             "otherwise not answered."
         ),
         "measured": measured,

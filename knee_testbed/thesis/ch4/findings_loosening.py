@@ -12,16 +12,17 @@ from knee_testbed.reports.style import format_number as _fmt
 from knee_testbed.thesis.ch4.criteria import (
     APPARENT_GAP_SHARE,
     FRICTION_EFFECT,
+    JERK_BURST_GAP_S,
     PID_JERKS_ALLOWED,
     THESIS_JERK_TIMES_S,
     VAGUE_OSCILLATION_DEG,
     WORKS,
     OutcomeView,
     nominal_params,
-    verdict_of,
 )
 from knee_testbed.thesis.ch4.signals import OSCILLATION_CUTOFF_HZ
 from knee_testbed.thesis.ch4.table import format_count
+from knee_testbed.thesis.verdicts import verdict_of
 
 LOOSENING_LAWS = ("robust", "adaptive")
 """The laws whose oscillation the thesis says loosened the mount (sec. 4.4.2)."""
@@ -37,13 +38,13 @@ def _jerks(v: OutcomeView, key: str) -> float:
 
 
 def jerk_times(v: OutcomeView, key: str) -> str:
-    """The jerks' departure times, grouped into bursts less than 2 s apart."""
+    """The jerks' departure times, grouped into bursts less than JERK_BURST_GAP_S apart."""
     times = v.loosening(key).get("jerk_times") or []
     if not times:
         return "none"
     bursts: list[list[float]] = [[times[0]]]
     for t in times[1:]:
-        if t - bursts[-1][-1] < 2.0:
+        if t - bursts[-1][-1] < JERK_BURST_GAP_S:
             bursts[-1].append(t)
         else:
             bursts.append([t])

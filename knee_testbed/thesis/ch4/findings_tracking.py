@@ -15,10 +15,10 @@ from knee_testbed.thesis.ch4.criteria import (
     format_or_diverged,
     jitters,
     nominal_params,
-    verdict_of,
 )
 from knee_testbed.thesis.ch4.signals import FAST_FACTOR, OSCILLATION_CUTOFF_HZ
 from knee_testbed.thesis.ch4.table import format_count
+from knee_testbed.thesis.verdicts import verdict_of
 
 
 def finding_robust_vs_adaptive(v: OutcomeView) -> dict[str, str]:
