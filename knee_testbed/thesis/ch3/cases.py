@@ -31,13 +31,6 @@ DERIVATIVE_TAU = 0.01
 """C's derivative filter, s (N = 100 rad/s, Simulink's default PID filter coefficient)."""
 
 
-SPEC_OVERSHOOT_PCT = 20.0
-
-
-SPEC_RISE_TIME = 1.0
-"""Sec. 3.4's specifications: overshoot < 20 %, rise time < 1 s."""
-
-
 def make_law(
     kind: str,
     control_rate: float,

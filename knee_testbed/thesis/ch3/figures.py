@@ -17,7 +17,7 @@ from knee_testbed.describing_function import (
     negative_inverse_df,
 )
 from knee_testbed.reports.style import new_figure, save_figure
-from knee_testbed.thesis.ch3.cases import SPEC_OVERSHOOT_PCT
+from knee_testbed.thesis.ch3.criteria import SPEC_OVERSHOOT_PCT
 from knee_testbed.thesis.ch3.loops import continuous_loops, sampled_loops
 from knee_testbed.thesis.ch3.study_figure import plot_study
 

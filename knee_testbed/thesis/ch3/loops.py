@@ -46,6 +46,27 @@ def continuous_loops(
     return {"pid": c_y * g, "inner": p * q, "compensated": p * q * (1.0 + c_y * g), "p_alone": p}
 
 
+def raw_derivative_poles(plant: CameraPanParams) -> np.ndarray:
+    """Closed-loop poles of eq. 3.9's C with a raw derivative around G, in continuous time.
+
+    1 + C G = 0 with C = k_p + k_d s + k_i / s and G = g / (s (T s + 1)) is
+    T s^3 + (1 + g k_d) s^2 + g k_p s + g k_i = 0.
+
+    Parameters
+    ----------
+    plant : CameraPanParams
+        The motor (its gain g and time constant T).
+
+    Returns
+    -------
+    numpy.ndarray
+        The three poles, rad/s (complex).
+    """
+    g, t = plant.motor_gain, plant.motor_time_constant
+    kp, ki, kd = (THESIS_CH3[k] for k in ("kp", "ki", "kd"))
+    return np.roots([t, 1.0 + g * kd, g * kp, g * ki])
+
+
 def _zoh_motor(plant: CameraPanParams, dt: float, z: np.ndarray) -> np.ndarray:
     """G(z) of the motor behind a zero-order hold."""
     num, den = plant.transfer_function()

@@ -19,16 +19,15 @@ from knee_testbed.describing_function import (
 )
 from knee_testbed.executors import map_ordered
 from knee_testbed.step_metrics import METRIC_KEYS
-from knee_testbed.thesis.ch3.cases import SPEC_OVERSHOOT_PCT, SPEC_RISE_TIME, make_law, run_metrics
+from knee_testbed.thesis.ch3.cases import make_law, run_metrics
+from knee_testbed.thesis.ch3.criteria import (
+    OFFSET_FRACTION,
+    SETTLED_FRACTION,
+    SPEC_OVERSHOOT_PCT,
+    SPEC_RISE_TIME,
+    meets_spec,
+)
 from knee_testbed.thesis.ch3.loops import closed_loop_spectral_radius, sampled_loops
-
-SETTLED_FRACTION = 0.04
-"""A run 'settles' when its last-quarter peak-to-peak is under this fraction of the step..."""
-
-
-OFFSET_FRACTION = 0.02
-"""... and its mean over the last quarter is within this fraction of the step of the target."""
-
 
 STUDY_GRID: dict[str, tuple[float, ...]] = {
     "comp_kp": (0.3, 1.0, 3.0, 10.0, 30.0, 100.0),
@@ -57,9 +56,7 @@ def classify(metrics: dict[str, Any], diverged: bool, step: float) -> str:
     ``settles_misses_spec`` or ``oscillates``."""
     if diverged:
         return "diverged"
-    numbers = (
-        metrics["overshoot_pct"] < SPEC_OVERSHOOT_PCT and metrics["rise_time"] < SPEC_RISE_TIME
-    )
+    numbers = meets_spec(metrics["overshoot_pct"], metrics["rise_time"])
     settles = metrics["limit_cycle_amplitude"] < SETTLED_FRACTION * abs(step) and abs(
         metrics["steady_state_error"]
     ) < OFFSET_FRACTION * abs(step)
