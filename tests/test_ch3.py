@@ -300,3 +300,44 @@ def test_cli_refuses_an_unrelated_folder_untouched(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "not a folder the testbed wrote" in err and "\n" not in err
     assert [p.name for p in out.iterdir()] == ["thesis.pdf"]
+
+
+# ----------------------------------------------------------------------- from Python
+
+
+def test_chapter3_returns_judged_findings_and_writes_nothing_without_out(tmp_path, monkeypatch):
+    from knee_testbed.thesis import chapter3
+    from knee_testbed.thesis.verdicts import VERDICTS
+
+    monkeypatch.chdir(tmp_path)
+    result = chapter3(duration=0.1, with_study=False, quiet=True)
+    assert result.folder is None and list(tmp_path.iterdir()) == []
+    assert set(result.cases) == set(CASES) and result.study is None
+    assert [f["id"] for f in result.findings] == [
+        "pid_meets_spec",
+        "expected_pid",
+        "pid_limit_cycle",
+        "expected_pid_cycle",
+        "compensator_restores",
+        "no_limit_cycle",
+        "expected_compensated",
+        "eq_3_7",
+    ]
+    for f in result.findings:
+        assert f["verdict"] in VERDICTS and f["criterion"] and f["evidence"]
+    verdicts = {f["id"]: f["verdict"] for f in result.findings}
+    # Independent of the run's length: the describing-function analysis and eq. 3.7.
+    assert verdicts["no_limit_cycle"] == verdicts["eq_3_7"] == "not reproduced"
+
+
+def test_chapter3_refuses_bad_settings_before_running(tmp_path):
+    from knee_testbed.errors import InvalidInputError
+    from knee_testbed.thesis import chapter3
+
+    with pytest.raises(InvalidInputError) as caught:
+        chapter3(tmp_path / "never", control_rate=30_000.0, with_study=False)
+    assert caught.value.argument == "control_rate"
+    with pytest.raises(InvalidInputError) as caught:
+        chapter3(tmp_path / "never", study_duration=0.01)
+    assert caught.value.argument == "study_duration"
+    assert not (tmp_path / "never").exists()

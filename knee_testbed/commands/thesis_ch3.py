@@ -1,10 +1,11 @@
 """``knee-testbed thesis ch3``: thesis chapter 3's describing-function position controller
-(``knee_testbed.thesis.ch3.chapter``)."""
+(``knee_testbed.thesis.chapter3``)."""
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 from knee_testbed.commands.arguments import positive_number
 from knee_testbed.thesis.ch3.cases import DEFAULT_OUT
@@ -48,9 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # Imported here: the parser is built without matplotlib (it writes to $HOME on import).
-    from knee_testbed.thesis.ch3.chapter import reproduce
+    from knee_testbed.thesis import chapter3
 
-    reproduce(
+    result = chapter3(
         args.out,
         duration=args.duration,
         control_rate=args.rate,
@@ -59,4 +60,7 @@ def run(args: argparse.Namespace) -> int:
         study_duration=args.study_duration,
         jobs=args.jobs,
     )
+    for f in result.findings:
+        print(f"thesis ch3: {f['verdict']}: {f['claim']}", file=sys.stderr)
+    print(f"thesis ch3: wrote {result.folder}")
     return 0
