@@ -493,3 +493,50 @@ def test_an_earlier_output_is_replaced_without_leftovers(tmp_path):
         (tmp / "table.csv").write_text("new")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ch4"]
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "table.csv"]
+
+
+# ------------------------------------------------------------------------ from Python
+
+
+def test_chapter4_returns_its_findings_and_writes_nothing_without_out(tmp_path, monkeypatch):
+    """PID's runs only (the full list is the module fixture's): the result holds the table,
+    the outcomes and every finding, judged; no folder is written."""
+    import knee_testbed.thesis.ch4.chapter as chapter
+    from knee_testbed.thesis import chapter4
+    from knee_testbed.thesis.verdicts import VERDICTS
+
+    monkeypatch.setattr(
+        chapter, "run_list", lambda d: [s for s in run_list(d) if s.controller == "pid"]
+    )
+    monkeypatch.chdir(tmp_path)
+    result = chapter4(duration=0.2, quiet=True)
+    assert result.folder is None and list(tmp_path.iterdir()) == []
+    assert len(result.rows) == 3 * len(controllers.REGISTRY)  # a row for every law, run or not
+    pid = [r for r in result.rows if r["controller"] == "pid"]
+    assert [r["fidelity"] for r in pid] == ["ideal", "sandwiched", "full"]
+    assert pid[2]["rms_error"] == result.outcomes["pid/full"]["metrics"]["rms_error"]
+    assert result.failed == [] and "pid/full/mount_friction=0" in result.outcomes
+    assert all("series" not in o for o in result.outcomes.values())
+    found = {f["id"]: f for f in result.findings}
+    assert found["pid_tracks"]["verdict"] in VERDICTS
+    # The laws that were not run: their findings are judged on missing evidence.
+    assert found["robust_vs_adaptive"]["verdict"] == "not reproduced"
+
+
+@pytest.mark.parametrize(
+    ("robust_zero", "adaptive_zero", "verdict"),
+    [
+        (0.2, 0.5, "reproduced"),
+        (0.5, 0.2, "partly reproduced"),  # both oscillate, robust worse
+        (0.05, 0.5, "partly reproduced"),  # adaptive worse, robust calm
+        (0.05, 0.01, "not reproduced"),
+    ],
+)
+def test_zero_crossing_oscillation_verdict_follows_the_criterion(
+    robust_zero, adaptive_zero, verdict
+):
+    runs = [
+        _outcome("robust/sandwiched", signals={"knee_osc_rms_zero_deg": robust_zero}),
+        _outcome("adaptive/sandwiched", signals={"knee_osc_rms_zero_deg": adaptive_zero}),
+    ]
+    assert _findings(runs)["zero_crossing_oscillation"]["verdict"] == verdict

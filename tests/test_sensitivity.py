@@ -67,3 +67,20 @@ def test_fractions_count_cells_plants_and_halves_of_a_range():
     assert share == pytest.approx({"reproduced": 0.75, "at_least_partly": 1.0, "every_seed": 0.5})
     lower, upper = split_by_parameter(judged)["mount_clamp_torque"]["pid_tracks"]
     assert (lower, upper) == (0.5, 1.0)  # below and above sqrt(0.5 x 7) = 1.87 N m
+
+
+def test_the_study_from_python_without_out_leaves_no_folder(tmp_path, monkeypatch):
+    import tempfile
+
+    from knee_testbed.thesis import sensitivity
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    monkeypatch.chdir(tmp_path)
+    result = sensitivity(points=1, seeds=1, duration=0.2, workers=1, quiet=True)
+    assert result.folder is None
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scratch"]
+    assert list(scratch.iterdir()) == []  # the sweep's temporary folder is gone
+    assert len(result.cells) == 1
+    assert set(result.cells[0]["verdicts"]) == set(result.fractions) == {n for n, _ in FINDINGS}

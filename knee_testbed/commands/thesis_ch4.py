@@ -1,10 +1,12 @@
 """``knee-testbed thesis ch4``: thesis chapter 4's controller evaluation, in simulation
-(``knee_testbed.thesis.ch4.chapter``); exit status 1 if a run raised."""
+(``knee_testbed.thesis.chapter4``); exit status 1 if a run raised."""
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
+import time
 
 from knee_testbed.commands.arguments import positive_number
 from knee_testbed.thesis.ch4.runs import DEFAULT_DURATION, DEFAULT_OUT
@@ -36,7 +38,17 @@ def add_chapter_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # Imported here: the parser is built without matplotlib (it writes to $HOME on import).
-    from knee_testbed.thesis.ch4.chapter import reproduce
+    from knee_testbed.thesis import chapter4
 
-    _, failed = reproduce(args.out, duration=args.duration, workers=args.workers, quiet=args.quiet)
-    return 1 if failed else 0
+    started = time.perf_counter()
+    result = chapter4(args.out, duration=args.duration, workers=args.workers, quiet=args.quiet)
+    if not args.quiet:
+        for f in result.findings:
+            print(f"thesis ch4: {f['verdict']}: {f['claim']}", file=sys.stderr)
+    if result.failed:
+        print(
+            f"thesis ch4: {len(result.failed)} run(s) raised errors: {', '.join(result.failed)}",
+            file=sys.stderr,
+        )
+    print(f"thesis ch4: wrote {result.folder} in {time.perf_counter() - started:.0f} s")
+    return 1 if result.failed else 0

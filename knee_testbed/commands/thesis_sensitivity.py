@@ -1,6 +1,6 @@
 """``knee-testbed thesis sensitivity``: chapter 4's loosening findings over the plausible
 ranges of the clamp, the loosening rates, the shank and the mount friction
-(``knee_testbed.thesis.ch4.sensitivity``)."""
+(``knee_testbed.thesis.sensitivity``)."""
 
 from __future__ import annotations
 
@@ -31,9 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from knee_testbed.thesis.ch4.sensitivity_study import study
+    from knee_testbed.thesis import sensitivity
 
-    folder = study(
+    result = sensitivity(
         args.out,
         points=args.points,
         seeds=args.seeds,
@@ -41,6 +41,6 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         quiet=args.quiet,
     )
-    print((folder / "sensitivity.md").read_text().rstrip())
-    print(f"wrote {folder}")
+    print((result.folder / "sensitivity.md").read_text().rstrip())
+    print(f"wrote {result.folder}")
     return 0
