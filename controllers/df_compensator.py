@@ -41,6 +41,7 @@ it does not have. ``knee-testbed thesis ch3`` (its Nyquist plot and study) shows
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 
@@ -49,6 +50,7 @@ import scipy.linalg
 import scipy.signal
 
 from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
+from knee_testbed.errors import InvalidInputError
 
 THESIS_CH3 = {
     "kp": 5.5,
@@ -71,34 +73,94 @@ def _poly(*factors: list[float] | np.ndarray) -> np.ndarray:
     return out
 
 
-def continuous_law(
-    *,
-    motor_gain: float,
-    motor_time_constant: float,
-    kp: float = THESIS_CH3["kp"],
-    ki: float = THESIS_CH3["ki"],
-    kd: float = THESIS_CH3["kd"],
-    derivative_tau: float = 0.01,
-    comp_kp: float = THESIS_CH3["comp_kp"],
-    comp_ki: float = THESIS_CH3["comp_ki"],
-    filter_tau: float = THESIS_CH3["filter_tau"],
-    derivative_on: str = "measurement",
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(num_r, num_y, den), highest power first: u = (num_r r + num_y y) / den (eq. 3.3)."""
-    if derivative_on not in ("measurement", "error"):
-        raise ValueError(f"derivative_on: expected 'measurement' or 'error', got {derivative_on!r}")
-    c_den = _poly([1.0, 0.0], [derivative_tau, 1.0])  # s (T_f s + 1)
-    pi_num = _poly([kp, ki], [derivative_tau, 1.0])
-    c_y = np.polyadd(pi_num, [kd, 0.0, 0.0])  # C on y: (kp s + ki)(T_f s + 1) + kd s^2
-    c_r = pi_num if derivative_on == "measurement" else c_y
-    p_num = np.array([comp_kp, comp_ki])  # P = (kp s + ki) / s
-    q_den = np.array([filter_tau**2, filter_tau, 1.0])
-    # P G^-1 = (kp s + ki)(tau_m s + 1) / g: the s of G^-1 cancels P's pole.
-    p_ginv = _poly(p_num, [motor_time_constant, 1.0]) / motor_gain
-    den = _poly(q_den, [1.0, 0.0], c_den)
-    num_r = _poly(p_num, c_r)
-    num_y = -np.polyadd(_poly(p_num, c_y), _poly(p_ginv, [1.0, 0.0], c_den))
-    return num_r, num_y, den
+@dataclasses.dataclass(frozen=True)
+class Eq33Design:
+    """Eq. 3.3's design, the nine values and C's derivative placement.
+
+    Attributes
+    ----------
+    motor_gain, motor_time_constant : float
+        The nominal motor G = motor_gain / (s (motor_time_constant s + 1)) (default: Table
+        3.1's, eq. 3.8).
+    kp, ki, kd : float
+        C's gains (eq. 3.9).
+    derivative_tau : float
+        C's derivative filter, s.
+    comp_kp, comp_ki : float
+        P = comp_kp + comp_ki / s (eq. 3.6).
+    filter_tau : float
+        Q = 1 / ((tau s)^2 + tau s + 1), s.
+    derivative_on : str
+        ``"measurement"`` (default) or ``"error"`` (the literal C (r - y)).
+
+    Raises
+    ------
+    InvalidInputError
+        If the motor or ``filter_tau`` is not positive, ``derivative_tau``, ``ki`` or
+        ``comp_ki`` is negative, or ``derivative_on`` is unknown.
+    """
+
+    motor_gain: float = TABLE_3_1_MOTOR["motor_gain"]
+    motor_time_constant: float = TABLE_3_1_MOTOR["motor_time_constant"]
+    kp: float = THESIS_CH3["kp"]
+    ki: float = THESIS_CH3["ki"]
+    kd: float = THESIS_CH3["kd"]
+    derivative_tau: float = 0.01
+    comp_kp: float = THESIS_CH3["comp_kp"]
+    comp_ki: float = THESIS_CH3["comp_ki"]
+    filter_tau: float = THESIS_CH3["filter_tau"]
+    derivative_on: str = "measurement"
+
+    def __post_init__(self) -> None:
+        for name in ("motor_gain", "motor_time_constant", "filter_tau"):
+            if not getattr(self, name) > 0:
+                raise InvalidInputError(
+                    f"must be positive, got {getattr(self, name)!r}", argument=name
+                )
+        for name in ("derivative_tau", "ki", "comp_ki"):
+            if not getattr(self, name) >= 0:
+                raise InvalidInputError(f"must be >= 0, got {getattr(self, name)!r}", argument=name)
+        if self.derivative_on not in ("measurement", "error"):
+            raise InvalidInputError(
+                f"expected 'measurement' or 'error', got {self.derivative_on!r}",
+                argument="derivative_on",
+            )
+
+    def transfer_functions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(num_r, num_y, den), highest power first: u = (num_r r + num_y y) / den (eq. 3.3)."""
+        c_den = _poly([1.0, 0.0], [self.derivative_tau, 1.0])  # s (T_f s + 1)
+        pi_num = _poly([self.kp, self.ki], [self.derivative_tau, 1.0])
+        c_y = np.polyadd(pi_num, [self.kd, 0.0, 0.0])  # C on y: (kp s + ki)(T_f s + 1) + kd s^2
+        c_r = pi_num if self.derivative_on == "measurement" else c_y
+        p_num = np.array([self.comp_kp, self.comp_ki])  # P = (kp s + ki) / s
+        q_den = np.array([self.filter_tau**2, self.filter_tau, 1.0])
+        # P G^-1 = (kp s + ki)(tau_m s + 1) / g: the s of G^-1 cancels P's pole.
+        p_ginv = _poly(p_num, [self.motor_time_constant, 1.0]) / self.motor_gain
+        den = _poly(q_den, [1.0, 0.0], c_den)
+        num_r = _poly(p_num, c_r)
+        num_y = -np.polyadd(_poly(p_num, c_y), _poly(p_ginv, [1.0, 0.0], c_den))
+        return num_r, num_y, den
+
+
+def continuous_law(**design: float | str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(num_r, num_y, den) of eq. 3.3, highest power first: u = (num_r r + num_y y) / den.
+
+    Parameters
+    ----------
+    **design : float or str
+        ``Eq33Design``'s fields; the others take its defaults.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The numerators from the reference and from the measurement, and the denominator.
+
+    Raises
+    ------
+    InvalidInputError
+        As ``Eq33Design``.
+    """
+    return Eq33Design(**design).transfer_functions()
 
 
 class DFCompensatorLaw:
@@ -108,47 +170,43 @@ class DFCompensatorLaw:
         self,
         dt: float,
         *,
-        motor_gain: float = TABLE_3_1_MOTOR["motor_gain"],
-        motor_time_constant: float = TABLE_3_1_MOTOR["motor_time_constant"],
-        kp: float = THESIS_CH3["kp"],
-        ki: float = THESIS_CH3["ki"],
-        kd: float = THESIS_CH3["kd"],
-        derivative_tau: float = 0.01,
-        comp_kp: float = THESIS_CH3["comp_kp"],
-        comp_ki: float = THESIS_CH3["comp_ki"],
-        filter_tau: float = THESIS_CH3["filter_tau"],
-        derivative_on: str = "measurement",
         output_limit: float = math.inf,
         tracking_time: float = 0.05,
         method: str = "bilinear",
+        **design: float | str,
     ) -> None:
+        """
+        Parameters
+        ----------
+        dt : float
+            Sampling period, s.
+        output_limit : float
+            |u| limit, V (with anti-windup); inf for none.
+        tracking_time : float
+            The anti-windup's bleed time constant, s.
+        method : str
+            ``scipy.signal.cont2discrete``'s method.
+        **design : float or str
+            ``Eq33Design``'s fields (the motor, C, P, Q); the others take its defaults.
+
+        Raises
+        ------
+        InvalidInputError
+            If ``dt``, ``output_limit`` or ``tracking_time`` is not positive, or as
+            ``Eq33Design``.
+        """
         for name, value in (
             ("dt", dt),
-            ("motor_gain", motor_gain),
-            ("motor_time_constant", motor_time_constant),
-            ("filter_tau", filter_tau),
             ("output_limit", output_limit),
             ("tracking_time", tracking_time),
         ):
             if not value > 0:
-                raise ValueError(f"{name}: must be positive, got {value!r}")
-        if derivative_tau < 0 or comp_ki < 0 or ki < 0:
-            raise ValueError("derivative_tau, ki and comp_ki must be >= 0")
+                raise InvalidInputError(f"must be positive, got {value!r}", argument=name)
+        self.design = Eq33Design(**design)
         self.dt = dt
         self.output_limit = output_limit
         self.method = method
-        num_r, num_y, den = continuous_law(
-            motor_gain=motor_gain,
-            motor_time_constant=motor_time_constant,
-            kp=kp,
-            ki=ki,
-            kd=kd,
-            derivative_tau=derivative_tau,
-            comp_kp=comp_kp,
-            comp_ki=comp_ki,
-            filter_tau=filter_tau,
-            derivative_on=derivative_on,
-        )
+        num_r, num_y, den = self.design.transfer_functions()
         self.continuous = (num_r, num_y, den)
         width = len(den)
         num = np.zeros((2, width))
@@ -225,17 +283,12 @@ class DFCompensator(Controller):
     }
 
     def reset(self) -> None:
+        design = {name: getattr(self, name) for name in self.GAINS if name != "output_limit"}
         self.law = DFCompensatorLaw(
             self.dt,
-            **knee_motor_model(self.params),
-            kp=self.kp,
-            ki=self.ki,
-            kd=self.kd,
-            derivative_tau=self.derivative_tau,
-            comp_kp=self.comp_kp,
-            comp_ki=self.comp_ki,
-            filter_tau=self.filter_tau,
             output_limit=self.output_limit,
+            **knee_motor_model(self.params),
+            **design,
         )
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:

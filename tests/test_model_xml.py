@@ -52,3 +52,61 @@ def test_only_its_own_unchanged_file_is_replaced(tmp_path):
     assert cli("--xml", str(mine), cwd=tmp_path).returncode == 2
     assert mine.read_text() == "<mujoco/>"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["knee.xml", "mine.xml"]
+
+
+def _xml_values(text: str) -> dict[str, float]:
+    """The nominal values models/nusbip_knee.xml states, by the KneeParams field they are."""
+    import math
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    config = {c.get("key"): c.get("value") for c in root.iter("config")}
+    joints = {j.get("name"): j for j in root.iter("joint") if j.get("name")}
+    shank = next(b for b in root.iter("body") if b.get("name") == "shank").find("inertial")
+    option = root.find("option")
+
+    def gap_deg(joint: str) -> float:  # the range is +-c: the gap is 2c
+        return math.degrees(2 * float(joints[joint].get("range").split()[1]))
+
+    return {
+        "timestep": float(option.get("timestep")),
+        "gravity": -float(option.get("gravity").split()[2]),
+        "contact_stiffness": float(config["stiffness"]),
+        "contact_damping": float(config["damping"]),
+        "mount_friction_coefficient": float(config["friction_coefficient"]),
+        "mount_clamp_torque": float(config["clamp_torque"]),
+        "clamp_slip_loosening_angle": float(config["clamp_slip_angle"]),
+        "clamp_loosening_cycles": float(config["clamp_cycles"]),
+        "clamp_micro_slip_onset": float(config["clamp_onset"]),
+        "gearhead_gap_deg": gap_deg("gearhead_play"),
+        "mount_gap_deg": gap_deg("mount_play"),
+        "mesh_gap_deg": gap_deg("mesh_play"),
+        "mount_friction": float(joints["mount_play"].get("frictionloss")),
+        "gearhead_friction": float(joints["motor"].get("frictionloss")),
+        "shank_mass": float(shank.get("mass")),
+        "leg_length": -float(shank.get("pos").split()[2]),
+        "shank_stiffness": float(joints["shank_flex"].get("stiffness")),
+        "shank_damping": float(joints["shank_flex"].get("damping")),
+    }
+
+
+def _disagreements(text: str) -> list[tuple[str, float, float]]:
+    nominal = KneeParams()
+    return [
+        (name, value, getattr(nominal, name))
+        for name, value in _xml_values(text).items()
+        if value != pytest.approx(getattr(nominal, name), rel=1e-5)
+    ]
+
+
+def test_the_model_file_states_the_nominal_parameters():
+    """Every value models/nusbip_knee.xml and KneeParams both state agrees (the file rounds
+    the gaps' radians to six digits); an edit on either side breaks it."""
+    from knee_testbed.model import model_path
+
+    text = model_path("nusbip_knee.xml").read_text()
+    assert _disagreements(text) == []
+    edited = text.replace(
+        '<config key="clamp_torque" value="1.5"/>', '<config key="clamp_torque" value="2.5"/>'
+    )
+    assert [d[0] for d in _disagreements(edited)] == ["mount_clamp_torque"]

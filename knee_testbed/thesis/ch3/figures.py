@@ -150,37 +150,22 @@ def plot_nyquist(
     samp = sampled_loops(ws, plant, control_rate)
     amplitudes = c * (1.0 + np.logspace(-6, 3, 3000))
     curve = negative_inverse_df(amplitudes, c)
+    curves = (
+        (cont["p_alone"], {"color": "C7", "ls": "--", "label": "P alone (thesis sec. 3.3.3)"}),
+        (cont["inner"], {"color": "C0", "label": "P Q G^-1 G = P Q (inner loop)"}),
+        (cont["compensated"], {"color": "C1", "label": "P Q (1 + C G): all of eq. 3.3"}),
+        (
+            samp["compensated"],
+            {"color": "C1", "ls": ":", "label": f"same, sampled at {control_rate:g} Hz"},
+        ),
+        (cont["pid"], {"color": "C2", "label": "C G: the PID alone"}),
+    )
     fig = new_figure((13, 6))
     axes = fig.subplots(1, 2)
     for ax, lim in ((axes[0], (-160, 160, -200, 60)), (axes[1], (-2.2, 0.3, -1.3, 0.3))):
         ax.plot(curve.real, curve.imag, "k", lw=2.2, label="-1/N(A), m = 1, c = 10 deg")
-        ax.plot(
-            cont["p_alone"].real,
-            cont["p_alone"].imag,
-            color="C7",
-            ls="--",
-            label="P alone (thesis sec. 3.3.3)",
-        )
-        ax.plot(
-            cont["inner"].real,
-            cont["inner"].imag,
-            color="C0",
-            label="P Q G^-1 G = P Q (inner loop)",
-        )
-        ax.plot(
-            cont["compensated"].real,
-            cont["compensated"].imag,
-            color="C1",
-            label="P Q (1 + C G): all of eq. 3.3",
-        )
-        ax.plot(
-            samp["compensated"].real,
-            samp["compensated"].imag,
-            color="C1",
-            ls=":",
-            label=f"same, sampled at {control_rate:g} Hz",
-        )
-        ax.plot(cont["pid"].real, cont["pid"].imag, color="C2", label="C G: the PID alone")
+        for loop, style in curves:
+            ax.plot(loop.real, loop.imag, **style)
         ax.set(xlim=lim[:2], ylim=lim[2:], xlabel="Re", ylabel="Im")
         ax.axhline(0, color="0.7", lw=0.5)
         ax.axvline(0, color="0.7", lw=0.5)

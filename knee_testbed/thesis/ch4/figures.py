@@ -93,6 +93,12 @@ def _series_figure(path: Path, title: str, outcome: dict[str, Any] | None):
     return figure, axes, s
 
 
+def _motor_and_knee(ax, s: dict[str, Any], motor_label: str, knee_label: str) -> None:
+    """The motor's angle (dash-dot) and the knee's (solid) in degrees, as the thesis draws them."""
+    ax.plot(s["t"], np.degrees(s["motor_angle"]), "-.", color="C1", lw=1.0, label=motor_label)
+    ax.plot(s["t"], np.degrees(s["knee_angle"]), "-", color="C0", lw=1.0, label=knee_label)
+
+
 def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> None:
     """Figs. 4.12-4.14 style: (a) reference and knee, (b) motor and knee, degrees, with the
     mount clamp's preload (right axis) and the jerks across the gap (red ticks)."""
@@ -103,8 +109,7 @@ def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> Non
     t, deg = s["t"], np.degrees
     axes[0].plot(t, deg(s["knee_angle"]), "-", color="C0", lw=1.0, label="leg (knee)")
     axes[0].set_title("(a) reference and leg", fontsize=10, loc="left")
-    axes[1].plot(t, deg(s["motor_angle"]), "-.", color="C1", lw=1.0, label="motor output")
-    axes[1].plot(t, deg(s["knee_angle"]), "-", color="C0", lw=1.0, label="leg (knee)")
+    _motor_and_knee(axes[1], s, "motor output", "leg (knee)")
     axes[1].set_title("(b) motor output and leg", fontsize=10, loc="left")
     jerks = (outcome.get("loosening") or {}).get("jerk_times") or []
     for i, start in enumerate(jerks):
@@ -128,9 +133,8 @@ def plot_simulation(path: Path, title: str, outcome: dict[str, Any] | None) -> N
     if drawn is None:
         return
     figure, axes, s = drawn
-    t, deg = s["t"], np.degrees
-    axes[0].plot(t, deg(s["motor_angle"]), "-.", color="C1", lw=1.0, label="motor")
-    axes[0].plot(t, deg(s["knee_angle"]), "-", color="C0", lw=1.0, label="system output (knee)")
+    t = s["t"]
+    _motor_and_knee(axes[0], s, "motor", "system output (knee)")
     axes[0].axhline(0.0, color="0.5", lw=0.6)
     axes[0].set_ylabel("angle (deg)")
     axes[0].set_title("(a) motor and system output", fontsize=10, loc="left")
