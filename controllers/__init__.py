@@ -14,6 +14,7 @@ from controllers.optimal_identified import OptimalIdentified
 from controllers.pid import PID, PIDLaw
 from controllers.robust import RobustVSC
 from controllers.zero import ZeroCommand
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.params import KneeParams
 
 REGISTRY: dict[str, type[Controller]] = {
@@ -34,8 +35,9 @@ REGISTRY: dict[str, type[Controller]] = {
 def make(name: str, params: KneeParams | None = None, **gains: Any) -> Controller:
     """A controller by registry name, with nominal model parameters and gain overrides."""
     if name not in REGISTRY:
-        raise ValueError(
-            f"controller: unknown controller {name!r}; choose one of {', '.join(REGISTRY)}"
+        raise InvalidInputError(
+            f"unknown controller {name!r}; choose one of {', '.join(REGISTRY)}",
+            argument="controller",
         )
     return REGISTRY[name](params, **gains)
 

@@ -49,6 +49,7 @@ import numpy as np
 from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import PLANT_GAINS, NominalPlant, sat
 from controllers.projection import check_box, projected_step
+from knee_testbed.errors import InvalidInputError
 
 
 class SuAdaptive(Controller):
@@ -72,9 +73,13 @@ class SuAdaptive(Controller):
     def check_gains(self) -> None:
         """Raises ValueError naming a gain whose value conflicts with another's."""
         if self.c_min > 1.0:
-            raise ValueError(f"c_min: must not exceed the nominal c = 1, got {self.c_min}")
+            raise InvalidInputError(
+                f"must not exceed the nominal c = 1, got {self.c_min}", argument="c_min"
+            )
         if self.c_max < 1.0:
-            raise ValueError(f"c_max: must not be below the nominal c = 1, got {self.c_max}")
+            raise InvalidInputError(
+                f"must not be below the nominal c = 1, got {self.c_max}", argument="c_max"
+            )
 
     def reset(self) -> None:
         self.check_gains()

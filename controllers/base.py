@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.params import KneeParams
 
 
@@ -44,21 +45,24 @@ def validate_gains(
     """Defaults overridden by ``given``; raises ValueError naming a bad or unknown gain."""
     unknown = sorted(set(given) - set(spec))
     if unknown:
-        raise ValueError(
-            f"{unknown[0]}: unknown gain for controller {name!r} (gains: {', '.join(spec) or 'none'})"
+        raise InvalidInputError(
+            f"unknown gain for controller {name!r} (gains: {', '.join(spec) or 'none'})",
+            argument=unknown[0],
         )
     gains: dict[str, float] = {}
     for key, gain in spec.items():
         value = given.get(key, gain.default)
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-            raise ValueError(f"{key}: gain must be a number, got {value!r}")
+            raise InvalidInputError(f"gain must be a number, got {value!r}", argument=key)
         value = float(value)
         if not math.isfinite(value):
-            raise ValueError(f"{key}: gain must be finite, got {value!r}")
+            raise InvalidInputError(f"gain must be finite, got {value!r}", argument=key)
         below = value < gain.low if gain.low_inclusive else value <= gain.low
         if below or value > gain.high:
             low = "[" if gain.low_inclusive else "("
-            raise ValueError(f"{key}: gain {value!r} is outside {low}{gain.low}, {gain.high}]")
+            raise InvalidInputError(
+                f"gain {value!r} is outside {low}{gain.low}, {gain.high}]", argument=key
+            )
         gains[key] = value
     return gains
 

@@ -49,6 +49,7 @@ import scipy.linalg
 import scipy.signal
 
 from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
+from knee_testbed.errors import InvalidInputError
 
 THESIS_CH3 = {
     "kp": 5.5,
@@ -86,7 +87,9 @@ def continuous_law(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(num_r, num_y, den), highest power first: u = (num_r r + num_y y) / den (eq. 3.3)."""
     if derivative_on not in ("measurement", "error"):
-        raise ValueError(f"derivative_on: expected 'measurement' or 'error', got {derivative_on!r}")
+        raise InvalidInputError(
+            f"expected 'measurement' or 'error', got {derivative_on!r}", argument="derivative_on"
+        )
     c_den = _poly([1.0, 0.0], [derivative_tau, 1.0])  # s (T_f s + 1)
     pi_num = _poly([kp, ki], [derivative_tau, 1.0])
     c_y = np.polyadd(pi_num, [kd, 0.0, 0.0])  # C on y: (kp s + ki)(T_f s + 1) + kd s^2
@@ -131,9 +134,9 @@ class DFCompensatorLaw:
             ("tracking_time", tracking_time),
         ):
             if not value > 0:
-                raise ValueError(f"{name}: must be positive, got {value!r}")
+                raise InvalidInputError(f"must be positive, got {value!r}", argument=name)
         if derivative_tau < 0 or comp_ki < 0 or ki < 0:
-            raise ValueError("derivative_tau, ki and comp_ki must be >= 0")
+            raise InvalidInputError("derivative_tau, ki and comp_ki must be >= 0")
         self.dt = dt
         self.output_limit = output_limit
         self.method = method

@@ -62,6 +62,7 @@ import numpy as np
 from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import NominalPlant, sat
 from controllers.projection import check_box, projected_step
+from knee_testbed.errors import InvalidInputError
 
 RIGHT, LEFT = 1, -1
 
@@ -98,16 +99,19 @@ class BacklashInverse(Controller):
         """Raises ValueError naming a gain whose value conflicts with another's."""
         for flag in ("adaptive", "branch_by_load", "feedforward"):
             if self.gains[flag] not in (0.0, 1.0):
-                raise ValueError(f"{flag}: must be 0 or 1, got {self.gains[flag]}")
+                raise InvalidInputError(f"must be 0 or 1, got {self.gains[flag]}", argument=flag)
         if self.m_min > self.m_max:
-            raise ValueError(f"m_min: must not exceed m_max = {self.m_max}, got {self.m_min}")
+            raise InvalidInputError(
+                f"must not exceed m_max = {self.m_max}, got {self.m_min}", argument="m_min"
+            )
         if not self.m_min <= self.m <= self.m_max:
-            raise ValueError(
-                f"m: must be in [m_min, m_max] = [{self.m_min}, {self.m_max}], got {self.m}"
+            raise InvalidInputError(
+                f"must be in [m_min, m_max] = [{self.m_min}, {self.m_max}], got {self.m}",
+                argument="m",
             )
         if self.gap_scale * self.m > self.gap_max_scale * self.m_max:
-            raise ValueError(
-                f"gap_scale: {self.gap_scale} exceeds the projection box (gap_max_scale)"
+            raise InvalidInputError(
+                f"{self.gap_scale} exceeds the projection box (gap_max_scale)", argument="gap_scale"
             )
 
     @property

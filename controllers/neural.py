@@ -76,6 +76,7 @@ from scipy.special import expit
 
 from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import NominalPlant
+from knee_testbed.errors import InvalidInputError
 
 N_INPUTS = 8
 """Length of x_nn = [1, x1, x2, r, tau_des, tau_hat, tau_err, u]."""
@@ -163,7 +164,7 @@ class NeuralBacklash(Controller):
         for key in ("hidden", "seed"):
             value = gains.get(key)
             if isinstance(value, (int, float)) and math.isfinite(value) and value != int(value):
-                raise ValueError(f"{key}: must be a whole number, got {value!r}")
+                raise InvalidInputError(f"must be a whole number, got {value!r}", argument=key)
         super().__init__(params, **gains)
 
     def reset(self) -> None:

@@ -66,6 +66,7 @@ from scipy.optimize import minimize_scalar
 
 from controllers.base import COMMAND_LIMIT, Controller, Gain, positive, scalar
 from controllers.plant import NominalPlant
+from knee_testbed.errors import InvalidInputError
 
 _T_MIN = 1.0e-3
 """Shortest traversal time considered, s."""
@@ -166,7 +167,7 @@ class GapTraversal:
 
     def __init__(self, alpha: float, beta: float, rho: float) -> None:
         if not (alpha > 0 and beta > 0 and rho > 0):
-            raise ValueError("GapTraversal: alpha, beta and rho must be positive")
+            raise InvalidInputError("GapTraversal needs positive alpha, beta and rho")
         self.alpha, self.beta, self.rho = alpha, beta, rho
         self.t_max = min(_T_MAX, 300.0 / alpha)
 
@@ -193,7 +194,7 @@ class GapTraversal:
         """The optimal plan from (psi0, w0) to (psi_f, 0)."""
         values = (psi0, w0, psi_f, u0)
         if not all(math.isfinite(v) for v in values):
-            raise ValueError("GapTraversal.solve: non-finite boundary values")
+            raise InvalidInputError("GapTraversal.solve: non-finite boundary values")
         # J(t_f) is unimodal in log t_f: a coarse grid brackets the minimum, Brent refines.
         grid = np.geomspace(_T_MIN, self.t_max, 24)
         costs = [self._cost_at(float(t), *values) for t in grid]

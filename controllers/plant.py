@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from controllers.base import Gain
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.params import KneeParams
 
 LEG_LENGTH_UNCERTAINTY = 0.05
@@ -78,7 +79,9 @@ class NominalPlant:
     def from_gains(cls, params: KneeParams, gains: dict[str, float]) -> NominalPlant:
         """The plant for a law declaring ``PLANT_GAINS``; ValueError naming a bad one."""
         if gains["centripetal"] not in (0.0, 1.0):
-            raise ValueError(f"centripetal: must be 0 or 1, got {gains['centripetal']}")
+            raise InvalidInputError(
+                f"must be 0 or 1, got {gains['centripetal']}", argument="centripetal"
+            )
         return cls.from_params(
             params,
             centripetal=bool(gains["centripetal"]),
@@ -98,8 +101,9 @@ class NominalPlant:
             math.isfinite(leg_length_uncertainty)
             and 0 <= leg_length_uncertainty < params.leg_length
         ):
-            raise ValueError(
-                f"leg_length_uncertainty: must be in [0, leg_length), got {leg_length_uncertainty!r}"
+            raise InvalidInputError(
+                f"must be in [0, leg_length), got {leg_length_uncertainty!r}",
+                argument="leg_length_uncertainty",
             )
         m, g, l0, rg = (
             params.shank_mass,

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
+
 
 def project_rate(
     theta: np.ndarray, rate: np.ndarray, low: np.ndarray, high: np.ndarray
@@ -34,6 +36,6 @@ def check_box(low: np.ndarray, high: np.ndarray) -> None:
     """Raises ValueError if a box is empty or not finite."""
     low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
-        raise ValueError("projection: bounds must be finite")
+        raise InvalidInputError("the projection box's bounds must be finite")
     if np.any(low > high):
-        raise ValueError(f"projection: empty box, low {low} > high {high}")
+        raise InvalidInputError(f"the projection box is empty: low {low} > high {high}")

@@ -58,6 +58,7 @@ import numpy as np
 
 from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from controllers.plant import PLANT_GAINS, NominalPlant, sat
+from knee_testbed.errors import InvalidInputError
 
 
 class RobustVSC(Controller):
@@ -81,9 +82,11 @@ class RobustVSC(Controller):
     def check_gains(self) -> None:
         """Raises ValueError naming a gain whose value conflicts with another's."""
         if self.rho_m >= self.m:
-            raise ValueError(f"rho_m: must be below m = {self.m}, got {self.rho_m}")
+            raise InvalidInputError(
+                f"must be below m = {self.m}, got {self.rho_m}", argument="rho_m"
+            )
         if self.c_r <= self.c_l:
-            raise ValueError(f"c_r: must exceed c_l = {self.c_l}, got {self.c_r}")
+            raise InvalidInputError(f"must exceed c_l = {self.c_l}, got {self.c_r}", argument="c_r")
 
     def reset(self) -> None:
         self.check_gains()

@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from knee_testbed.errors import InvalidInputError
+
 HalfGap = float | tuple[float, float]
 """A symmetric half gap c (offsets c_r = c, c_l = -c) or the offsets (c_r, c_l), c_r >= c_l."""
 
@@ -29,12 +31,16 @@ def gap_offsets(half_gap: HalfGap) -> tuple[float, float]:
     """(c_r, c_l) from a symmetric half gap c >= 0 or an offset pair; ValueError if invalid."""
     if isinstance(half_gap, (tuple, list)):
         if len(half_gap) != 2:
-            raise ValueError(f"half_gap: expected c or (c_r, c_l), got {half_gap!r}")
+            raise InvalidInputError(
+                f"expected c or (c_r, c_l), got {half_gap!r}", argument="half_gap"
+            )
         c_r, c_l = float(half_gap[0]), float(half_gap[1])
     else:
         c_r, c_l = float(half_gap), -float(half_gap)
     if not (math.isfinite(c_r) and math.isfinite(c_l)) or c_r < c_l:
-        raise ValueError(f"half_gap: need finite offsets with c_r >= c_l, got {half_gap!r}")
+        raise InvalidInputError(
+            f"need finite offsets with c_r >= c_l, got {half_gap!r}", argument="half_gap"
+        )
     return c_r, c_l
 
 
@@ -56,7 +62,7 @@ def play(
     """
     c_r, c_l = gap_offsets(half_gap)
     if not slope > 0:
-        raise ValueError(f"slope: must be positive, got {slope!r}")
+        raise InvalidInputError(f"must be positive, got {slope!r}", argument="slope")
     v = np.asarray(v, dtype=float)
     if v.ndim == 0:
         return np.asarray(play_step(float(v), float(initial_output), c_r, c_l, slope))
@@ -149,7 +155,9 @@ def su_hysteresis(
     [-(c - B1)/alpha, (c - B1)/alpha] once it is there).
     """
     if not (alpha > 0 and c > b1 > 0):
-        raise ValueError(f"su_hysteresis: need alpha > 0 and c > b1 > 0, got {alpha=}, {c=}, {b1=}")
+        raise InvalidInputError(
+            f"su_hysteresis needs alpha > 0 and c > b1 > 0, got {alpha=}, {c=}, {b1=}"
+        )
     v = np.asarray(v, dtype=float)
     if v.ndim == 0:
         return np.asarray(w0, dtype=float) + 0.0 * v
@@ -188,12 +196,12 @@ def describing_function(
     """
     c = float(half_gap)
     if not c >= 0 or not slope > 0:
-        raise ValueError(
-            f"describing_function: need half_gap >= 0 and slope > 0, got {c=}, {slope=}"
+        raise InvalidInputError(
+            f"describing_function needs half_gap >= 0 and slope > 0, got {c=}, {slope=}"
         )
     a = np.asarray(amplitude, dtype=float)
     if np.any(a < 0):
-        raise ValueError("describing_function: amplitude must be >= 0")
+        raise InvalidInputError("must be >= 0", argument="amplitude")
     with np.errstate(divide="ignore", invalid="ignore"):
         engaged = a > c
         s = np.where(engaged, 1.0 - 2.0 * c / np.where(engaged, a, 1.0), -1.0)

@@ -26,6 +26,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.model import models_dir
 
 MODEL_FILE = "camera_pan.xml"
@@ -58,9 +59,9 @@ class CameraPanParams:
         for spec in dataclasses.fields(self):
             value = getattr(self, spec.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{spec.name}: expected a number, got {value!r}")
+                raise InvalidInputError(f"expected a number, got {value!r}", argument=spec.name)
             if math.isnan(value) or (math.isinf(value) and spec.name != "voltage_limit"):
-                raise ValueError(f"{spec.name}: must be finite, got {value!r}")
+                raise InvalidInputError(f"must be finite, got {value!r}", argument=spec.name)
         for name in (
             "rotor_inertia",
             "torque_constant",
@@ -69,13 +70,21 @@ class CameraPanParams:
             "voltage_limit",
         ):
             if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
+                raise InvalidInputError(
+                    f"must be positive, got {getattr(self, name)!r}", argument=name
+                )
         if not 0 <= self.half_gap_deg < 180:
-            raise ValueError(f"half_gap_deg: must be in [0, 180), got {self.half_gap_deg!r}")
+            raise InvalidInputError(
+                f"must be in [0, 180), got {self.half_gap_deg!r}", argument="half_gap_deg"
+            )
         if self.load_damping < 0:
-            raise ValueError(f"load_damping: must be >= 0, got {self.load_damping!r}")
+            raise InvalidInputError(
+                f"must be >= 0, got {self.load_damping!r}", argument="load_damping"
+            )
         if not 0 < self.timestep <= 1e-3:
-            raise ValueError(f"timestep: must be in (0, 1e-3] s, got {self.timestep!r}")
+            raise InvalidInputError(
+                f"must be in (0, 1e-3] s, got {self.timestep!r}", argument="timestep"
+            )
 
     @property
     def half_gap(self) -> float:
@@ -250,13 +259,16 @@ class CameraPan:
         steps = self.params.timestep * control_rate
         n_sub = round(1.0 / steps)
         if n_sub < 1 or abs(n_sub * steps - 1.0) > 1e-6:
-            raise ValueError(
-                f"control_rate: the period 1/{control_rate:g} s must be a whole number of"
-                f" physics steps ({self.params.timestep:g} s)"
+            raise InvalidInputError(
+                f"the period 1/{control_rate:g} s must be a whole number of"
+                f" physics steps ({self.params.timestep:g} s)",
+                argument="control_rate",
             )
         n = int(round(duration * control_rate))
         if n < 4:
-            raise ValueError(f"duration: {duration!r} s is under 4 control periods")
+            raise InvalidInputError(
+                f"{duration!r} s is under 4 control periods", argument="duration"
+            )
         record = np.full((3, n), np.nan)
         data, model = self.data, self.model
         qpos, ctrl = data.qpos, data.ctrl

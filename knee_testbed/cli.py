@@ -1,10 +1,12 @@
 """The ``knee-testbed`` command line: one sub-command per module, one-line errors, exit 2.
 
 Each sub-command lives in its own module exposing ``add_arguments(parser)`` and
-``run(args) -> int``; ``COMMANDS`` maps the name to that module. Bad input anywhere
-(``ValueError``, ``UsageError`` or the testbed's own ``KneeTestbedError``: a plugin
-library built for another MuJoCo, an MJCF file that does not load) becomes a one-line
-message on stderr and exit status 2, with no traceback.
+``run(args) -> int``; ``COMMANDS`` maps the name to that module. The errors the testbed
+raises on purpose (a ``UsageError`` of the command line, or a ``KneeTestbedError`` of the
+library: bad input, an output folder it must not write, an unreadable run folder, a
+plugin library built for another MuJoCo, no OpenGL) become one line on stderr naming
+the flag the user typed (``knee_testbed.commands.flags``) and exit status 2. Any other
+exception is a bug: it keeps its traceback and exit status 1.
 """
 
 from __future__ import annotations
@@ -13,7 +15,10 @@ import argparse
 import importlib
 import os
 import sys
+import traceback
 from collections.abc import Sequence
+
+from knee_testbed.commands.flags import UsageError, describe_error
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "list": (
@@ -62,10 +67,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
 """Sub-command name -> (module, one-line help)."""
 
 
-class UsageError(Exception):
-    """Bad command-line input: reported as one line, exit status 2."""
-
-
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # argparse's own errors: one line, exit 2
         raise UsageError(message)
@@ -85,18 +86,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from knee_testbed.errors import KneeTestbedError
-    from knee_testbed.video.gl import GLUnavailableError  # the package picks the GL backend
+    """Runs ``knee-testbed`` with ``argv`` (default: the process's arguments).
 
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name.
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success, 2 for a refused input (one line on stderr), 130 if
+        interrupted, 1 for any other exception (a bug: its traceback on stderr).
+    """
+    from knee_testbed.errors import KneeTestbedError
+
+    command = None
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        if args.command is None:
+        command = args.command
+        if command is None:
             parser.print_help()
             return 2
         return int(args._module.run(args) or 0)
-    except (UsageError, ValueError, GLUnavailableError, KneeTestbedError) as error:
-        print(f"knee-testbed: error: {error}", file=sys.stderr)
+    except (UsageError, KneeTestbedError) as error:
+        print(f"knee-testbed: error: {describe_error(error, command)}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         # The reader of a pipe stopped early (`knee-testbed list | head`): stop quietly.
@@ -105,6 +120,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("knee-testbed: interrupted", file=sys.stderr)
         return 130
+    except Exception:
+        # Not an error the testbed raises on purpose: a bug, shown whole.
+        traceback.print_exc()
+        return 1
 
 
 if __name__ == "__main__":

@@ -66,3 +66,22 @@ class PlantLibraryError(KneeTestbedError):
 class ModelFileError(KneeTestbedError):
     """An MJCF file that does not load as the knee's plant (unreadable, bad XML, a plugin
     config out of range)."""
+
+
+def argument_item(argument: str, key: str) -> str:
+    """The name of one item of a mapping argument, as an error's ``argument``.
+
+    Parameters
+    ----------
+    argument : str
+        The mapping argument (``"params"``, ``"grid"``).
+    key : str
+        The item's key (``"leg_length"``).
+
+    Returns
+    -------
+    str
+        ``'params["leg_length"]'``: the command line shows it as the flag and the key
+        (``--set leg_length``).
+    """
+    return f'{argument}["{key}"]'

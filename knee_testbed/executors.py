@@ -36,12 +36,15 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from knee_testbed.errors import InvalidInputError, KneeTestbedError
+
 IN_FLIGHT_PER_WORKER = 2
 """Runs submitted ahead per worker."""
 
 
-class WorkerLostError(RuntimeError):
-    """A run whose worker process died before returning."""
+class WorkerLostError(KneeTestbedError, RuntimeError):
+    """A run whose worker process died before returning (the machine's failure, not the run's:
+    a :class:`~knee_testbed.errors.KneeTestbedError`, and as before a :class:`RuntimeError`)."""
 
 
 def default_workers() -> int:
@@ -147,7 +150,9 @@ class LocalPool(Executor):
         if workers is None:
             workers = default_workers()
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"--workers: expected a positive integer, got {workers!r}")
+            raise InvalidInputError(
+                f"expected a positive integer, got {workers!r}", argument="workers"
+            )
         self.workers = workers
         self.description = f"a local pool of {workers} worker{'s' if workers > 1 else ''}"
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
@@ -266,13 +271,13 @@ class DaskExecutor(Executor):
         timeout: float = 5.0,
     ) -> None:
         if (scheduler is None) == (local_workers is None):
-            raise ValueError("dask: give either a scheduler address or a number of local workers")
+            raise InvalidInputError("give either a scheduler address or a number of local workers")
         try:
             import distributed
         except ImportError:
-            option = "--scheduler" if scheduler else "--dask-local"
-            raise ValueError(
-                f"{option}: Dask is not installed (pip install 'knee-testbed[dask]')"
+            raise KneeTestbedError(
+                "Dask is not installed (pip install 'knee-testbed[dask]')",
+                argument="scheduler" if scheduler else "local_workers",
             ) from None
         self._cluster = None
         self._quiet = _QuietLogs()
@@ -285,13 +290,15 @@ class DaskExecutor(Executor):
                 )
             except Exception as error:
                 message = " ".join(str(error).split()) or type(error).__name__
-                raise ValueError(f"--scheduler: cannot reach {scheduler}: {message}") from None
+                raise InvalidInputError(
+                    f"cannot reach {scheduler}: {message}", argument="scheduler"
+                ) from None
             try:
                 self.client.wait_for_workers(1, timeout=timeout)
             except Exception:
                 self.client.close()
-                raise ValueError(
-                    f"--scheduler: {scheduler} has no workers (waited {timeout:g} s)"
+                raise InvalidInputError(
+                    f"{scheduler} has no workers (waited {timeout:g} s)", argument="scheduler"
                 ) from None
             self.description = f"the Dask scheduler at {scheduler}"
         else:
@@ -300,8 +307,9 @@ class DaskExecutor(Executor):
                 or not isinstance(local_workers, int)
                 or local_workers < 1
             ):
-                raise ValueError(
-                    f"--dask-local: expected a positive number of workers, got {local_workers!r}"
+                raise InvalidInputError(
+                    f"expected a positive number of workers, got {local_workers!r}",
+                    argument="local_workers",
                 )
             # Quiet workers: their logging is set up from the environment on import.
             os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
@@ -320,7 +328,7 @@ class DaskExecutor(Executor):
         except Exception as error:
             self.close()
             message = " ".join(str(error).split()) or type(error).__name__
-            raise ValueError(f"dask: a worker cannot import knee_testbed: {message}") from None
+            raise KneeTestbedError(f"a Dask worker cannot import knee_testbed: {message}") from None
         info = self.client.scheduler_info()
         self.workers = max(
             1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()) or len(probes)
@@ -405,7 +413,7 @@ def scheduler_address(text: str) -> str:
         or not parts.hostname
         or port is None
     ):
-        raise ValueError(f"--scheduler: expected tcp://HOST:PORT, got {text!r}")
+        raise InvalidInputError(f"expected tcp://HOST:PORT, got {text!r}", argument="scheduler")
     return address
 
 
@@ -421,14 +429,17 @@ def make_executor(
     chosen = [
         name
         for name, value in (
-            ("--workers", workers),
-            ("--scheduler", scheduler),
-            ("--dask-local", dask_local),
+            ("workers", workers),
+            ("scheduler", scheduler),
+            ("dask_local", dask_local),
         )
         if value is not None
     ]
     if len(chosen) > 1:
-        raise ValueError(f"{chosen[0]} and {chosen[1]} exclude each other")
+        raise InvalidInputError(
+            f"excludes {chosen[0]}: give one of workers, scheduler and dask_local",
+            argument=chosen[1],
+        )
     if scheduler is not None:
         return DaskExecutor(scheduler, timeout=timeout)
     if dask_local is not None:

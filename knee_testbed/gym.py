@@ -30,6 +30,8 @@ from typing import Any
 import gymnasium
 from gymnasium.wrappers import FlattenObservation
 
+from knee_testbed.errors import InvalidInputError
+
 with warnings.catch_warnings():
     # shimmy imports gymnasium's on-screen renderer, whose glfw warns when there is no
     # display; these environments render offscreen.
@@ -93,14 +95,15 @@ def make_env(
 ) -> gymnasium.Env:
     """A gymnasium environment of ``task`` on the knee (what ``gymnasium.make`` calls)."""
     if render_mode is not None and render_mode not in RENDER_MODES:
-        raise ValueError(
-            f"render_mode: {render_mode!r} is not supported; use None or 'rgb_array'"
-            " (frames are rendered offscreen)"
+        raise InvalidInputError(
+            f"{render_mode!r} is not supported; use None or 'rgb_array'"
+            " (frames are rendered offscreen)",
+            argument="render_mode",
         )
     try:
         env = load(task, fidelity=fidelity, params=params, seed=seed, task_kwargs=task_kwargs)
     except TypeError as error:  # an unknown task keyword
-        raise ValueError(f"task_kwargs: {error}") from None
+        raise InvalidInputError(str(error), argument="task_kwargs") from None
     render_kwargs = {"width": int(width), "height": int(height), "camera_id": "side"}
     wrapped = KneeEnv(env, render_mode=render_mode, render_kwargs=render_kwargs)
     return FlattenObservation(wrapped) if flatten else wrapped

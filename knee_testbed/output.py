@@ -38,6 +38,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from knee_testbed.errors import UnsafeOutputError
+
 CONFIG_FILE = "config.json"
 """A run folder's configuration: everything needed to rerun it."""
 
@@ -163,21 +165,26 @@ def check_out(out: str | Path) -> Path:
     """The target folder as an absolute path, if it may be written: new, empty, or a folder
     the testbed wrote and nobody changed (it will be replaced). ValueError otherwise."""
     if str(out).strip() == "":
-        raise ValueError("--out: the path is empty")
+        raise UnsafeOutputError("the path is empty", argument="out")
     target = Path(out).expanduser()
     if target.is_symlink():
-        raise ValueError(f"--out: {str(target)!r} is a symbolic link; give the folder itself")
+        raise UnsafeOutputError(
+            f"{str(target)!r} is a symbolic link; give the folder itself", argument="out"
+        )
     if target.exists():
         if not target.is_dir():
-            raise ValueError(f"--out: {str(target)!r} exists and is not a folder")
+            raise UnsafeOutputError(f"{str(target)!r} exists and is not a folder", argument="out")
         try:
             reason = foreign_entry(target)
         except OSError as error:
-            raise ValueError(f"--out: cannot read {str(target)!r}: {error.strerror}") from None
+            raise UnsafeOutputError(
+                f"cannot read {str(target)!r}: {error.strerror}", argument="out"
+            ) from None
         if reason is not None:
-            raise ValueError(
-                f"--out: {str(target)!r} is not a folder the testbed wrote ({reason});"
-                " nothing was touched, choose a new path"
+            raise UnsafeOutputError(
+                f"{str(target)!r} is not a folder the testbed wrote ({reason});"
+                " nothing was touched, choose a new path",
+                argument="out",
             )
     return target.absolute()
 
@@ -222,9 +229,10 @@ def _claim(target: Path, staging: Path) -> None:
                 continue
             if fd is None:
                 if sibling.name < staging.name:
-                    raise ValueError(
-                        f"--out: another knee-testbed process is writing {str(target)!r};"
-                        " wait for it or choose another path"
+                    raise UnsafeOutputError(
+                        f"another knee-testbed process is writing {str(target)!r};"
+                        " wait for it or choose another path",
+                        argument="out",
                     )
                 continue
             try:
@@ -264,8 +272,8 @@ def staged_folder(out: str | Path) -> Iterator[Path]:
         staging = _make_staging(target, "partial")
     except OSError as error:
         _remove_created(created)
-        raise ValueError(
-            f"--out: cannot write {str(target)!r}: {error.strerror or error}"
+        raise UnsafeOutputError(
+            f"cannot write {str(target)!r}: {error.strerror or error}", argument="out"
         ) from None
     fd = _lock(staging)
     try:

@@ -20,6 +20,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from knee_testbed.errors import InvalidInputError
+
 METRIC_KEYS: tuple[str, ...] = (
     "overshoot_pct",
     "rise_time",
@@ -57,17 +59,17 @@ def step_metrics(
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     if t.shape != y.shape or t.ndim != 1 or t.size < 4:
-        raise ValueError("step_metrics: t and y must be 1-D arrays of the same length (>= 4)")
+        raise InvalidInputError("t and y must be 1-D arrays of the same length (>= 4)")
     if step_time is not None:
         keep = t >= step_time
         t, y = t[keep], y[keep]
         if t.size < 4:
-            raise ValueError("step_metrics: fewer than 4 samples after step_time")
+            raise InvalidInputError("fewer than 4 samples after it", argument="step_time")
     start = float(t[0]) if step_time is None else float(step_time)
     y0 = float(y[0]) if initial is None else float(initial)
     span = float(target) - y0
     if span == 0.0:
-        raise ValueError("step_metrics: target equals the initial value")
+        raise InvalidInputError("equals the initial value", argument="target")
     nan = math.nan
     quarter = y[(3 * y.size) // 4 :]
     if not np.all(np.isfinite(y)):

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError, InvalidRunFolderError
+
 
 @dataclasses.dataclass(frozen=True)
 class Column:
@@ -87,9 +89,10 @@ class Recorder:
         self.path: Path | None = None
         if folder is None:
             if size > MAX_IN_MEMORY_BYTES:
-                raise ValueError(
-                    f"duration: {shape[1]} control steps make a {size / 2**30:.1f} GiB timeseries;"
-                    " give an output folder (it is streamed to disk there) or a shorter duration"
+                raise InvalidInputError(
+                    f"{shape[1]} control steps make a {size / 2**30:.1f} GiB timeseries;"
+                    " give an output folder (it is streamed to disk there) or a shorter duration",
+                    argument="duration",
                 )
             self.table = np.zeros(shape)
         else:
@@ -160,7 +163,7 @@ def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> P
         np.savez(path, **{name: np.asarray(series[name]) for name in COLUMNS})
         return path
     if fmt != "csv":
-        raise ValueError(f"--timeseries: choose one of {', '.join(FORMATS)}, got {fmt!r}")
+        raise InvalidInputError(f"choose one of {', '.join(FORMATS)}, got {fmt!r}", argument="fmt")
     path = folder / "timeseries.csv"
     formats = ["%d" if name in INTEGER_COLUMNS else "%.10g" for name in COLUMNS]
     n = len(series["t"])
@@ -180,7 +183,9 @@ def find(folder: str | Path) -> Path:
     for name in ("timeseries.csv", "timeseries.npz"):
         if (folder / name).is_file():
             return folder / name
-    raise ValueError(f"{folder}: no timeseries.csv or timeseries.npz (not a run folder?)")
+    raise InvalidRunFolderError(
+        f"{folder}: no timeseries.csv or timeseries.npz (not a run folder?)"
+    )
 
 
 def read(path: str | Path) -> dict[str, np.ndarray]:
@@ -192,16 +197,20 @@ def read(path: str | Path) -> dict[str, np.ndarray]:
             with np.load(path) as data:
                 series = {name: np.array(data[name]) for name in data.files}
         except (OSError, ValueError, zipfile.BadZipFile) as error:
-            raise ValueError(f"{path}: not a readable .npz file ({error})") from None
+            raise InvalidRunFolderError(f"{path}: not a readable .npz file ({error})") from None
     else:
         try:
             with open(path) as handle:
                 header = handle.readline().strip().split(",")
             table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
         except (OSError, ValueError, UnicodeDecodeError) as error:
-            raise ValueError(f"{path}: not a readable timeseries CSV ({error})") from None
+            raise InvalidRunFolderError(
+                f"{path}: not a readable timeseries CSV ({error})"
+            ) from None
         if table.size and table.shape[1] != len(header):
-            raise ValueError(f"{path}: {table.shape[1]} values per row for {len(header)} columns")
+            raise InvalidRunFolderError(
+                f"{path}: {table.shape[1]} values per row for {len(header)} columns"
+            )
         series = {name: table[:, i] if table.size else np.zeros(0) for i, name in enumerate(header)}
     if "contact" in series:
         series["contact"] = series["contact"].astype(np.int64)

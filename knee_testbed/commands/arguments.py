@@ -8,6 +8,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from knee_testbed.commands.flags import UsageError
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
 
@@ -39,15 +40,16 @@ def seed_number(text: str) -> int:
     try:
         return validate_seed(value, "--seed")
     except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error).removeprefix("--seed: ")) from None
+        reason = getattr(error, "reason", None) or str(error).removeprefix("--seed: ")
+        raise argparse.ArgumentTypeError(reason) from None
 
 
 def split_assignment(item: str, option: str, shape: str) -> tuple[str, str]:
-    """``"name=value"`` -> (name, value text), stripped; ValueError naming the option if malformed."""
+    """``"name=value"`` -> (name, value text), stripped; UsageError naming the option if malformed."""
     name, sep, text = item.partition("=")
     name, text = name.strip(), text.strip()
     if not sep or not name or not text:
-        raise ValueError(f"{option}: expected {shape}, got {item!r}")
+        raise UsageError(f"{option}: expected {shape}, got {item!r}")
     return name, text
 
 
@@ -57,33 +59,24 @@ def text_assignments(items: Sequence[str] | None, option: str) -> dict[str, str]
     for item in items or ():
         name, text = split_assignment(item, option, "NAME=VALUE")
         if name in values:
-            raise ValueError(f"{option} {name}: given twice")
+            raise UsageError(f"{option} {name}: given twice")
         values[name] = text
     return values
 
 
 def parse_assignments(items: Sequence[str] | None, option: str) -> dict[str, float]:
-    """``["name=value", ...]`` -> {name: float(value)}; ValueError naming the option if malformed."""
+    """``["name=value", ...]`` -> {name: float(value)}; UsageError naming the option if malformed."""
     values: dict[str, float] = {}
     for item in items or ():
         name, text = split_assignment(item, option, "name=value")
         try:
             value = float(text)
         except ValueError:
-            raise ValueError(f"{option} {name}: expected a number, got {text!r}") from None
+            raise UsageError(f"{option} {name}: expected a number, got {text!r}") from None
         if not math.isfinite(value):
-            raise ValueError(f"{option} {name}: must be finite, got {text!r}")
+            raise UsageError(f"{option} {name}: must be finite, got {text!r}")
         values[name] = value
     return values
-
-
-VIDEO_OPTIONS = {
-    "fps": "--fps",
-    "width": "--video-size",
-    "height": "--video-size",
-    "multisample": "--msaa",
-}
-"""VideoSettings field -> the command-line option that sets it."""
 
 
 def video_settings(args: argparse.Namespace) -> Any:
@@ -93,13 +86,10 @@ def video_settings(args: argparse.Namespace) -> Any:
     from knee_testbed.video.settings import VideoSettings, parse_size
 
     width, height = parse_size(args.video_size) if args.video_size else (640, 480)
-    try:
-        settings = VideoSettings(
-            fps=args.fps, width=width, height=height, multisample=args.msaa, shadows=args.shadows
-        )
-    except ValueError as error:
-        field, _, message = str(error).partition(": ")
-        raise ValueError(f"{VIDEO_OPTIONS.get(field, field)}: {message}") from None
+    # A bad field names its argument (fps, width, multisample): the CLI shows its flag.
+    settings = VideoSettings(
+        fps=args.fps, width=width, height=height, multisample=args.msaa, shadows=args.shadows
+    )
     return False if args.no_video else settings
 
 

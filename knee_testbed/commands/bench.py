@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 
 from knee_testbed import bench
+from knee_testbed.commands.flags import UsageError
 
 SECTIONS: dict[str, Callable[[argparse.Namespace], dict[str, float]]] = {
     "physics": lambda args: bench.bench_physics(args.duration),
@@ -30,11 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if not np.isfinite(args.duration) or args.duration <= 0:
-        raise ValueError(f"--duration: must be positive, got {args.duration}")
+        raise UsageError(f"--duration: must be positive, got {args.duration}")
     names = [name for name in args.only.split(",") if name]
     unknown = [name for name in names if name not in SECTIONS]
     if unknown:
-        raise ValueError(
+        raise UsageError(
             f"--only: unknown section {unknown[0]!r}; choose from {', '.join(SECTIONS)}"
         )
     for name in names:

@@ -24,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 from knee_testbed.commands.arguments import parse_assignments
+from knee_testbed.commands.flags import UsageError
 from knee_testbed.params import FIDELITIES
 
 MARKER = "<!-- written by knee-testbed model; sha256 of the rest: "
@@ -78,9 +79,9 @@ def write(args: argparse.Namespace) -> int:
     fidelity = validate_fidelity(args.fidelity)
     path = Path(args.xml).expanduser()
     if str(args.xml).strip() == "":
-        raise ValueError("--xml: the path is empty")
+        raise UsageError("--xml: the path is empty")
     if not replaceable(path):
-        raise ValueError(
+        raise UsageError(
             f"--xml: {str(path)!r} exists and is not an unchanged file of `knee-testbed model`;"
             " nothing was touched, choose a new path"
         )
@@ -91,7 +92,7 @@ def write(args: argparse.Namespace) -> int:
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     except OSError as error:
-        raise ValueError(f"--xml: cannot write {str(path)!r}: {error.strerror or error}") from None
+        raise UsageError(f"--xml: cannot write {str(path)!r}: {error.strerror or error}") from None
     try:
         with os.fdopen(fd, "w") as handle:
             handle.write(text)

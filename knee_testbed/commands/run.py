@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from knee_testbed.commands.arguments import add_common_arguments, parse_assignments, video_settings
+from knee_testbed.commands.flags import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from knee_testbed.run_inputs import default_out
 
     if args.controller not in controllers.REGISTRY:
-        raise ValueError(
+        raise UsageError(
             f"--controller: unknown controller {args.controller!r}; choose one of {', '.join(controllers.REGISTRY)}"
         )
     params = parse_assignments(args.set, "--set")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from knee_testbed.commands.flags import UsageError
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("folder", metavar="DIR", help="a sweep folder (holds sweep.json)")
@@ -33,13 +35,13 @@ def run(args: argparse.Namespace) -> int:
 
     metrics = [m.strip() for m in args.metric.split(",") if m.strip()]
     if not metrics:
-        raise ValueError("--metric: none given")
+        raise UsageError("--metric: none given")
     axes = None
     if args.axes is not None:
         axes = [a.strip() for a in args.axes.split(",") if a.strip()]
     folder = Path(args.folder)
     if not folder.is_dir():
-        raise ValueError(f"{args.folder}: no such folder")
+        raise UsageError(f"{args.folder}: no such folder")
     report = write_sweep_report(folder, metrics=metrics, axes=axes, out=args.out)
     if not args.quiet:
         print((report / "robustness.md").read_text().rstrip())

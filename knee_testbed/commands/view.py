@@ -15,6 +15,7 @@ import sys
 import time
 
 from knee_testbed.commands.arguments import parse_assignments, positive_number, seed_number
+from knee_testbed.commands.flags import UsageError
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
 
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     duration = resolve_duration(args.task, args.duration, params.control_period)
     env = load(args.task, fidelity=args.fidelity, params=params, seed=validate_seed(args.seed))
     if not has_display():
-        raise ValueError(
+        raise UsageError(
             "view: no display to open a window on (DISPLAY is not set);"
             " `knee-testbed run` renders the same run to video.mp4 offscreen"
         )

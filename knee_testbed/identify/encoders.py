@@ -40,6 +40,7 @@ import math
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.identify.estimate import (
     MIN_CROSSINGS,
     GapEstimate,
@@ -87,11 +88,11 @@ ACCELERATION_WINDOW_S = 0.05
 """Savitzky-Golay window for the motor's acceleration, s."""
 
 
-class OnlyStruckError(ValueError):
+class OnlyStruckError(InvalidInputError):
     """An end of the dead zone is only struck, never rested against (a limit cycle)."""
 
 
-class NotReachedError(ValueError):
+class NotReachedError(InvalidInputError):
     """The turning points fitted as strikes at an end lie inside the range psi covers."""
 
 
@@ -114,13 +115,13 @@ def from_encoders(
     """
     t, motor, knee = (np.asarray(a, dtype=float) for a in (t, motor, knee))
     if not (len(t) == len(motor) == len(knee)):
-        raise ValueError("log: t, motor and knee encoder columns differ in length")
+        raise InvalidInputError("log: t, motor and knee encoder columns differ in length")
     if not (np.all(np.isfinite(motor)) and np.all(np.isfinite(knee))):
-        raise ValueError("log: the encoder columns hold non-finite values (a diverged run?)")
+        raise InvalidInputError("log: the encoder columns hold non-finite values (a diverged run?)")
     if command is not None:
         command = np.asarray(command, dtype=float)
         if len(command) != len(t) or not np.all(np.isfinite(command)):
-            raise ValueError("log: the command column differs in length or is not finite")
+            raise InvalidInputError("log: the command column differs in length or is not finite")
     h = sample_period(t)
     psi = motor - knee
     try:
@@ -131,7 +132,7 @@ def from_encoders(
     if swung < MIN_CROSSINGS:
         raise rests_error
     if command is None:
-        raise ValueError(
+        raise InvalidInputError(
             f"{rests_error}; its strikes (psi swings {swung} times) are measured with"
             " the command, which the log does not hold (column u)"
         ) from None
@@ -157,19 +158,19 @@ def estimate_from_strikes(
     kept = [strike for strike, k in zip(strikes, keep, strict=True) if k]
     crossings = count_crossings([strike.side for strike in kept])
     if crossings < MIN_CROSSINGS:
-        raise ValueError(
+        raise InvalidInputError(
             f"log: the run never crosses the gap twice: psi swings {swung} times"
             " between the outer parts of its range but neither rests against"
             f" both ends (steady within {STEADY_DEG} deg for {DWELL_S} s) nor strikes them"
             f" (an impact fitted at each end) with {MIN_CROSSINGS} crossings between them"
-            f" (found {crossings})"
+            f" (found {crossings})",
         )
     residual = math.degrees(float(np.median([strike.rms for strike in kept])))
     if residual > CHAIN_RESIDUAL_DEG:
-        raise ValueError(
+        raise InvalidInputError(
             "log: the strikes do not fit the drive train they were measured with (median"
             f" residual {residual:.3f} deg, above {CHAIN_RESIDUAL_DEG} deg): the fidelity or"
-            " parameters given are not the run's"
+            " parameters given are not the run's",
         )
     ends = np.array([strike.end for strike in kept])
     sides = np.array([strike.side for strike in kept])
@@ -235,7 +236,7 @@ def _from_rests(
         require_crossings([], "log")
     high, low = np.quantile(psi[steady], [0.995, 0.005])
     if high - low < 0.5 * float(np.ptp(np.quantile(psi, [0.001, 0.999]))):
-        raise ValueError(
+        raise InvalidInputError(
             "log: the run never crosses the gap twice (steady contact at one end only)"
         )
     band = END_BAND * (high - low) / 2

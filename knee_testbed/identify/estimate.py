@@ -17,6 +17,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 from scipy.signal import savgol_filter
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.model import nominal_damping
 from knee_testbed.params import KneeParams
 
@@ -83,7 +84,9 @@ def sample_period(t: np.ndarray) -> float:
     """The log's (uniform) sample period, s; ValueError if t does not increase."""
     steps = np.diff(t)
     if len(t) < 3 or not np.all(steps > 0):
-        raise ValueError("t: the log needs at least 3 samples at increasing times")
+        raise InvalidInputError(
+            "the log needs at least 3 samples at increasing times", argument="t"
+        )
     return float(np.median(steps))
 
 
@@ -179,7 +182,7 @@ def require_crossings(sides: list[int], what: str) -> int:
     """Number of gap crossings in a sequence of phase sides; ValueError below MIN_CROSSINGS."""
     crossings = count_crossings(sides)
     if crossings < MIN_CROSSINGS:
-        raise ValueError(
+        raise InvalidInputError(
             f"{what}: the run never crosses the gap twice (found {crossings} crossing"
             f"{'s' if crossings != 1 else ''} between contact phases; need {MIN_CROSSINGS})"
         )
@@ -225,7 +228,7 @@ def summarise(
 ) -> GapEstimate:
     """The GapEstimate of width samples (rad) and per-phase widths (rad)."""
     if len(sample_t) == 0:
-        raise ValueError(f"log: no contact phase usable for the {method} estimate")
+        raise InvalidInputError(f"log: no contact phase usable for the {method} estimate")
     grid, series = width_series(t, sample_t, sample_width)
     spread = float(np.std(phase_widths)) if len(phase_widths) > 1 else 0.0
     return GapEstimate(

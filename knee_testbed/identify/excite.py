@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.motor import check_motor_only, from_motor
@@ -81,7 +82,9 @@ def excite(
     """
     params = params or KneeParams()
     if not (speed > 0 and lift_deg > 0 and margin >= 1):
-        raise ValueError("excite: speed and lift_deg must be positive, margin at least 1")
+        raise InvalidInputError(
+            "excite needs positive speed and lift_deg and a margin of at least 1"
+        )
     if motor_only:
         check_motor_only(params, fidelity, "excite")
     amplitude = math.radians(margin * params.total_gap_deg + lift_deg)

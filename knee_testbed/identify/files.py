@@ -20,6 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from knee_testbed import timeseries
+from knee_testbed.errors import InvalidRunFolderError, UnsafeOutputError
 from knee_testbed.identify.encoders import from_encoders
 from knee_testbed.identify.estimate import GapEstimate
 from knee_testbed.identify.excite import Excitation
@@ -57,12 +58,12 @@ def read_log(
     series = timeseries.read(path)
     missing = [name for name in columns if name not in series]
     if missing:
-        raise ValueError(
+        raise InvalidRunFolderError(
             f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
             " (a log from before the encoder readings were recorded?)"
         )
     if len(series[columns[0]]) < 3:
-        raise ValueError(f"{path}: fewer than 3 samples")
+        raise InvalidRunFolderError(f"{path}: fewer than 3 samples")
     return {name: series[name] for name in (*columns, *optional) if name in series}
 
 
@@ -80,16 +81,16 @@ def run_model(folder: str | Path) -> tuple[KneeParams, str]:
     where = Path(folder) / "config.json"
     fidelity = config.get("fidelity", DEFAULT_FIDELITY)
     if not isinstance(fidelity, str) or fidelity not in FIDELITY_TABLE:
-        raise ValueError(f"{where}: unknown fidelity {fidelity!r}")
+        raise InvalidRunFolderError(f"{where}: unknown fidelity {fidelity!r}")
     values = config.get("params") or {}
     if not isinstance(values, dict):
-        raise ValueError(f"{where}: params is not a table of parameters")
+        raise InvalidRunFolderError(f"{where}: params is not a table of parameters")
     # Names this version does not have (a config from another version) are left out.
     known = {name: value for name, value in values.items() if name in field_names()}
     try:
         return KneeParams(**known), fidelity
     except (TypeError, ValueError) as error:
-        raise ValueError(f"{where}: params: {error}") from None
+        raise InvalidRunFolderError(f"{where}: params: {error}") from None
 
 
 def identify_folder(
@@ -130,13 +131,15 @@ def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: 
     """
     folder = Path(folder)
     if not folder.is_dir():
-        raise ValueError(f"{folder}: not a folder")
+        raise InvalidRunFolderError(f"{folder}: not a folder")
     manifest = read_manifest(folder)
     if manifest is None and (folder / MANIFEST_FILE).exists():
-        raise ValueError(f"{folder / MANIFEST_FILE}: exists and was not written by the testbed")
+        raise UnsafeOutputError(
+            f"{folder / MANIFEST_FILE}: exists and was not written by the testbed"
+        )
     for name in (IDENTIFIED_JSON, IDENTIFIED_PNG):
         if (folder / name).exists() and not _listed_unchanged(folder, name, manifest):
-            raise ValueError(f"{folder / name}: exists and was not written by the testbed")
+            raise UnsafeOutputError(f"{folder / name}: exists and was not written by the testbed")
     whole = manifest is not None and foreign_entry(folder) is None
     figure = plot_identified(estimate, log)
     with tempfile.TemporaryDirectory(dir=folder, prefix=".identify-") as staging:

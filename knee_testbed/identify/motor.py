@@ -50,6 +50,7 @@ import math
 import numpy as np
 from scipy.ndimage import label
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.identify.encoders import estimate_from_strikes, fit_ends, swings
 from knee_testbed.identify.estimate import (
     MIN_CROSSINGS,
@@ -111,7 +112,7 @@ def check_motor_only(params: KneeParams, fidelity: str | Fidelity, where: str) -
     a place that moves only when it slips: from the motor alone the two look alike.
     """
     if fidelity_features(fidelity).dry_friction and params.mount_clamp_torque > 0:
-        raise ValueError(
+        raise InvalidInputError(
             f"{where}: the mount's set-screw clamp (mount_clamp_torque ="
             f" {params.mount_clamp_torque:g} N m) carries the shank inside the gap, and from the"
             " motor alone that load looks like a gap end's; identify with both encoders, or on"
@@ -137,9 +138,9 @@ def from_motor(
     params = params or KneeParams()
     t, u, motor = (np.asarray(a, dtype=float) for a in (t, u, motor))
     if not (len(t) == len(u) == len(motor)):
-        raise ValueError("log: t, u and motor encoder columns differ in length")
+        raise InvalidInputError("log: t, u and motor encoder columns differ in length")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(motor))):
-        raise ValueError("log: the command or motor encoder holds non-finite values")
+        raise InvalidInputError("log: the command or motor encoder holds non-finite values")
     sample_period(t)
     check_motor_only(params, fidelity, "log")
     try:
@@ -207,17 +208,17 @@ def _from_loads(t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneePar
         name = "upper" if end > 0 else "lower"
         index = np.flatnonzero(side == end)
         if len(index) < MIN_SAMPLES:
-            raise ValueError(
+            raise InvalidInputError(
                 f"log: only {len(index)} samples in contact under load at the {name} end"
-                f" (need {MIN_SAMPLES})"
+                f" (need {MIN_SAMPLES})",
             )
         ends[end], keep, _ = _fit_end(motor[index], rate[index], acceleration[index], r[index])
         nearest = math.degrees(float(np.min(np.abs(motor[index[keep]] - ends[end]))))
         if nearest > NEAR_LEVEL_DEG:
-            raise ValueError(
+            raise InvalidInputError(
                 f"log: in contact at the {name} end the shank never comes within"
                 f" {NEAR_LEVEL_DEG:g} deg of hanging level (nearest {nearest:.1f} deg); the"
-                " motor-only estimate would extrapolate (an --excite run comes down to it)"
+                " motor-only estimate would extrapolate (a designed excitation, excite(), comes down to it)",
             )
         used_parts.append(index[keep])
     used = np.sort(np.concatenate(used_parts))
@@ -267,11 +268,13 @@ def _fit_end(
     """e_end of one end's contact samples (the model in the module docstring), the mask
     of the samples the robust fit kept, and the fitted dry friction F (N m)."""
     if len(r) < MIN_SAMPLES:
-        raise ValueError(f"log: fewer than {MIN_SAMPLES} samples in contact under load at an end")
+        raise InvalidInputError(
+            f"log: fewer than {MIN_SAMPLES} samples in contact under load at an end"
+        )
     if np.all(rate > 0) or np.all(rate < 0):
-        raise ValueError(
+        raise InvalidInputError(
             "log: the motor moves one way only in contact at one end; the motor-only"
-            " estimate needs both directions at each end (an --excite run has them)"
+            " estimate needs both directions at each end (a designed excitation, excite(), has them)",
         )
     rows = np.column_stack([np.sin(motor), -np.cos(motor), np.sign(rate), acceleration])
     coefficients, keep = robust_lstsq(rows, r, floor=0.01)

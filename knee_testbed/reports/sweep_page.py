@@ -31,6 +31,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.reports.style import PAGE_CSS, data_uri, format_number
 from knee_testbed.reports.sweep_plots import plot_heatmaps, plot_lines
 from knee_testbed.reports.sweep_table import (
@@ -123,17 +124,19 @@ def write_sweep_report(
     available = data.metrics()
     for metric in metrics:
         if metric not in available:
-            raise ValueError(
-                f"--metric: {metric!r} is not in results.csv; choose from {', '.join(available)}"
+            raise InvalidInputError(
+                f"{metric!r} is not in results.csv; choose from {', '.join(available)}",
+                argument="metrics",
             )
     if axes is not None:
         for axis in axes:
             if axis not in data.axes:
-                raise ValueError(
-                    f"--axes: {axis!r} is not a swept axis here; swept: {', '.join(data.axes) or 'none'}"
+                raise InvalidInputError(
+                    f"{axis!r} is not a swept axis here; swept: {', '.join(data.axes) or 'none'}",
+                    argument="axes",
                 )
         if len(axes) != 2 or axes[0] == axes[1]:
-            raise ValueError("--axes: give two different swept axes, X,Y")
+            raise InvalidInputError("give two different swept axes, X,Y", argument="axes")
     pair = list(axes) if axes else data.axes[:2]
     target = Path(out) if out is not None else data.folder / REPORT_DIR
     table = robustness(data, metrics)

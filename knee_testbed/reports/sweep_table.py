@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from knee_testbed.errors import InvalidRunFolderError
 from knee_testbed.metrics import ANGLE_METRICS, LOWER_IS_BETTER, METRICS, STEP_KEYS, TRACKING_KEYS
 from knee_testbed.reports.style import format_number
 from knee_testbed.sweep.results import RESULTS_FILE, SPEC_FILE, WALL_COLUMNS, read_results
@@ -49,13 +50,13 @@ class SweepData:
         self.folder = Path(folder)
         spec_path = self.folder / SPEC_FILE
         if not spec_path.is_file():
-            raise ValueError(f"{folder}: no {SPEC_FILE}; not a sweep folder")
+            raise InvalidRunFolderError(f"{folder}: no {SPEC_FILE}; not a sweep folder")
         try:
             self.meta = json.loads(spec_path.read_text())
         except (OSError, ValueError) as error:
-            raise ValueError(f"{spec_path}: unreadable ({error})") from None
+            raise InvalidRunFolderError(f"{spec_path}: unreadable ({error})") from None
         if not (self.folder / RESULTS_FILE).is_file():
-            raise ValueError(f"{folder}: no {RESULTS_FILE} yet")
+            raise InvalidRunFolderError(f"{folder}: no {RESULTS_FILE} yet")
         self.spec: dict[str, Any] = self.meta["spec"]
         self.columns, self.rows = read_results(self.folder)
         self.rows.sort(key=lambda row: int(row["index"]))

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError, argument_item
 from knee_testbed.params import field_names
 from knee_testbed.run_inputs import MAX_SEED
 
@@ -18,7 +19,7 @@ _FLOAT_DIGITS = 12
 
 MAX_AXIS_POINTS = 1_000_000
 """Points on one grid axis, and seeds in one list, at most: beyond it the axis alone would
-take gigabytes before the run count (``--max-runs``) could be checked."""
+take gigabytes before the run count (``max_runs``) could be checked."""
 
 
 def clean_float(value: float) -> float:
@@ -64,52 +65,97 @@ class Axis:
         return self.low, self.high
 
 
-def resolve_name(name: str, option: str = "--grid") -> tuple[str, str, str | None]:
-    """(kind, key, owner) of an axis or fixed-value name; ValueError if unknown."""
+def resolve_name(name: str, argument: str = "grid") -> tuple[str, str, str | None]:
+    """(kind, key, owner) of an axis or fixed-value name, an item of ``argument``;
+    InvalidInputError if unknown."""
     import controllers
 
     name = name.strip()
+    where = argument_item(argument, name)
     head, dot, tail = name.partition(".")
     if dot:
         if not tail:
-            raise ValueError(f"{option} {name}: missing the name after the dot")
+            raise InvalidInputError("missing the name after the dot", argument=where)
         if head == "gain":
             return "gain", tail, None
         if head == "task":
             return "task", tail, None
         if head in controllers.REGISTRY:
             return "gain", tail, head
-        raise ValueError(
-            f"{option} {name}: unknown prefix {head!r} (use gain.NAME, CONTROLLER.NAME or task.NAME)"
+        raise InvalidInputError(
+            f"unknown prefix {head!r} (use gain.NAME, CONTROLLER.NAME or task.NAME)", argument=where
         )
     if name not in field_names():
-        raise ValueError(f"{option} {name}: unknown parameter (see `knee-testbed list`)")
+        raise InvalidInputError("unknown parameter (see `knee-testbed list`)", argument=where)
     return "param", name, None
 
 
-def parse_number(text: Any, where: str) -> float:
+def parse_number(text: Any, argument: str) -> float:
+    """A finite number from ``text`` (a number or its text), the value of ``argument``.
+
+    Parameters
+    ----------
+    text : Any
+        The value given: a number or a string.
+    argument : str
+        The argument it was given as, named by the error.
+
+    Returns
+    -------
+    float
+        The number.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``text`` is not a finite number.
+    """
     if isinstance(text, bool):
-        raise ValueError(f"{where}: expected a number, got {text!r}")
+        raise InvalidInputError(f"expected a number, got {text!r}", argument=argument)
     try:
         value = float(text)
     except (TypeError, ValueError):
-        raise ValueError(f"{where}: expected a number, got {text!r}") from None
+        raise InvalidInputError(f"expected a number, got {text!r}", argument=argument) from None
     if not math.isfinite(value):
-        raise ValueError(f"{where}: must be finite, got {text!r}")
+        raise InvalidInputError(f"must be finite, got {text!r}", argument=argument)
     return value
 
 
-def parse_axis(name: str, value: Any, *, sample: bool, option: str = "--grid") -> Axis:
+def parse_axis(name: str, value: Any, *, sample: bool, argument: str = "grid") -> Axis:
     """An Axis from ``name`` and a value spec: ``"a:b:n[:log]"``, ``"a,b,c"``, a list, a
-    number, or a TOML table ``{start, stop, count, log}``."""
-    kind, key, owner = resolve_name(name, option)
-    where = f"{option} {name}"
+    number, or a TOML table ``{start, stop, count, log}``; ``name`` is a key of ``argument``.
+
+    Parameters
+    ----------
+    name : str
+        The swept quantity: ``mesh_gap_deg``, ``gain.kp``, ``pid.kp``, ``task.amplitude_deg``.
+    value : Any
+        Its values: a range, a list, one number or a TOML table.
+    sample : bool
+        Whether the sweep samples (a range then needs no count).
+    argument : str, optional
+        The mapping ``name`` is a key of, named by the errors (default ``"grid"``).
+
+    Returns
+    -------
+    Axis
+        The axis, with its grid values or its sampled range.
+
+    Raises
+    ------
+    InvalidInputError
+        If the name is unknown or the values malformed.
+    """
+    kind, key, owner = resolve_name(name, argument)
+    where = argument_item(argument, name)
     if isinstance(value, Mapping):
         unknown = sorted(set(value) - {"start", "stop", "count", "log"})
         if unknown:
-            raise ValueError(f"{where}: unknown key {unknown[0]!r} (start, stop, count, log)")
+            raise InvalidInputError(
+                f"unknown key {unknown[0]!r} (start, stop, count, log)", argument=where
+            )
         if "start" not in value or "stop" not in value:
-            raise ValueError(f"{where}: a range needs start and stop")
+            raise InvalidInputError("a range needs start and stop", argument=where)
         parts = [value["start"], value["stop"]]
         if "count" in value:
             parts.append(value["count"])
@@ -120,7 +166,7 @@ def parse_axis(name: str, value: Any, *, sample: bool, option: str = "--grid") -
     elif isinstance(value, str):
         text = value.strip()
         if not text:
-            raise ValueError(f"{where}: empty value list")
+            raise InvalidInputError("empty value list", argument=where)
         if ":" in text:
             parts = [p.strip() for p in text.split(":")]
             log = False
@@ -132,10 +178,10 @@ def parse_axis(name: str, value: Any, *, sample: bool, option: str = "--grid") -
     else:
         items = [value]
     if not items:
-        raise ValueError(f"{where}: empty value list")
+        raise InvalidInputError("empty value list", argument=where)
     values = tuple(clean_float(parse_number(item, where)) for item in items)
     if len(set(values)) != len(values):
-        raise ValueError(f"{where}: duplicate values in {list(values)}")
+        raise InvalidInputError(f"duplicate values in {list(values)}", argument=where)
     return Axis(name, kind, key, owner, values=values)
 
 
@@ -151,44 +197,55 @@ def _range_axis(
     where: str,
 ) -> Axis:
     if len(parts) not in (2, 3):
-        raise ValueError(f"{where}: expected start:stop:count (optionally :log)")
+        raise InvalidInputError("expected start:stop:count (optionally :log)", argument=where)
     if len(parts) == 2 and not sample:
-        raise ValueError(f"{where}: a grid range needs a count: start:stop:count")
+        raise InvalidInputError("a grid range needs a count: start:stop:count", argument=where)
     start, stop = parse_number(parts[0], where), parse_number(parts[1], where)
     if log and (start <= 0 or stop <= 0):
-        raise ValueError(f"{where}: a log range needs positive ends")
+        raise InvalidInputError("a log range needs positive ends", argument=where)
     if sample:
         if start == stop:
-            raise ValueError(f"{where}: empty range {start:g}:{stop:g}")
+            raise InvalidInputError(f"empty range {start:g}:{stop:g}", argument=where)
         low, high = min(start, stop), max(start, stop)
         return Axis(name, kind, key, owner, low=low, high=high, log=log)
     count_value = parse_number(parts[2], where)
     if count_value != int(count_value) or count_value < 1:
-        raise ValueError(f"{where}: count must be a positive integer, got {parts[2]!r}")
+        raise InvalidInputError(
+            f"count must be a positive integer, got {parts[2]!r}", argument=where
+        )
     count = int(count_value)
     if count > MAX_AXIS_POINTS:
-        raise ValueError(
-            f"{where}: {count} points on one axis; at most {MAX_AXIS_POINTS}, and a sweep runs"
-            " at most --max-runs runs (default 10000)"
+        raise InvalidInputError(
+            f"{count} points on one axis; at most {MAX_AXIS_POINTS}, and a sweep runs"
+            " at most max_runs runs (default 10000)",
+            argument=where,
         )
     if count == 1 and start != stop:
-        raise ValueError(f"{where}: a count of 1 needs start == stop (or give one value)")
+        raise InvalidInputError(
+            "a count of 1 needs start == stop (or give one value)", argument=where
+        )
     if count > 1 and start == stop:
-        raise ValueError(f"{where}: empty range {start:g}:{stop:g} with {count} points")
+        raise InvalidInputError(
+            f"empty range {start:g}:{stop:g} with {count} points", argument=where
+        )
     grid = np.geomspace(start, stop, count) if log else np.linspace(start, stop, count)
     values = tuple(clean_float(v) for v in grid)
     if len(set(values)) != len(values):
-        raise ValueError(f"{where}: {count} points are too many for {start:g}:{stop:g}")
+        raise InvalidInputError(
+            f"{count} points are too many for {start:g}:{stop:g}", argument=where
+        )
     return Axis(name, kind, key, owner, values=values)
 
 
-def parse_seeds(value: Any, where: str = "--seeds") -> tuple[int, ...]:
+def parse_seeds(value: Any, where: str = "seeds") -> tuple[int, ...]:
     """Seeds from ``N`` (0..N-1), ``"a:b"`` (a..b-1), ``"a,b,c"`` or a list."""
 
     def seed(item: Any) -> int:
         number = parse_number(item, where)
         if number != int(number) or not 0 <= number <= MAX_SEED:
-            raise ValueError(f"{where}: seeds are integers in [0, {MAX_SEED}], got {item!r}")
+            raise InvalidInputError(
+                f"seeds are integers in [0, {MAX_SEED}], got {item!r}", argument=where
+            )
         return int(number)
 
     if isinstance(value, (list, tuple)):
@@ -196,33 +253,34 @@ def parse_seeds(value: Any, where: str = "--seeds") -> tuple[int, ...]:
     elif isinstance(value, str) and ":" in value:
         parts = value.split(":")
         if len(parts) != 2:
-            raise ValueError(f"{where}: expected FIRST:STOP, got {value!r}")
+            raise InvalidInputError(f"expected FIRST:STOP, got {value!r}", argument=where)
         first, stop = seed(parts[0]), seed(parts[1])
         _check_seed_count(stop - first, where)
         seeds = tuple(range(first, stop))
     elif isinstance(value, str) and "," in value:
         items = value.split(",")
         if not all(item.strip() for item in items):
-            raise ValueError(f"{where}: an empty seed in {value!r}")
+            raise InvalidInputError(f"an empty seed in {value!r}", argument=where)
         seeds = tuple(seed(item) for item in items)
     else:
         count = seed(value)
         if count < 1:
-            raise ValueError(f"{where}: at least one seed, got {value!r}")
+            raise InvalidInputError(f"at least one seed, got {value!r}", argument=where)
         _check_seed_count(count, where)
         seeds = tuple(range(count))
     if not seeds:
-        raise ValueError(f"{where}: no seed in {value!r}")
+        raise InvalidInputError(f"no seed in {value!r}", argument=where)
     if len(set(seeds)) != len(seeds):
-        raise ValueError(f"{where}: duplicate seeds in {list(seeds)}")
+        raise InvalidInputError(f"duplicate seeds in {list(seeds)}", argument=where)
     return seeds
 
 
 def _check_seed_count(count: int, where: str) -> None:
     if count > MAX_AXIS_POINTS:
-        raise ValueError(
-            f"{where}: {count} seeds; at most {MAX_AXIS_POINTS}, and a sweep runs at most"
-            " --max-runs runs (default 10000)"
+        raise InvalidInputError(
+            f"{count} seeds; at most {MAX_AXIS_POINTS}, and a sweep runs at most"
+            " max_runs runs (default 10000)",
+            argument=where,
         )
 
 
@@ -234,7 +292,7 @@ def parse_names(
     elif isinstance(value, (list, tuple)):
         items = [str(p).strip() for p in value]
     else:
-        raise ValueError(f"{where}: expected names, got {value!r}")
+        raise InvalidInputError(f"expected names, got {value!r}", argument=where)
     names: list[str] = []
     for item in items:
         if not item:
@@ -243,9 +301,11 @@ def parse_names(
             names += [name for name in choices if name not in names]
             continue
         if item not in choices:
-            raise ValueError(f"{where}: unknown name {item!r}; choose from {', '.join(choices)}")
+            raise InvalidInputError(
+                f"unknown name {item!r}; choose from {', '.join(choices)}", argument=where
+            )
         if item not in names:
             names.append(item)
     if not names:
-        raise ValueError(f"{where}: none given")
+        raise InvalidInputError("none given", argument=where)
     return tuple(names)

@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from knee_testbed.errors import UnsafeOutputError
 from knee_testbed.params import KneeParams
 from knee_testbed.sweep.expand import DEFAULT_MAX_RUNS
 from knee_testbed.sweep.results import (
@@ -64,22 +65,27 @@ def check_folder(out: Path, spec: SweepSpec) -> bool:
     """Whether ``out`` holds this sweep already (resume); ValueError if it holds anything
     else (another sweep, or files that are not a sweep)."""
     if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {str(out)!r} exists and is not a folder")
+        raise UnsafeOutputError(f"{str(out)!r} exists and is not a folder", argument="out")
     spec_file = out / SPEC_FILE
     if spec_file.is_file():
         try:
             stored = json.loads(spec_file.read_text())["spec"]
         except (OSError, ValueError, KeyError):
-            raise ValueError(f"--out: {spec_file} is unreadable; choose another --out") from None
+            raise UnsafeOutputError(
+                f"{spec_file} is unreadable; choose another folder", argument="out"
+            ) from None
         if stored != spec.to_dict():
             differ = describe_spec_difference(stored, spec.to_dict())
-            raise ValueError(
-                f"--out: {str(out)!r} holds a different sweep (differs in: {differ}); choose another --out"
+            raise UnsafeOutputError(
+                f"{str(out)!r} holds a different sweep (differs in: {differ}); choose another folder",
+                argument="out",
             )
         return True
     # Hidden files: the lock, or a sweep.json being written when a first start was killed.
     if out.is_dir() and any(not p.name.startswith(".") for p in out.iterdir()):
-        raise ValueError(f"--out: {str(out)!r} is not empty and holds no {SPEC_FILE}")
+        raise UnsafeOutputError(
+            f"{str(out)!r} is not empty and holds no {SPEC_FILE}", argument="out"
+        )
     return False
 
 
@@ -92,7 +98,9 @@ def _locked(folder: Path):
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise ValueError(f"--out: another sweep is running in {str(folder)!r}") from None
+            raise UnsafeOutputError(
+                f"another sweep is running in {str(folder)!r}", argument="out"
+            ) from None
         yield
     finally:
         handle.close()
@@ -155,7 +163,7 @@ def prepare(
     """Validates everything that can be checked without running: (folder, runs, columns,
     resuming). Nothing is written."""
     if str(out).strip() == "":
-        raise ValueError("--out: the path is empty")
+        raise UnsafeOutputError("the path is empty", argument="out")
     runs = spec.expand(max_runs)
     folder = Path(out).expanduser().absolute()
     resuming = check_folder(folder, spec)
@@ -184,8 +192,8 @@ def run_sweep(
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
-        raise ValueError(
-            f"--out: cannot write {str(folder)!r}: {error.strerror or error}"
+        raise UnsafeOutputError(
+            f"cannot write {str(folder)!r}: {error.strerror or error}", argument="out"
         ) from None
     with _locked(folder):
         by_id = {run.run_id: run for run in runs}

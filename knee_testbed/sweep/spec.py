@@ -6,6 +6,7 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from knee_testbed.errors import InvalidInputError, argument_item
 from knee_testbed.params import FIDELITIES, KneeParams, field_info
 from knee_testbed.sweep.axes import (
     Axis,
@@ -91,7 +92,7 @@ class SweepSpec:
 
     def expand(self, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
         """Every run, in order: controller, task, fidelity, point (last axis fastest), seed;
-        ValueError if there are more than ``max_runs``."""
+        InvalidInputError if there are more than ``max_runs``."""
         return expand(self, max_runs)
 
 
@@ -100,8 +101,9 @@ def _check_param_value(name: str, value: float, where: str) -> None:
     below = value < info.low if info.low_inclusive else value <= info.low
     if below or value > info.high:
         bracket = "[" if info.low_inclusive else "("
-        raise ValueError(
-            f"{where}: {value:g} {info.unit} is outside {name}'s valid values {bracket}{info.low:g}, {info.high:g}]"
+        raise InvalidInputError(
+            f"{value:g} {info.unit} is outside {name}'s valid values {bracket}{info.low:g}, {info.high:g}]",
+            argument=where,
         )
 
 
@@ -121,84 +123,127 @@ def build_spec(
     controller_params: str = "nominal",
     video: Any = False,
 ) -> SweepSpec:
-    """A validated SweepSpec: names, ranges, counts; every run is checked by ``expand``."""
+    """A validated SweepSpec: names, ranges, counts; every run is checked by ``expand``.
+
+    Parameters
+    ----------
+    controllers, tasks, fidelities : Any
+        Registry names (a list or ``"a,b"``), or ``"all"``.
+    duration : Any, optional
+        Simulated seconds (default: the first task's).
+    seeds : Any
+        ``N`` (0..N-1), ``"a:b"``, ``"a,b,c"`` or a list.
+    params, gains, task_kwargs : mapping, optional
+        Values fixed for every run: model parameters, gains (``kp`` or ``pid.kp``), task
+        arguments.
+    axes : sequence of Axis
+        The swept quantities (``parse_axis``; their errors name ``grid``).
+    sample : Any, optional
+        A number of random points instead of the grid.
+    sample_seed : Any
+        The seed of ``sample``.
+    controller_params : str
+        ``"nominal"`` or ``"plant"``: what the controllers are designed for.
+    video : Any
+        Whether each run records its video.
+
+    Returns
+    -------
+    SweepSpec
+        The validated spec.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming the argument (or its item, ``params["leg_length"]``) that is invalid.
+    """
     import controllers as registry
     from controllers.base import validate_gains
     from knee_testbed.run_inputs import resolve_duration
     from knee_testbed.tasks import TASKS
 
-    names = parse_names(controllers, "--controller", tuple(registry.REGISTRY), allow_all=True)
-    task_names = parse_names(tasks, "--task", TASKS, allow_all=True)
-    fidelity_names = parse_names(fidelities, "--fidelity", FIDELITIES, allow_all=True)
+    names = parse_names(controllers, "controllers", tuple(registry.REGISTRY), allow_all=True)
+    task_names = parse_names(tasks, "tasks", TASKS, allow_all=True)
+    fidelity_names = parse_names(fidelities, "fidelities", FIDELITIES, allow_all=True)
     if duration is not None:
-        duration = resolve_duration(task_names[0], parse_number(duration, "--duration"))
+        duration = resolve_duration(task_names[0], parse_number(duration, "duration"))
     seed_list = parse_seeds(seeds)
     if sample is not None:
-        count = parse_number(sample, "--sample")
+        count = parse_number(sample, "sample")
         if count != int(count) or count < 1:
-            raise ValueError(f"--sample: expected a positive number of points, got {sample!r}")
+            raise InvalidInputError(
+                f"expected a positive number of points, got {sample!r}", argument="sample"
+            )
         sample = int(count)
-    seed_value = parse_number(sample_seed, "--sample-seed")
+    seed_value = parse_number(sample_seed, "sample_seed")
     if seed_value != int(seed_value) or seed_value < 0:
-        raise ValueError(f"--sample-seed: expected a non-negative integer, got {sample_seed!r}")
+        raise InvalidInputError(
+            f"expected a non-negative integer, got {sample_seed!r}", argument="sample_seed"
+        )
     if controller_params not in CONTROLLER_PARAMS:
-        raise ValueError(
-            f"--controller-params: expected one of {', '.join(CONTROLLER_PARAMS)}, got {controller_params!r}"
+        raise InvalidInputError(
+            f"expected one of {', '.join(CONTROLLER_PARAMS)}, got {controller_params!r}",
+            argument="controller_params",
         )
     if not isinstance(video, bool):
-        raise ValueError(f"video: expected true or false, got {video!r}")
+        raise InvalidInputError(f"expected true or false, got {video!r}", argument="video")
 
     fixed_params: dict[str, float] = {}
     for name, value in (params or {}).items():
-        kind, key, _ = resolve_name(name, "--set")
+        kind, key, _ = resolve_name(name, "params")
+        where = argument_item("params", name)
         if kind != "param":
-            raise ValueError(f"--set {name}: not a model parameter (gains go to --gain)")
-        fixed_params[key] = clean_float(parse_number(value, f"--set {name}"))
-        _check_param_value(key, fixed_params[key], f"--set {name}")
+            raise InvalidInputError("not a model parameter (gains go in gains)", argument=where)
+        fixed_params[key] = clean_float(parse_number(value, where))
+        _check_param_value(key, fixed_params[key], where)
     KneeParams().replace(**fixed_params)
 
     fixed_gains: dict[str, float] = {}
     for name, value in (gains or {}).items():
         name = name.removeprefix("gain.")
         owner, dot, gain = name.rpartition(".")
-        where = f"--gain {name}"
+        where = argument_item("gains", name)
         if dot and owner not in names:
-            raise ValueError(f"{where}: {owner!r} is not among the swept controllers")
+            raise InvalidInputError(f"{owner!r} is not among the swept controllers", argument=where)
         takers = [owner] if dot else [c for c in names if gain in gain_names(c)]
         if not takers or gain not in gain_names(takers[0]):
-            raise ValueError(f"{where}: no swept controller has a gain {gain!r}")
+            raise InvalidInputError(f"no swept controller has a gain {gain!r}", argument=where)
         fixed_gains[name] = clean_float(parse_number(value, where))
 
     fixed_task: dict[str, float] = {}
     for name, value in (task_kwargs or {}).items():
         key = name.removeprefix("task.")
-        where = f"--task-arg {key}"
+        where = argument_item("task_kwargs", key)
         if not any(key in task_arguments(t) for t in task_names):
-            raise ValueError(f"{where}: no swept task takes an argument {key!r}")
+            raise InvalidInputError(f"no swept task takes an argument {key!r}", argument=where)
         fixed_task[key] = clean_float(parse_number(value, where))
 
     seen: dict[tuple[str, str, str | None], str] = {}
     for axis in axes:
+        where = argument_item("grid", axis.name)
         if axis.values is None and sample is None:
-            raise ValueError(f"--grid {axis.name}: a range without a count needs --sample")
+            raise InvalidInputError("a range without a count needs sample", argument=where)
         ident = (axis.kind, axis.key, axis.owner)
         if ident in seen:
-            raise ValueError(f"--grid {axis.name}: given twice")
+            raise InvalidInputError("given twice", argument=where)
         seen[ident] = axis.name
-        where = f"--grid {axis.name}"
         if axis.kind == "param":
             if axis.key in fixed_params:
-                raise ValueError(f"{where}: also fixed with --set")
+                raise InvalidInputError("also fixed in params", argument=where)
             for value in axis.bounds() if axis.values is None else axis.values:
                 _check_param_value(axis.key, value, where)
         elif axis.kind == "gain":
             if axis.owner is not None and axis.owner not in names:
-                raise ValueError(f"{where}: {axis.owner!r} is not among the swept controllers")
+                raise InvalidInputError(
+                    f"{axis.owner!r} is not among the swept controllers", argument=where
+                )
             owners = [axis.owner] if axis.owner else names
             if not any(axis.key in gain_names(c) for c in owners):
-                raise ValueError(f"{where}: no swept controller has a gain {axis.key!r}")
+                raise InvalidInputError(
+                    f"no swept controller has a gain {axis.key!r}", argument=where
+                )
             if axis.key in fixed_gains or f"{axis.owner}.{axis.key}" in fixed_gains:
-                raise ValueError(f"{where}: also fixed with --gain")
+                raise InvalidInputError("also fixed in gains", argument=where)
             for controller in owners:
                 spec = registry.REGISTRY[controller].GAINS
                 if axis.key not in spec:
@@ -206,19 +251,23 @@ def build_spec(
                 for value in axis.values if axis.values is not None else axis.bounds():
                     try:
                         validate_gains(controller, spec, {axis.key: value})
-                    except ValueError as error:
-                        raise ValueError(f"{where} ({controller}): {error}") from None
+                    except InvalidInputError as error:
+                        raise InvalidInputError(
+                            f"for {controller}, {error.reason}", argument=where
+                        ) from None
         else:
             if not any(axis.key in task_arguments(t) for t in task_names):
-                raise ValueError(f"{where}: no swept task takes an argument {axis.key!r}")
+                raise InvalidInputError(
+                    f"no swept task takes an argument {axis.key!r}", argument=where
+                )
             if axis.key in fixed_task:
-                raise ValueError(f"{where}: also fixed with --task-arg")
+                raise InvalidInputError("also fixed in task_kwargs", argument=where)
     gain_axes = [a for a in axes if a.kind == "gain"]
     for controller in names:
         mine = [a.key for a in gain_axes if a.owner in (None, controller)]
         mine = [k for k in mine if k in gain_names(controller)]
         if len(mine) != len(set(mine)):
-            raise ValueError(f"--grid-gain: a gain of {controller!r} is swept twice")
+            raise InvalidInputError(f"a gain of {controller!r} is swept twice", argument="grid")
     return SweepSpec(
         controllers=names,
         tasks=task_names,

@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.sweep.axes import parse_axis
 from knee_testbed.sweep.spec import SweepSpec, build_spec
 
@@ -38,17 +39,17 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError as error:
-        raise ValueError(
+        raise InvalidInputError(
             f"{path}: not UTF-8 text (byte 0x{error.object[error.start]:02x} at offset"
             f" {error.start}); TOML files are UTF-8"
         ) from None
     except OSError as error:
-        raise ValueError(f"{path}: cannot read: {error.strerror or error}") from None
+        raise InvalidInputError(f"{path}: cannot read: {error.strerror or error}") from None
     except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"{path}: not valid TOML: {error}") from None
+        raise InvalidInputError(f"{path}: not valid TOML: {error}") from None
     unknown = sorted(set(data) - _TOML_KEYS)
     if unknown:
-        raise ValueError(f"{path}: unknown key {unknown[0]!r}")
+        raise InvalidInputError(f"{path}: unknown key {unknown[0]!r}")
     out: dict[str, Any] = {}
     for key, target in (
         ("controllers", "controllers"),
@@ -66,7 +67,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     for key, target in (("set", "params"), ("gains", "gains"), ("task_kwargs", "task_kwargs")):
         if key in data:
             if not isinstance(data[key], Mapping):
-                raise ValueError(f"{path}: [{key}] must be a table")
+                raise InvalidInputError(f"{path}: [{key}] must be a table")
             out[target] = dict(data[key])
     grid: dict[str, Any] = {}
     raw_grid = dict(data.get("grid", {}))
@@ -88,7 +89,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         if isinstance(sample, Mapping):
             unknown = sorted(set(sample) - {"n", "seed"})
             if unknown:
-                raise ValueError(f"{path}: [sample] unknown key {unknown[0]!r} (n, seed)")
+                raise InvalidInputError(f"{path}: [sample] unknown key {unknown[0]!r} (n, seed)")
             out["sample"] = sample.get("n")
             out["sample_seed"] = sample.get("seed", 0)
         else:
@@ -106,13 +107,26 @@ def _registry_names() -> tuple[str, ...]:
     return tuple(controllers.REGISTRY)
 
 
-def spec_from_options(
-    options: Mapping[str, Any], grid: Mapping[str, Any], *, option: str = "--grid"
-) -> SweepSpec:
-    """A SweepSpec from ``build_spec`` keyword arguments plus ``grid`` (name -> value spec)."""
+def spec_from_options(options: Mapping[str, Any], grid: Mapping[str, Any]) -> SweepSpec:
+    """A SweepSpec from ``build_spec`` keyword arguments plus ``grid`` (name -> value spec).
+
+    Parameters
+    ----------
+    options : mapping
+        Keyword arguments of ``build_spec`` (a ``"grid"`` key among them is ignored).
+    grid : mapping
+        Swept name -> its values (``parse_axis``).
+
+    Returns
+    -------
+    SweepSpec
+        The validated spec.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming the argument, or its item (``grid["leg_length"]``), that is invalid.
+    """
     sample = options.get("sample")
-    axes = [
-        parse_axis(name, value, sample=sample is not None, option=option)
-        for name, value in grid.items()
-    ]
+    axes = [parse_axis(name, value, sample=sample is not None) for name, value in grid.items()]
     return build_spec(**{k: v for k, v in options.items() if k != "grid"}, axes=axes)

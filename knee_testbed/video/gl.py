@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+from knee_testbed.errors import KneeTestbedError
+
 GL_PACKAGES: dict[str, str] = {
     "egl": "libegl1 and libgl1-mesa-dri (Debian/Ubuntu: apt-get install libegl1 libgl1-mesa-dri)",
     "osmesa": "libosmesa6 (Debian/Ubuntu: apt-get install libosmesa6)",
@@ -12,8 +14,12 @@ GL_PACKAGES: dict[str, str] = {
 """MUJOCO_GL backend -> the system packages it needs."""
 
 
-class GLUnavailableError(RuntimeError):
-    """No OpenGL backend could create an offscreen context: says what to install."""
+class GLUnavailableError(KneeTestbedError, RuntimeError):
+    """No OpenGL backend could create an offscreen context: says what to install.
+
+    A :class:`~knee_testbed.errors.KneeTestbedError` (the machine lacks a library, which
+    the user can install) and, as before, a :class:`RuntimeError`.
+    """
 
 
 def gl_context(width: int, height: int):
@@ -22,7 +28,7 @@ def gl_context(width: int, height: int):
     if backend in ("disable", "disabled", "off", "false", "0"):
         raise GLUnavailableError(
             "offscreen rendering needs libEGL (MUJOCO_GL=egl) or libOSMesa, and neither was"
-            f" found; install {GL_PACKAGES['egl']}, or pass --no-video"
+            f" found; install {GL_PACKAGES['egl']}, or record no video (video=False)"
         )
     try:
         if backend == "egl":
@@ -36,5 +42,5 @@ def gl_context(width: int, height: int):
         needs = GL_PACKAGES.get(backend, GL_PACKAGES["egl"])
         raise GLUnavailableError(
             f"offscreen rendering with MUJOCO_GL={backend} failed ({type(error).__name__}: {error});"
-            f" install {needs}, or pass --no-video"
+            f" install {needs}, or record no video (video=False)"
         ) from error

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.video.encode import VideoWriter, read_frames
 from knee_testbed.video.overlay import label_strip
 from knee_testbed.video.settings import VideoSettings
@@ -70,7 +71,7 @@ def compose_grid(
     from tqdm import tqdm
 
     if not videos or len(videos) != len(labels):
-        raise ValueError("compose_grid: give one label per video, at least one video")
+        raise InvalidInputError("give one label per video, at least one video", argument="labels")
     metas = []
     for path in videos:
         meta, frames = read_frames(path)
@@ -79,7 +80,7 @@ def compose_grid(
     sizes = {tuple(meta["size"]) for meta in metas}
     rates = {round(float(meta["fps"]), 3) for meta in metas}
     if len(sizes) != 1 or len(rates) != 1:
-        raise ValueError("compose_grid: the videos differ in size or frame rate")
+        raise InvalidInputError("the videos differ in size or frame rate", argument="videos")
     (width, height), fps = sizes.pop(), float(metas[0]["fps"])
     rows, cols = grid_shape(len(videos))
     scale = panel_scale(len(videos), width, max_width)

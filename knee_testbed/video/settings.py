@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from knee_testbed.errors import InvalidInputError
+
 DEFAULT_FPS = 25.0
 """Video frame rate: 25 fps divides the 1 kHz control rate (a frame every 40 steps)."""
 
@@ -41,35 +43,45 @@ class VideoSettings:
         if not (
             isinstance(self.fps, (int, float)) and math.isfinite(self.fps) and 1 <= self.fps <= 240
         ):
-            raise ValueError(f"fps: must be in [1, 240], got {self.fps!r}")
+            raise InvalidInputError(f"must be in [1, 240], got {self.fps!r}", argument="fps")
         for name in ("width", "height"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise ValueError(f"{name}: expected a whole number of pixels, got {value!r}")
+                raise InvalidInputError(
+                    f"expected a whole number of pixels, got {value!r}", argument=name
+                )
             if not 32 <= value <= 4096:
-                raise ValueError(f"{name}: must be in [32, 4096] pixels, got {value!r}")
+                raise InvalidInputError(
+                    f"must be in [32, 4096] pixels, got {value!r}", argument=name
+                )
             # H.264 with 4:2:0 chroma needs even frame sizes.
             object.__setattr__(self, name, int(value) - int(value) % 2)
         scale = self.display_scale
         if not (isinstance(scale, (int, float)) and math.isfinite(scale) and 0.1 <= scale <= 1):
-            raise ValueError(f"display_scale: must be in [0.1, 1], got {scale!r}")
+            raise InvalidInputError(f"must be in [0.1, 1], got {scale!r}", argument="display_scale")
         if self.multisample not in (0, 2, 4, 8, 16):
-            raise ValueError(f"multisample: choose 0, 2, 4, 8 or 16, got {self.multisample!r}")
+            raise InvalidInputError(
+                f"choose 0, 2, 4, 8 or 16, got {self.multisample!r}", argument="multisample"
+            )
         if not 0 <= self.crf <= 51:
-            raise ValueError(f"crf: must be in [0, 51], got {self.crf!r}")
+            raise InvalidInputError(f"must be in [0, 51], got {self.crf!r}", argument="crf")
         presets = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow")
         if self.preset not in presets:
-            raise ValueError(f"preset: choose one of {', '.join(presets)}, got {self.preset!r}")
+            raise InvalidInputError(
+                f"choose one of {', '.join(presets)}, got {self.preset!r}", argument="preset"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
 
-def parse_size(text: str) -> tuple[int, int]:
+def parse_size(size: str) -> tuple[int, int]:
     """``"640x480"`` -> (640, 480); raises ValueError on anything else."""
-    match = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", text)
+    match = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", size)
     if match is None:  # [0-9], not \d: int() refuses other scripts' digits, such as "²"
-        raise ValueError(f"--video-size: expected WIDTHxHEIGHT such as 640x480, got {text!r}")
+        raise InvalidInputError(
+            f"expected WIDTHxHEIGHT such as 640x480, got {size!r}", argument="size"
+        )
     return int(match[1]), int(match[2])
 
 
