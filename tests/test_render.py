@@ -36,7 +36,7 @@ def test_settings_make_sizes_even_and_reject_nonsense():
         with pytest.raises(ValueError):
             VideoSettings(**bad)
     assert parse_size("800x600") == (800, 600)
-    with pytest.raises(ValueError, match="video-size"):
+    with pytest.raises(ValueError, match="^size: expected WIDTHxHEIGHT"):
         parse_size("800")
 
 

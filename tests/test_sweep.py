@@ -16,6 +16,7 @@ import pytest
 
 from knee_testbed.cli import build_parser, main
 from knee_testbed.commands.sweep import spec_from_args
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.executors import InlineExecutor
 from knee_testbed.sweep.axes import parse_axis, parse_seeds
 from knee_testbed.sweep.results import (
@@ -72,8 +73,9 @@ def test_grid_values_are_linspace_rounded_and_lists_keep_order():
     ],
 )
 def test_bad_axes_are_rejected_with_their_name(name, text, message):
-    with pytest.raises(ValueError, match=message) as info:
+    with pytest.raises(InvalidInputError, match=message) as info:
         parse_axis(name, text, sample=False)
+    assert info.value.argument == f'grid["{name}"]'
     assert name.split(".")[0] in str(info.value)
 
 
@@ -84,8 +86,9 @@ def test_seeds():
     assert parse_seeds("5,1") == (5, 1)
     assert parse_seeds([2]) == (2,)
     for bad in ("0", "1,1", "-1,2", "3:3", "x"):
-        with pytest.raises(ValueError, match="--seeds"):
+        with pytest.raises(InvalidInputError, match="^seeds: ") as info:
             parse_seeds(bad)
+        assert info.value.argument == "seeds"
 
 
 # ---------------------------------------------------------------------------

@@ -42,5 +42,5 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_local_pool(tmp_path):
 
 
 def test_unreachable_scheduler_is_a_one_line_error():
-    with pytest.raises(ValueError, match="--scheduler: cannot reach tcp://127.0.0.1:9"):
+    with pytest.raises(ValueError, match="^scheduler: cannot reach tcp://127.0.0.1:9"):
         DaskExecutor("tcp://127.0.0.1:9", timeout=1.0)
