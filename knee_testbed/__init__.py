@@ -39,25 +39,48 @@ __version__ = "0.1.0"
 __all__ = [
     "FIDELITIES",
     "TASKS",
+    "Comparison",
     "KneeParams",
     "KneeTestbedError",
     "PlantLibraryError",
     "KneePhysics",
+    "Report",
     "Result",
+    "SweepPlan",
+    "SweepSummary",
     "build_model",
     "build_spec",
+    "compare",
     "load",
     "load_result",
+    "plan_sweep",
+    "report",
     "rerun",
     "run_experiment",
+    "run_sweep",
 ]
+
+_LAZY = {
+    "run_experiment": "knee_testbed.experiment",
+    "Result": "knee_testbed.experiment",
+    "load_result": "knee_testbed.experiment",
+    "rerun": "knee_testbed.experiment",
+    "compare": "knee_testbed.comparison",
+    "Comparison": "knee_testbed.comparison",
+    "report": "knee_testbed.redraw",
+    "Report": "knee_testbed.redraw",
+    "run_sweep": "knee_testbed.sweep.study",
+    "plan_sweep": "knee_testbed.sweep.study",
+    "SweepPlan": "knee_testbed.sweep.study",
+    "SweepSummary": "knee_testbed.sweep.runner",
+}
+"""Public name -> its module, imported on first use (they pull in rendering)."""
 
 
 def __getattr__(name: str):
-    """``run_experiment``, ``Result``, ``load_result`` and ``rerun`` are imported on first use
-    (they pull in rendering)."""
-    if name in ("run_experiment", "Result", "load_result", "rerun"):
-        from knee_testbed import experiment
+    """The names of ``_LAZY`` (runs, comparisons, reports, sweeps) are imported on first use."""
+    if name in _LAZY:
+        import importlib
 
-        return getattr(experiment, name)
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'knee_testbed' has no attribute {name!r}")

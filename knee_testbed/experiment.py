@@ -37,8 +37,8 @@ from knee_testbed import metrics as metrics_module
 from knee_testbed import timeseries as timeseries_module
 from knee_testbed.output import CONFIG_FILE, check_out, provenance, staged_folder, write_json
 from knee_testbed.params import KneeParams, validate_fidelity
+from knee_testbed.provenance import run_command
 from knee_testbed.run_inputs import (
-    command_line,
     make_controller,
     param_overrides,
     resolve_duration,
@@ -133,7 +133,8 @@ def run_experiment(
     progress: bool = False,
     on_progress: Callable[[float], None] | None = None,
 ) -> Result:
-    """Runs ``controller`` (a registry name or a policy) on ``task`` and measures it.
+    """Runs ``controller`` (a registry name, a ``package.module:name`` reference or a
+    policy, see ``knee_testbed.user_controllers``) on ``task`` and measures it.
 
     ``duration`` defaults to the task's; ``params`` is a ``KneeParams`` or a mapping of
     overrides of the defaults; ``gains`` override the controller's defaults;
@@ -185,7 +186,7 @@ def run_experiment(
         "timeseries": timeseries,
     }
     if isinstance(controller, str):
-        config["command"] = command_line(config)
+        config["command"] = run_command(config)
     else:  # a Python object: no command line can rebuild it
         origin = f"{type(controller).__module__}.{type(controller).__qualname__}"
         config["command"] = None

@@ -1,6 +1,5 @@
 """A run's inputs resolved and validated before anything runs: parameters, duration,
-controller, seed, video settings, the default output folder, and the command line
-that repeats a run's config."""
+controller, seed, video settings and the default output folder."""
 
 from __future__ import annotations
 
@@ -8,7 +7,6 @@ import dataclasses
 import datetime
 import inspect
 import math
-import shlex
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -17,49 +15,6 @@ import numpy as np
 
 from knee_testbed.params import KneeParams
 from knee_testbed.video.settings import VideoSettings
-
-
-def command_line(config: Mapping[str, Any]) -> str:
-    """The ``knee-testbed run`` command that repeats a run's config."""
-    words = [
-        "knee-testbed",
-        "run",
-        "--controller",
-        config["controller"],
-        "--task",
-        config["task"],
-        "--duration",
-        repr(config["duration"]),
-        "--fidelity",
-        config["fidelity"],
-        "--seed",
-        str(config["seed"]),
-    ]
-    defaults = dataclasses.asdict(KneeParams())
-    for key, value in config["params"].items():
-        if defaults.get(key) != value:
-            words += ["--set", f"{key}={value!r}"]
-    for key, value in config.get("gain_overrides", {}).items():
-        words += ["--gain", f"{key}={value!r}"]
-    for key, value in (config.get("task_kwargs") or {}).items():
-        words += ["--task-arg", f"{key}={value!r}"]
-    if config.get("controller_params") is not None:
-        design = {**defaults, **config["controller_params"]}
-        for key, value in design.items():
-            if config["params"].get(key) != value:
-                words += ["--controller-set", f"{key}={value!r}"]
-    video = config.get("video")
-    if video is None:
-        words.append("--no-video")
-    else:
-        default = VideoSettings()
-        if video["fps"] != default.fps:
-            words += ["--fps", repr(video["fps"])]
-        if (video["width"], video["height"]) != (default.width, default.height):
-            words += ["--video-size", f"{video['width']}x{video['height']}"]
-    if config.get("timeseries", "csv") != "csv":
-        words += ["--timeseries", config["timeseries"]]
-    return shlex.join(words)
 
 
 def resolve_params(params: KneeParams | Mapping[str, Any] | None) -> KneeParams:
@@ -119,19 +74,34 @@ NOT_TASK_ARGUMENTS = frozenset({"self", "params", "fidelity", "random"})
 def make_controller(
     controller: Any, params: KneeParams, gains: Mapping[str, Any] | None
 ) -> tuple[Any, str, dict[str, float], dict[str, float]]:
-    """(policy, name, all gains, overridden gains) from a registry name or a policy object."""
+    """(policy, name, all gains, overridden gains) from a registry name, a
+    ``package.module:name`` reference or a policy object (``knee_testbed.user_controllers``)."""
     import controllers
+    from knee_testbed.user_controllers import controller_class, import_reference, policy_name
 
     gains = dict(gains or {})
     if isinstance(controller, str):
-        policy = controllers.make(controller, params, **gains)
-        return policy, controller, dict(policy.gains), gains
+        if controller in controllers.REGISTRY:
+            policy = controllers.make(controller, params, **gains)
+            return policy, controller, dict(policy.gains), gains
+        found = import_reference(controller)
+        cls = controller_class(found)
+        if cls is not None:
+            policy = cls(params, **gains)
+            return policy, controller, dict(policy.gains), gains
+        if gains:
+            raise ValueError(f"gains: {controller} is a policy object; it takes no gains")
+        return found, controller, dict(getattr(found, "gains", {}) or {}), {}
     if not callable(controller):
         raise ValueError(f"controller: expected a registry name or a policy, got {controller!r}")
+    cls = controller_class(controller)
+    if cls is not None:  # a Controller subclass given from Python: built like a registered law
+        policy = cls(params, **gains)
+        return policy, policy_name(policy), dict(policy.gains), gains
     if gains:
         raise ValueError("gains: give gains to the controller object itself, not to run_experiment")
-    name = getattr(controller, "name", "") or type(controller).__name__
-    return controller, str(name), dict(getattr(controller, "gains", {}) or {}), {}
+    name = policy_name(controller)
+    return controller, name, dict(getattr(controller, "gains", {}) or {}), {}
 
 
 MAX_SEED = 2**32 - 1

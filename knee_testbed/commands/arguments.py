@@ -1,15 +1,89 @@
 """Argument helpers every sub-command shares: number types, ``name=value`` lists, the
-run options of ``run`` and ``compare``, and the video options."""
+run options of ``run`` and ``compare``, the video options, and the flag an error of the
+library's names by its Python argument."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
+from knee_testbed.errors import InvalidInputError
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
+from knee_testbed.timeseries import FORMATS
+
+FLAGS: Mapping[str, str] = {
+    "controller": "--controller",
+    "controllers": "--controllers",
+    "gains": "--gain",
+    "params": "--set",
+    "task_kwargs": "--task-arg",
+    "seeds": "--seeds",
+    "jobs": "--jobs",
+    "timeseries": "--timeseries",
+    "workers": "--workers",
+    "dask_local": "--dask-local",
+    "connect_timeout": "--connect-timeout",
+    "max_runs": "--max-runs",
+    "metrics": "--metric",
+}
+"""Python argument of the library -> the command-line option that gives it."""
+
+
+@contextlib.contextmanager
+def flags_for_arguments(flags: Mapping[str, str] = FLAGS) -> Iterator[None]:
+    """Within the block, an ``InvalidInputError`` about a Python argument names the
+    option a user typed instead (``controllers`` -> ``--controllers``).
+
+    Parameters
+    ----------
+    flags : mapping
+        Python argument -> option.
+
+    Raises
+    ------
+    InvalidInputError
+        The error raised in the block, its argument renamed when ``flags`` has it.
+    """
+    try:
+        yield
+    except InvalidInputError as error:
+        if error.argument not in flags:
+            raise
+        raise type(error)(error.reason, argument=flags[error.argument]) from None
+
+
+def add_options(parser: Any, options: Mapping[str, Mapping[str, Any]]) -> None:
+    """Adds each ``option: add_argument keywords`` of ``options`` to ``parser`` (or an
+    argument group): a command's options as one table.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser or argument group
+        Where the options go.
+    options : mapping
+        Option -> the keyword arguments of ``add_argument``.
+    """
+    for option, keywords in options.items():
+        parser.add_argument(option, **keywords)
+
+
+def positive_option(kind: type, option: str, default: Any, help: str) -> dict[str, Any]:
+    """The ``add_argument`` keywords of an option that takes a positive ``kind``."""
+    return {"type": positive_number(kind, option), "default": default, "help": help}
+
+
+def assignment_options(set_help: str, gain_help: str, gain_metavar: str, task_help: str):
+    """``--set``, ``--gain`` and ``--task-arg`` (each repeatable ``NAME=VALUE``) as an
+    ``add_options`` table."""
+    return {
+        "--set": {"action": "append", "metavar": "PARAM=VALUE", "help": set_help},
+        "--gain": {"action": "append", "metavar": gain_metavar, "help": gain_help},
+        "--task-arg": {"action": "append", "metavar": "NAME=VALUE", "help": task_help},
+    }
 
 
 def positive_number(kind: type, name: str, at_least: float = 0.0):
@@ -118,23 +192,15 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
         "--fidelity", default="full", help=f"one of {', '.join(FIDELITIES)} (default full)"
     )
     parser.add_argument("--seed", type=seed_number, default=0, help="random seed (default 0)")
-    parser.add_argument(
-        "--set",
-        action="append",
-        metavar="PARAM=VALUE",
-        help="change a model parameter (repeatable; names and units: `knee-testbed list`)",
-    )
-    parser.add_argument(
-        "--gain",
-        action="append",
-        metavar="NAME=VALUE",
-        help="change a controller gain (repeatable)",
-    )
-    parser.add_argument(
-        "--task-arg",
-        action="append",
-        metavar="NAME=VALUE",
-        help="a task argument, e.g. amplitude_deg=10 for track_sine (repeatable; see `list`)",
+    add_options(
+        parser,
+        assignment_options(
+            set_help="change a model parameter (repeatable; names and units: `knee-testbed list`)",
+            gain_help="change a controller gain (repeatable)",
+            gain_metavar="NAME=VALUE",
+            task_help="a task argument, e.g. amplitude_deg=10 for track_sine (repeatable;"
+            " see `list`)",
+        ),
     )
     parser.add_argument(
         "--out", default=None, metavar="DIR", help="output folder (default renders/<name>-<time>)"
@@ -142,7 +208,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-video", action="store_true", help="skip video.mp4 (much faster)")
     parser.add_argument(
         "--timeseries",
-        choices=("csv", "npz"),
+        choices=FORMATS,
         default="csv",
         help="timeseries.csv (text, default) or timeseries.npz (exact float64, about 70 %% of the CSV's size)",
     )

@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from knee_testbed.commands.arguments import add_common_arguments, parse_assignments, video_settings
+from knee_testbed.commands.arguments import (
+    add_common_arguments,
+    flags_for_arguments,
+    parse_assignments,
+    video_settings,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--controller", default="pid", help="registry name (default pid; see `list`)"
+        "--controller",
+        default="pid",
+        help="registry name (default pid; see `list`) or package.module:name of your own",
     )
     parser.add_argument(
         "--controller-set",
@@ -22,14 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import controllers
     from knee_testbed.experiment import format_path, run_experiment
     from knee_testbed.run_inputs import default_out
 
-    if args.controller not in controllers.REGISTRY:
-        raise ValueError(
-            f"--controller: unknown controller {args.controller!r}; choose one of {', '.join(controllers.REGISTRY)}"
-        )
     params = parse_assignments(args.set, "--set")
     gains = parse_assignments(args.gain, "--gain")
     design = None
@@ -41,21 +43,22 @@ def run(args: argparse.Namespace) -> int:
         if args.out is not None
         else default_out(args.controller, args.task, f"seed{args.seed}")
     )
-    result = run_experiment(
-        args.controller,
-        task=args.task,
-        duration=args.duration,
-        fidelity=args.fidelity,
-        params=params,
-        seed=args.seed,
-        gains=gains,
-        controller_params=design,
-        out=out,
-        video=video,
-        timeseries=args.timeseries,
-        task_kwargs=parse_assignments(args.task_arg, "--task-arg"),
-        progress=not args.quiet,
-    )
+    with flags_for_arguments():
+        result = run_experiment(
+            args.controller,
+            task=args.task,
+            duration=args.duration,
+            fidelity=args.fidelity,
+            params=params,
+            seed=args.seed,
+            gains=gains,
+            controller_params=design,
+            out=out,
+            video=video,
+            timeseries=args.timeseries,
+            task_kwargs=parse_assignments(args.task_arg, "--task-arg"),
+            progress=not args.quiet,
+        )
     if not args.quiet:
         status = (
             f"diverged at t = {result.metrics['diverged_at']:.4g} s" if result.diverged else "ok"

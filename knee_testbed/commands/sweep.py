@@ -19,8 +19,15 @@ import shlex
 import sys
 from typing import Any
 
-from knee_testbed.commands.arguments import positive_number, text_assignments
+from knee_testbed.commands.arguments import (
+    add_options,
+    assignment_options,
+    flags_for_arguments,
+    positive_number,
+    text_assignments,
+)
 from knee_testbed.params import FIDELITIES
+from knee_testbed.sweep.expand import DEFAULT_MAX_RUNS
 from knee_testbed.tasks import TASKS
 
 
@@ -39,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         dest="controllers",
         default=None,
         metavar="A,B",
-        help="registry names or 'all' (default pid)",
+        help="registry names, package.module:name of your own, or 'all' (default pid)",
     )
     what.add_argument(
         "--task",
@@ -62,17 +69,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     what.add_argument(
         "--seeds", default=None, metavar="N|A,B|A:B", help="N seeds 0..N-1, a list or a range"
     )
-    what.add_argument(
-        "--set", action="append", metavar="PARAM=VALUE", help="fix a model parameter (repeatable)"
-    )
-    what.add_argument(
-        "--gain",
-        action="append",
-        metavar="[CTRL.]GAIN=VALUE",
-        help="fix a gain for every controller that has it, or for one (repeatable)",
-    )
-    what.add_argument(
-        "--task-arg", action="append", metavar="NAME=VALUE", help="fix a task argument"
+    add_options(
+        what,
+        assignment_options(
+            set_help="fix a model parameter (repeatable)",
+            gain_help="fix a gain for every controller that has it, or for one (repeatable)",
+            gain_metavar="[CTRL.]GAIN=VALUE",
+            task_help="fix a task argument",
+        ),
     )
     what.add_argument(
         "--grid",
@@ -135,9 +139,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     where.add_argument(
         "--max-runs",
         type=positive_number(int, "--max-runs"),
-        default=10_000,
+        default=DEFAULT_MAX_RUNS,
         metavar="N",
-        help="refuse a sweep of more runs than this (default 10000)",
+        help=f"refuse a sweep of more runs than this (default {DEFAULT_MAX_RUNS})",
     )
     where.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -174,75 +178,50 @@ def spec_from_args(args: argparse.Namespace) -> Any:
     return spec_from_options(options, grid)
 
 
-def sweep_command(args: argparse.Namespace, out: str) -> str:
-    """The command that resumes this sweep."""
-    words = ["knee-testbed", "sweep", *sys.argv[2:]] if sys.argv[1:2] == ["sweep"] else []
-    if not words:
-        return ""
-    if args.out is None:
-        words += ["--out", out]
-    return shlex.join(words)
-
-
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from knee_testbed.executors import make_executor
     from knee_testbed.experiment import format_path
-    from knee_testbed.sweep.runner import prepare, run_sweep
+    from knee_testbed.sweep.study import plan_sweep, run_sweep
 
-    spec = spec_from_args(args)
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers: must be at least 1, got {args.workers}")
-    if args.dask_local is not None and args.dask_local < 1:
-        raise ValueError(f"--dask-local: must be at least 1, got {args.dask_local}")
-    if not args.connect_timeout > 0:
-        raise ValueError(f"--connect-timeout: must be positive, got {args.connect_timeout}")
-    out = args.out if args.out is not None else Path("renders") / f"sweep-{spec.spec_hash}"
-    prepared = prepare(spec, out, args.max_runs)
-    folder, runs, _, resuming = prepared
+    with flags_for_arguments():
+        plan = plan_sweep(spec_from_args(args), out=args.out, max_runs=args.max_runs)
+    folder = plan.folder
     if args.dry_run:
-        print(f"{len(runs)} runs into {format_path(folder)}{' (resuming)' if resuming else ''}")
-        for run in runs[:20]:
+        resuming = " (resuming)" if plan.resuming else ""
+        print(f"{len(plan.runs)} runs into {format_path(folder)}{resuming}")
+        for run in plan.runs[:20]:
             print(f"  {run.run_id}  {run.describe()}")
-        if len(runs) > 20:
-            print(f"  ... and {len(runs) - 20} more")
+        if len(plan.runs) > 20:
+            print(f"  ... and {len(plan.runs) - 20} more")
         return 0
-    workers = args.workers
-    if workers is None and args.scheduler is None and args.dask_local is None:
-        from knee_testbed.executors import default_workers
 
-        workers = max(1, min(default_workers(), len(runs)))
-    with make_executor(
-        workers=workers,
-        scheduler=args.scheduler,
-        dask_local=args.dask_local,
-        timeout=args.connect_timeout,
-    ) as executor:
+    def announce(plan: Any, executor: str) -> None:
         if not args.quiet:
-            state = "resuming" if resuming else "new"
+            state = "resuming" if plan.resuming else "new"
             print(
-                f"sweep {spec.spec_hash}: {len(runs)} runs ({state}) on {executor.description}"
+                f"sweep {plan.spec.spec_hash}: {len(plan.runs)} runs ({state}) on {executor}"
                 f" -> {format_path(folder)}",
                 flush=True,
             )
-        try:
+
+    try:
+        with flags_for_arguments():
             summary = run_sweep(
-                spec,
-                folder,
-                executor,
+                plan,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                dask_local=args.dask_local,
+                connect_timeout=args.connect_timeout,
                 retry_failed=args.retry_failed,
                 progress=not args.quiet,
-                command=sweep_command(args, str(out)),
-                prepared=prepared,
+                on_start=announce,
             )
-        except KeyboardInterrupt:
-            print(
-                f"sweep stopped; the finished runs are in {format_path(folder / 'results.csv')};"
-                " the same command resumes",
-                file=sys.stderr,
-            )
-            raise
+    except KeyboardInterrupt:
+        print(
+            f"sweep stopped; the finished runs are in {format_path(folder / 'results.csv')};"
+            " the same command resumes",
+            file=sys.stderr,
+        )
+        raise
     if summary.repaired_lines and not args.quiet:
         print(f"  dropped {summary.repaired_lines} incomplete line(s) of results.csv")
     print(summary.line())

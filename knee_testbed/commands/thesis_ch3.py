@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from knee_testbed.commands.arguments import positive_number
+from knee_testbed.commands.arguments import add_options, positive_option
 from knee_testbed.thesis.ch3.cases import DEFAULT_OUT
 
 
@@ -17,32 +17,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-study", action="store_true", help="skip the (k_p, tau, rate, voltage) study"
     )
-    parser.add_argument(
-        "--duration",
-        type=positive_number(float, "--duration"),
-        default=10.0,
-        help="seconds per case (10)",
-    )
-    parser.add_argument(
-        "--rate",
-        type=positive_number(float, "--rate"),
-        default=50_000.0,
-        help="control rate of the cases, Hz (50000)",
-    )
-    parser.add_argument(
-        "--step", type=positive_number(float, "--step"), default=1.0, help="step size, rad (1)"
-    )
-    parser.add_argument(
-        "--study-duration",
-        type=positive_number(float, "--study-duration"),
-        default=2.0,
-        help="seconds per study run (2)",
-    )
-    parser.add_argument(
-        "--jobs",
-        type=positive_number(int, "--jobs"),
-        default=min(2, os.cpu_count() or 1),
-        help="study processes",
+    add_options(
+        parser,
+        {
+            "--duration": positive_option(float, "--duration", 10.0, "seconds per case (10)"),
+            "--rate": positive_option(
+                float, "--rate", 50_000.0, "control rate of the cases, Hz (50000)"
+            ),
+            "--step": positive_option(float, "--step", 1.0, "step size, rad (1)"),
+            "--study-duration": positive_option(
+                float, "--study-duration", 2.0, "seconds per study run (2)"
+            ),
+            "--jobs": positive_option(
+                int, "--jobs", min(2, os.cpu_count() or 1), "study processes"
+            ),
+        },
     )
 
 

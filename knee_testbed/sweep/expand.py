@@ -7,7 +7,7 @@ import itertools
 import math
 import zlib
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,9 +32,10 @@ def task_arguments(task: str) -> tuple[str, ...]:
 
 
 def gain_names(controller: str) -> tuple[str, ...]:
-    import controllers
+    """The gains of a registry name's or a ``package.module:name`` reference's law."""
+    from knee_testbed.user_controllers import gain_names as names_of
 
-    return tuple(controllers.REGISTRY[controller].GAINS)
+    return names_of(controller)
 
 
 def _applies(axis: Axis, arguments: Sequence[str]) -> bool:
@@ -117,7 +118,6 @@ def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
     """The runs of ``spec`` in a fixed order, each validated (parameters, gains, task
     arguments); ValueError naming the run and the bad value, or a sweep of more than
     ``max_runs`` runs, before any is built."""
-    import controllers
     from knee_testbed.tasks import default_duration
 
     planned = count_runs(spec)
@@ -181,7 +181,7 @@ def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
                             controller_params=spec.controller_params,
                             nominal=nominal if spec.controller_params == "nominal" else {},
                         )
-                        _validate_run(run, nominal_params, made, controllers)
+                        _validate_run(run, nominal_params, made)
                         runs.append(run)
     ids = [run.run_id for run in runs]
     if len(set(ids)) != len(ids):
@@ -189,15 +189,15 @@ def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
     return runs
 
 
-def _validate_run(
-    run: RunSpec, nominal_params: KneeParams, made: dict[str, None], registry: Any
-) -> None:
+def _validate_run(run: RunSpec, nominal_params: KneeParams, made: dict[str, None]) -> None:
+    from knee_testbed.run_inputs import make_controller
+
     try:
         plant = KneeParams().replace(**run.params)
         design = nominal_params if run.controller_params == "nominal" else plant
         key = canonical([run.controller, run.gains, run.params if design is plant else None])
         if key not in made:
-            registry.make(run.controller, design, **run.gains)
+            make_controller(run.controller, design, run.gains)
             made[key] = None
         from knee_testbed.model import build_model, stability_key
 

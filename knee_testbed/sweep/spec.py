@@ -18,6 +18,12 @@ from knee_testbed.sweep.axes import (
 )
 from knee_testbed.sweep.expand import DEFAULT_MAX_RUNS, expand, gain_names, task_arguments
 from knee_testbed.sweep.runs import RunSpec, short_hash
+from knee_testbed.user_controllers import (
+    check_controller_name,
+    controller_class,
+    is_reference,
+    reference_of,
+)
 
 CONTROLLER_PARAMS: tuple[str, ...] = ("nominal", "plant")
 
@@ -105,6 +111,27 @@ def _check_param_value(name: str, value: float, where: str) -> None:
         )
 
 
+def sweepable_controllers(controllers: Any) -> Any:
+    """``controllers`` with each Python object replaced by its ``package.module:name``
+    reference, and each reference checked to import: a sweep's workers import a law by
+    name. A string or anything else is returned for ``parse_names`` to check."""
+    if isinstance(controllers, str):
+        items: list[Any] = [part.strip() for part in controllers.split(",")]
+    elif isinstance(controllers, (list, tuple)):
+        items = list(controllers)
+    else:
+        return controllers
+    named = []
+    for item in items:
+        if isinstance(item, str):
+            if is_reference(item.strip()):
+                check_controller_name(item, "controllers")
+            named.append(item.strip())
+        else:
+            named.append(reference_of(item, "controllers"))
+    return tuple(named)
+
+
 def build_spec(
     *,
     controllers: Any = ("pid",),
@@ -127,7 +154,11 @@ def build_spec(
     from knee_testbed.run_inputs import resolve_duration
     from knee_testbed.tasks import TASKS
 
-    names = parse_names(controllers, "--controller", tuple(registry.REGISTRY), allow_all=True)
+    controllers = sweepable_controllers(controllers)
+    given = controllers if isinstance(controllers, tuple) else ()
+    references = tuple(c for c in given if is_reference(c))
+    choices = (*registry.REGISTRY, *references)
+    names = parse_names(controllers, "--controller", choices, allow_all=True)
     task_names = parse_names(tasks, "--task", TASKS, allow_all=True)
     fidelity_names = parse_names(fidelities, "--fidelity", FIDELITIES, allow_all=True)
     if duration is not None:
@@ -200,7 +231,8 @@ def build_spec(
             if axis.key in fixed_gains or f"{axis.owner}.{axis.key}" in fixed_gains:
                 raise ValueError(f"{where}: also fixed with --gain")
             for controller in owners:
-                spec = registry.REGISTRY[controller].GAINS
+                cls = controller_class(controller)
+                spec = cls.GAINS if cls is not None else {}
                 if axis.key not in spec:
                     continue
                 for value in axis.values if axis.values is not None else axis.bounds():
