@@ -20,6 +20,9 @@ whose row was not yet written gets its row from the folder. Runs that raised
 (``status=error``) or diverged (``status=diverged``) are not retried unless asked
 (``retry_failed``).
 
+Controllers are registry names or ``package.module:name`` references (a function or class
+given from Python is stored as its reference), which each worker imports.
+
 Axis names: a ``KneeParams`` field (``mesh_gap_deg``), a gain of every controller that
 has it (``gain.kp``) or of one controller (``pid.kp``), or a task argument
 (``task.amplitude_deg``). Values: ``start:stop:count`` (``linspace``; add ``:log`` for
@@ -35,5 +38,6 @@ By default the controllers are designed for the nominal parameters (the defaults
 Modules, in import order: ``axes`` (names and values), ``runs`` (one run, its id),
 ``expand`` (a spec into runs), ``spec`` (SweepSpec, build_spec), ``toml_file`` (specs
 from TOML and options), ``results`` (results.csv), ``worker`` (one run in a worker),
-``runner`` (the sweep folder and the resumable loop).
+``runner`` (the sweep folder and the resumable loop), ``study`` (a sweep in one call from
+Python: ``knee_testbed.run_sweep`` chooses the executor and records the resume command).
 """
