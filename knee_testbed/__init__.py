@@ -40,35 +40,59 @@ __version__ = "0.1.0"
 __all__ = [
     "FIDELITIES",
     "TASKS",
+    "Comparison",
     "Fidelity",
     "KneeParams",
     "KneeTestbedError",
     "PlantLibraryError",
     "KneePhysics",
+    "Report",
     "Result",
+    "SweepPlan",
+    "SweepSummary",
     "TaskInfo",
     "build_model",
     "build_spec",
+    "compare",
     "excite",
     "identify",
     "load",
     "load_result",
+    "plan_sweep",
+    "report",
     "rerun",
     "run_experiment",
+    "run_sweep",
     "task_info",
 ]
 
+_LAZY = {
+    "run_experiment": "knee_testbed.experiment",
+    "Result": "knee_testbed.experiment",
+    "load_result": "knee_testbed.experiment",
+    "rerun": "knee_testbed.experiment",
+    "compare": "knee_testbed.comparison",
+    "Comparison": "knee_testbed.comparison",
+    "report": "knee_testbed.redraw",
+    "Report": "knee_testbed.redraw",
+    "run_sweep": "knee_testbed.sweep.study",
+    "plan_sweep": "knee_testbed.sweep.study",
+    "SweepPlan": "knee_testbed.sweep.study",
+    "SweepSummary": "knee_testbed.sweep.runner",
+    "identify": "knee_testbed.identify",
+    "excite": "knee_testbed.identify",
+}
+"""Public name -> its module, imported on first use (they pull in rendering)."""
+
 
 def __getattr__(name: str):
-    """``run_experiment``, ``Result``, ``load_result`` and ``rerun`` (they pull in rendering),
-    ``identify`` and ``excite`` (matplotlib) are imported on first use."""
-    if name in ("run_experiment", "Result", "load_result", "rerun"):
-        from knee_testbed import experiment
-
-        return getattr(experiment, name)
-    if name in ("identify", "excite"):
+    """The names of ``_LAZY`` (runs, comparisons, reports, sweeps, identification) are
+    imported on first use: they pull in rendering or matplotlib."""
+    if name in _LAZY:
         import importlib
 
-        identification = importlib.import_module("knee_testbed.identify")  # callable: identify()
-        return identification if name == "identify" else identification.excite
+        module = importlib.import_module(_LAZY[name])
+        # The identify package is callable as its identify() (a module attribute of that
+        # name would be replaced by the subpackage as soon as it is imported).
+        return module if name == "identify" else getattr(module, name)
     raise AttributeError(f"module 'knee_testbed' has no attribute {name!r}")

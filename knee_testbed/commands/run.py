@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 
 from knee_testbed.commands.arguments import add_common_arguments, parse_assignments, video_settings
-from knee_testbed.commands.flags import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--controller", default="pid", help="registry name (default pid; see `list`)"
+        "--controller",
+        default="pid",
+        help="registry name (default pid; see `list`) or package.module:name of your own",
     )
     parser.add_argument(
         "--controller-set",
@@ -23,14 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import controllers
     from knee_testbed.experiment import format_path, run_experiment
     from knee_testbed.run_inputs import default_out
 
-    if args.controller not in controllers.REGISTRY:
-        raise UsageError(
-            f"--controller: unknown controller {args.controller!r}; choose one of {', '.join(controllers.REGISTRY)}"
-        )
     params = parse_assignments(args.set, "--set")
     gains = parse_assignments(args.gain, "--gain")
     design = None
