@@ -53,8 +53,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d
 from scipy.optimize import least_squares
 
-from knee_testbed.model import chain_inertias, fidelity_gaps
-from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+from knee_testbed.identify.impact_chain import ImpactChain, simulate, steps_per_sample
 
 APEX_ORDER_S = 0.01
 """A candidate apex is the largest s psi within this many seconds either side."""
@@ -72,72 +71,12 @@ reconstructed from the motor) a turning point inside the gap fits free motion wi
 0.003 deg and the chain a little better, where a strike leaves free motion 0.05 deg
 RMS or more away."""
 
-SUBSTEP_S = 1e-4
-"""Integration step of the chain, s (at most; a whole number of steps per log sample):
-(omega dt)^2 = 0.02 for the ``full`` chain's fastest mode, light parts on the gap ends."""
-
 FREE_S = 0.008
 """Free flight either side of the contact in each window, s."""
 
 MAX_STRIKES = 60
 """Strikes fitted per end, spread evenly over the log (a few hundredths of a second per
 fit: 3-6 s for a 20 s limit-cycle log)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class ImpactChain:
-    """The drive train a strike compresses (kg m^2, N m/rad, N m s/rad).
-
-    ``motor_inertia``: the motor side of the gaps; ``between_inertia``: the parts between
-    the last gap and the shank flex; ``shank_inertia``: the shank beyond the flex (or all
-    of the load side without one); the gap ends in series (``contact_*``); the shank
-    flex (``flex_stiffness`` 0: none); ``rigid``: the gap ends are rigid stops.
-    """
-
-    motor_inertia: float
-    between_inertia: float
-    shank_inertia: float
-    contact_stiffness: float
-    contact_damping: float
-    flex_stiffness: float
-    flex_damping: float
-    rigid: bool
-    flex_seen: float = 0.0
-    """Share of the flex's deflection in the psi the strikes are measured on: 0 for the
-    knee encoder, which sits at the joint before the flex (thesis sec. 4.2); the knee
-    reconstructed from the drive train's momentum (``knee_testbed.identify.shank``) is the
-    load side's inertia-weighted angle, and sees the shank's share of it."""
-
-    @classmethod
-    def of(
-        cls, params: KneeParams, fidelity: str | Fidelity, flex_seen: float = 0.0
-    ) -> ImpactChain:
-        """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``, its
-        strikes seen with ``flex_seen`` of the flex's deflection."""
-        features = fidelity_features(fidelity)
-        stages = max(1, len(fidelity_gaps(params, features)))
-        motor, between, shank = chain_inertias(params, features)
-        return cls(
-            motor_inertia=motor,
-            between_inertia=between,
-            shank_inertia=shank,
-            contact_stiffness=params.contact_stiffness / stages,
-            contact_damping=params.contact_damping / stages,
-            flex_stiffness=params.shank_stiffness if features.shank_flex else 0.0,
-            flex_damping=params.shank_damping if features.shank_flex else 0.0,
-            rigid=not features.elastic_gap_ends,
-            flex_seen=flex_seen if features.shank_flex else 0.0,
-        )
-
-    def contact_time(self) -> float:
-        """Half a period of the contact's oscillation (s); 0 for rigid ends."""
-        if self.rigid:
-            return 0.0
-        stiffness = self.contact_stiffness
-        if self.flex_stiffness > 0:
-            stiffness = 1.0 / (1.0 / stiffness + 1.0 / self.flex_stiffness)
-        load = self.between_inertia + self.shank_inertia
-        return math.pi / math.sqrt(stiffness * (1.0 / self.motor_inertia + 1.0 / load))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -217,69 +156,6 @@ def _spread(index: np.ndarray, count: int) -> np.ndarray:
     return index[np.round(np.linspace(0, len(index) - 1, count)).astype(int)]
 
 
-def _substeps(h: float) -> int:
-    return max(1, math.ceil(h / SUBSTEP_S - 1e-9))
-
-
-def _simulate(
-    samples: int,
-    h: float,
-    drive: np.ndarray,
-    y0: float,
-    v0: float,
-    g0: float,
-    g1: float,
-    chain: ImpactChain,
-) -> tuple[np.ndarray, bool]:
-    """s psi - c at ``samples`` samples h apart of the chain (module docstring), started
-    free with the flex relaxed, semi-implicit Euler at h / _substeps(h); and whether it ran
-    into the end. ``drive`` holds over each sample interval."""
-    substeps = _substeps(h)
-    dt = h / substeps
-    out = np.empty(samples)
-    out[0] = y0
-    y, v, x, w = y0, v0, 0.0, 0.0
-    struck, stuck = False, False
-    inverse_motor = 1.0 / chain.motor_inertia
-    flexes = chain.flex_stiffness > 0
-    inverse_between = 1.0 / chain.between_inertia if flexes else 0.0
-    inverse_shank = 1.0 / chain.shank_inertia
-    k, d = chain.contact_stiffness, chain.contact_damping
-    for n in range((samples - 1) * substeps):
-        free = drive[n // substeps] - (g0 + g1 * n * dt)
-        if chain.rigid:
-            # Plastic stop: together while the free motion pushes them into the end.
-            if stuck and free > 0.0:
-                a = 0.0
-            else:
-                stuck = False
-                a = free
-            v += a * dt
-            if y + v * dt > 0.0 and not stuck:
-                struck, stuck, v, y = True, True, 0.0, 0.0
-            else:
-                y += v * dt
-        else:
-            force = 0.0
-            if y > 0.0:
-                spring = k * y
-                force = spring + min(max(d * v, -spring), spring)
-            if flexes:
-                flex = chain.flex_stiffness * x + chain.flex_damping * w
-                a = drive[n // substeps] - force * inverse_motor - (force - flex) * inverse_between
-                b = (force - flex) * inverse_between - flex * inverse_shank + g0 + g1 * n * dt
-                w += b * dt
-                x += w * dt
-            else:
-                a = free - force * (inverse_motor + inverse_shank)
-            v += a * dt
-            struck = struck or y <= 0.0 < y + v * dt
-            y += v * dt
-        if (n + 1) % substeps == 0:
-            out[(n + 1) // substeps] = y + chain.flex_seen * x
-    return out, struck
-
-
 def _fit(
     t: np.ndarray, y: np.ndarray, drive: np.ndarray, apex: int, h: float, chain: ImpactChain
 ) -> _Fit | None:
@@ -297,11 +173,11 @@ def _fit(
     x0 = [float(yy.max()) - depth, 0.0, rate0, 0.0, 0.0]
     scale = [1e-3, 1e-3, 1.0, 100.0, 1e4]
 
-    def simulate(p: np.ndarray) -> tuple[np.ndarray, bool]:
-        return _simulate(len(yy), h, ff, yy[0] - p[0] + p[1], p[2], p[3], p[4], chain)
+    def motion(p: np.ndarray) -> tuple[np.ndarray, bool]:
+        return simulate(len(yy), h, ff, yy[0] - p[0] + p[1], p[2], p[3], p[4], chain)
 
     def residual(p: np.ndarray) -> np.ndarray:
-        return simulate(p)[0] + p[0] - yy
+        return motion(p)[0] + p[0] - yy
 
     try:
         solution = least_squares(residual, x0, x_scale=scale, max_nfev=300)
@@ -312,7 +188,7 @@ def _fit(
         end=end,
         rms=float(np.sqrt(np.mean(solution.fun**2))),
         free_rms=free_rms,
-        struck=simulate(solution.x)[1],
+        struck=motion(solution.x)[1],
         in_contact=int(np.sum(yy >= end)),
         samples=len(yy),
     )
@@ -320,9 +196,9 @@ def _fit(
 
 def _free_flight_rms(tt: np.ndarray, yy: np.ndarray, drive: np.ndarray, h: float) -> float:
     """RMS residual of the best motion without contact: the drive's double integral (as
-    ``_simulate`` integrates it) plus a cubic in time (start, speed, and gravity's
+    ``impact_chain.simulate`` integrates it) plus a cubic in time (start, speed, and gravity's
     linear change)."""
-    substeps = _substeps(h)
+    substeps = steps_per_sample(h)
     dt = h / substeps
     rate = np.cumsum(np.repeat(drive[:-1], substeps)) * dt
     driven = np.r_[0.0, (np.cumsum(rate) * dt)[substeps - 1 :: substeps]]
