@@ -218,6 +218,7 @@ def _simulate(
     on_progress: Callable[[float], None] | None,
 ) -> Result:
     from dm_control.rl.control import PhysicsError
+    from dm_env import StepType, TimeStep
     from tqdm import tqdm
 
     from knee_testbed.video.frames import FrameInfo
@@ -248,6 +249,12 @@ def _simulate(
     report_every = max(1, int(round(1.0 / h)))
     read, clock, add = physics.readings, time.perf_counter, table.add
     readings = read()
+    # dm_control's Environment.step, call for call (the knee tasks never terminate and the
+    # run has no time limit), without its per-call dispatch; a test holds it bit for bit.
+    before_step, step_physics, after_step = task.before_step, physics.step, task.after_step
+    get_reward, get_observation = task.get_reward, task.get_observation
+    get_termination = task.get_termination
+    n_sub = int(round(h / physics.timestep()))
     try:
         for k in range(n):
             start = clock()
@@ -295,7 +302,16 @@ def _simulate(
                 recorder.record(physics, info, k)
             start = clock()
             try:
-                time_step = env.step(action)
+                before_step(action, physics)
+                step_physics(n_sub)
+                after_step(physics)
+                reward = get_reward(physics)
+                observation = get_observation(physics)
+                discount = get_termination(physics)
+                if discount is None:
+                    time_step = TimeStep(StepType.MID, reward, 1.0, observation)
+                else:
+                    time_step = TimeStep(StepType.LAST, reward, discount, observation)
             except PhysicsError as error:
                 divergence = _DivergenceError(t + h, f"MuJoCo: {error}")
             else:

@@ -251,3 +251,55 @@ def test_controller_designed_for_nominal_parameters_is_recorded_and_rerun(tmp_pa
         np.loadtxt(copy / "timeseries.csv", delimiter=",", skiprows=1),
         np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1),
     )
+
+
+class _Watching:
+    """A registered law that keeps a copy of every time step it is given."""
+
+    def __init__(self, law: str) -> None:
+        import controllers
+
+        self.name = law
+        self.law = controllers.make(law)
+        self.seen: list[tuple] = []
+
+    def reset(self) -> None:
+        self.law.reset()
+        self.seen = []
+
+    def __call__(self, time_step) -> np.ndarray:
+        observation = {key: value.copy() for key, value in time_step.observation.items()}
+        self.seen.append((time_step.step_type, time_step.reward, time_step.discount, observation))
+        return self.law(time_step)
+
+
+@pytest.mark.parametrize(
+    ("law", "task", "fidelity"),
+    [("pid", "track_sine", "full"), ("inverse", "step", "sandwiched"), ("robust", "hold", "ideal")],
+)
+def test_the_run_loop_steps_as_dm_control_s_environment_bit_for_bit(law, task, fidelity):
+    """run_experiment steps the task and the physics itself: the time steps its policy sees
+    and the states it records equal those of ``load()``'s Environment stepped by hand."""
+    steps = 400
+    ran = _Watching(law)
+    result = run_experiment(ran, task=task, fidelity=fidelity, duration=steps * 1e-3, seed=5)
+    stepped = _Watching(law)
+    env = knee_testbed.load(
+        task, fidelity=fidelity, seed=5, environment_kwargs={"time_limit": math.inf}
+    )
+    time_step = env.reset()
+    stepped.reset()
+    states = [env.physics.readings()]
+    for _ in range(steps):
+        time_step = env.step(stepped(time_step))
+        states.append(env.physics.readings())
+    assert len(ran.seen) == len(stepped.seen) == steps
+    for mine, theirs in zip(ran.seen, stepped.seen, strict=True):
+        assert mine[:3] == theirs[:3]
+        assert mine[3].keys() == theirs[3].keys()
+        for key in mine[3]:
+            assert np.array_equal(mine[3][key], theirs[3][key]), key
+    knee, motor, tip = (np.array([state[i] for state in states[:steps]]) for i in (0, 1, 9))
+    assert np.array_equal(result.timeseries["knee_angle"], knee)
+    assert np.array_equal(result.timeseries["motor_angle"], motor)
+    assert np.array_equal(result.timeseries["shank_tip_angle"], tip)
