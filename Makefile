@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test bench lint format clean venv
+.PHONY: demo test test-fast bench lint format clean venv
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,10 @@ test: $(STAMP)
 	$(BIN)/ruff check knee_testbed controllers tests
 	$(BIN)/ruff format --check knee_testbed controllers tests
 	$(BIN)/python -m pytest -q -n auto  # one process per core (xdist): about 10 min on 2 cores from a fresh clone (2026-12-17)
+
+# The edit loop: the unit-level tests only (no console processes, long simulations or pools).
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -n auto -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/knee-testbed bench

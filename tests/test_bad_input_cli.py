@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 from console import console
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 RUN = ["run", "--duration", "0.2", "--no-video", "--quiet"]
 VIDEO_RUN = ["run", "--duration", "0.2", "--quiet"]
 COMPARE = ["compare", "--duration", "0.2", "--no-video", "--quiet"]

@@ -25,6 +25,8 @@ from knee_testbed.thesis.ch3.loops import describing_function_analysis
 from knee_testbed.thesis.ch3.study import OUTCOMES, classify, run_study
 from knee_testbed.thesis.ch3.study_figure import plot_study
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 PLANT = CameraPanParams()
 MOTOR = {"motor_gain": PLANT.motor_gain, "motor_time_constant": PLANT.motor_time_constant}
 

@@ -31,6 +31,8 @@ from knee_testbed.thesis.ch4.runs import (
 from knee_testbed.thesis.ch4.signals import FAST_FACTOR, signal_stats
 from knee_testbed.thesis.ch4.table import TABLE_COLUMNS, table_csv, table_rows
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 DURATION = "3"
 
 

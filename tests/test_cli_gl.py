@@ -6,6 +6,10 @@ import os
 import subprocess
 import sys
 
+import pytest
+
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 def test_missing_gl_backend_names_the_package(tmp_path):
     out = tmp_path / "run"

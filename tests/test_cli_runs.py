@@ -16,6 +16,8 @@ from knee_testbed.cli import main
 from knee_testbed.params import field_names
 from knee_testbed.video.encode import video_info
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 VIDEO = ["--fps", "10", "--video-size", "160x120"]
 UNSTABLE = [
     "--set",

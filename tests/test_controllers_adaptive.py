@@ -15,6 +15,8 @@ from controllers.projection import project_rate, projected_step
 from knee_testbed.backlash import su_hysteresis, su_step
 from knee_testbed.params import KneeParams
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 def test_defaults_are_table_4_4():
     gains = controllers.make("adaptive").gains

@@ -12,6 +12,8 @@ import controllers
 from controllers.inverse import LEFT, RIGHT, AdaptiveBacklashInverse, BacklashInverse
 from knee_testbed.backlash import play_step
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 H = 1e-3
 
 

@@ -15,6 +15,8 @@ from controllers.neural import N_INPUTS, HebbianNetwork, NeuralBacklash, sigmoid
 from controllers.plant import NominalPlant
 from knee_testbed.params import KneeParams
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 class _Step:
     def __init__(self, observation):

@@ -17,6 +17,8 @@ from controllers.optimal import GapTraversal, OptimalGapTraversal, TraversalPlan
 from controllers.plant import NominalPlant
 from knee_testbed.params import KneeParams
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 class _Step:
     def __init__(self, observation):

@@ -16,6 +16,8 @@ import knee_testbed
 from controllers.optimal_identified import OptimalIdentified
 from knee_testbed.params import KneeParams
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 HALF_GAP = math.radians(KneeParams().total_gap_deg) / 2
 
 

@@ -14,6 +14,8 @@ from controllers.plant import LEG_LENGTH_UNCERTAINTY, NominalPlant
 from knee_testbed.backlash import play_step
 from knee_testbed.params import KneeParams
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 def test_defaults_are_table_4_4():
     gains = controllers.make("robust").gains

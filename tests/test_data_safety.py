@@ -15,6 +15,8 @@ from console import console
 
 from knee_testbed import output
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 QUICK_RUN = ["run", "--duration", "0.2", "--no-video", "--quiet"]
 COMMANDS = {
     "run": QUICK_RUN,

@@ -34,6 +34,8 @@ from knee_testbed.model import chain_inertias
 from knee_testbed.output import foreign_entry
 from knee_testbed.params import FIDELITIES, KneeParams
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 SINE = {"amplitude_deg": 30.0, "period": 12.0}
 """A reversing reference that crosses the gap every 6 s (thesis sec. 4.4's 30 deg, faster)."""
 

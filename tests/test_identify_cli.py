@@ -14,6 +14,8 @@ from console import console
 import knee_testbed
 from knee_testbed import timeseries
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 def cli(*args: str, cwd) -> subprocess.CompletedProcess[str]:
     return console("identify", *args, cwd=cwd)

@@ -10,6 +10,10 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 def children_of(pid: int) -> set[int]:
     """Every live descendant of ``pid``, from /proc (no psutil needed)."""

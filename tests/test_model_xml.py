@@ -14,6 +14,8 @@ from console import console
 from knee_testbed.model import build_model
 from knee_testbed.params import FIDELITIES, KneeParams
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 FIELDS = ("jnt_range", "jnt_limited", "dof_damping", "dof_armature", "dof_frictionloss",
           "body_mass", "body_inertia", "body_ipos", "actuator_gear", "actuator_ctrlrange")  # fmt: skip
 

@@ -162,6 +162,7 @@ def _same_run_on(physics: KneePhysics) -> np.ndarray:
     return np.array(trajectory)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_the_written_mjcf_steps_the_same_plant_in_a_process_with_only_mujoco(tmp_path, fidelity):
     """``knee-testbed model --xml`` (drift off, so the play is the gaps alone): loaded with
@@ -332,6 +333,7 @@ def test_a_plugin_config_out_of_range_is_one_line_and_exit_2(tmp_path, capsys, e
     assert names in error and "edited.xml" in error
 
 
+@pytest.mark.slow
 def test_model_check_through_the_console(tmp_path):
     """The same as a user runs it: one line and exit 2 for a bad file; the default plant's
     gaps for ``models/scene.xml``."""

@@ -16,6 +16,8 @@ from knee_testbed.video.frames import FrameInfo, FrameRenderer, coupling_occlude
 from knee_testbed.video.grid import compose_grid, grid_shape
 from knee_testbed.video.settings import VideoSettings, frame_steps, parse_size
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 SMALL = {"width": 160, "height": 120}
 
 

@@ -23,6 +23,8 @@ import pytest
 
 from knee_testbed.cli import main
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 CHROMIUM_FLAGS = [
     "--headless",
     "--no-sandbox",

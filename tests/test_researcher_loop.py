@@ -17,6 +17,8 @@ import knee_testbed
 from knee_testbed import timeseries
 from knee_testbed.timeseries import COLUMNS
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 QUICK = ["--duration", "1", "--no-video", "--quiet"]
 
 

@@ -15,6 +15,8 @@ from knee_testbed.thesis.ch4.sensitivity import (
 )
 from knee_testbed.thesis.ch4.sensitivity_plan import PLAUSIBLE_RANGES
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 def test_a_small_study_runs_every_law_on_sampled_plants(tmp_path, capsys):
     out = tmp_path / "study"

@@ -31,6 +31,8 @@ from knee_testbed.sweep.runner import _locked, run_sweep
 from knee_testbed.sweep.spec import SweepSpec, build_spec
 from knee_testbed.sweep.worker import execute_run, run_payload
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 
 def cli_spec(*words: str) -> SweepSpec:
     return spec_from_args(build_parser().parse_args(["sweep", *words]))

@@ -10,6 +10,8 @@ from knee_testbed.executors import DaskExecutor, LocalPool
 from knee_testbed.sweep.results import WALL_COLUMNS, comparable_rows, read_results
 from knee_testbed.sweep.runner import run_sweep
 
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 pytest.importorskip("distributed")
 
 WORDS = [

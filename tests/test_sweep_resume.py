@@ -11,6 +11,10 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # see pyproject.toml's markers
+
 COMMAND = [
     "sweep",
     "--controller", "pid,robust",
