@@ -140,7 +140,10 @@ def _rms_deg(a, b):
 
 @pytest.mark.parametrize(
     ("name", "volts", "duration"),
-    [("chirp", chirp(0.5, 0.1, 3.0, 10.0), 10.0), ("sine", sine(0.4, 1.5), 4.0)],
+    [
+        pytest.param("chirp", chirp(0.5, 0.1, 3.0, 10.0), 10.0, marks=pytest.mark.slow),
+        ("sine", sine(0.4, 1.5), 4.0),
+    ],
 )
 def test_sandwiched_follows_the_ode_of_the_same_chain(name, volts, duration):
     """Open loop on ``sandwiched``: the knee within what a 10 % change of the contact's K

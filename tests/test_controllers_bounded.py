@@ -58,6 +58,7 @@ def _run(name: str, fidelity: str, duration: float, seed: int = 0) -> tuple[np.n
     return np.asarray(knee), np.asarray(commands)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 @pytest.mark.parametrize("name", NAMES)
 def test_knee_stays_bounded_on_track_sine(name, fidelity):

@@ -67,9 +67,9 @@ def _lockstep(fidelity: str, task: str, duration: float):
     return worst, np.array(sides), stuck, sliding, np.array(ends), physics.clamp_preload()
 
 
-CASES = [(fidelity, "track_sine", 20.0) for fidelity in FIDELITIES] + [
-    (fidelity, task, 5.0) for fidelity in FIDELITIES for task in ("step", "hold")
-]
+CASES = [
+    pytest.param(fidelity, "track_sine", 20.0, marks=pytest.mark.slow) for fidelity in FIDELITIES
+] + [(fidelity, task, 5.0) for fidelity in FIDELITIES for task in ("step", "hold")]
 
 
 @pytest.mark.parametrize(("fidelity", "task", "duration"), CASES)
