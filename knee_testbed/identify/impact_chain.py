@@ -50,19 +50,18 @@ class ImpactChain:
     def of(cls, params: KneeParams, fidelity: Fidelity, flex_seen: float = 0.0) -> ImpactChain:
         """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``, its
         strikes seen with ``flex_seen`` of the flex's deflection."""
-        features = fidelity
-        stages = max(1, len(fidelity_gaps(params, features)))
-        motor, between, shank = chain_inertias(params, features)
+        stages = max(1, len(fidelity_gaps(params, fidelity)))
+        motor, between, shank = chain_inertias(params, fidelity)
         return cls(
             motor_inertia=motor,
             between_inertia=between,
             shank_inertia=shank,
             contact_stiffness=params.contact_stiffness / stages,
             contact_damping=params.contact_damping / stages,
-            flex_stiffness=params.shank_stiffness if features.shank_flex else 0.0,
-            flex_damping=params.shank_damping if features.shank_flex else 0.0,
-            rigid=not features.elastic_gap_ends,
-            flex_seen=flex_seen if features.shank_flex else 0.0,
+            flex_stiffness=params.shank_stiffness if fidelity.shank_flex else 0.0,
+            flex_damping=params.shank_damping if fidelity.shank_flex else 0.0,
+            rigid=not fidelity.elastic_gap_ends,
+            flex_seen=flex_seen if fidelity.shank_flex else 0.0,
         )
 
     def contact_time(self) -> float:
