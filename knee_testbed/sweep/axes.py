@@ -216,8 +216,7 @@ def _range_axis(
     count = int(count_value)
     if count > MAX_AXIS_POINTS:
         raise InvalidInputError(
-            f"{count} points on one axis; at most {MAX_AXIS_POINTS}, and a sweep runs"
-            " at most max_runs runs (default 10000)",
+            f"{count} points on one axis; an axis holds at most {MAX_AXIS_POINTS}",
             argument=where,
         )
     if count == 1 and start != stop:
@@ -278,8 +277,7 @@ def parse_seeds(value: Any, where: str = "seeds") -> tuple[int, ...]:
 def _check_seed_count(count: int, where: str) -> None:
     if count > MAX_AXIS_POINTS:
         raise InvalidInputError(
-            f"{count} seeds; at most {MAX_AXIS_POINTS}, and a sweep runs at most"
-            " max_runs runs (default 10000)",
+            f"{count} seeds; a sweep takes at most {MAX_AXIS_POINTS}",
             argument=where,
         )
 

@@ -4,7 +4,6 @@ first half period of the reference (thesis sec. 4.4.2)."""
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -18,9 +17,9 @@ PRELOAD_EVERY_S = 10.0
 
 def reference_period() -> float:
     """The period of ``track_sine``'s reference by default, s (the chapter runs it unchanged)."""
-    from knee_testbed.tasks import TrackSine
+    from knee_testbed.task_registry import TrackSineArguments
 
-    return float(inspect.signature(TrackSine.__init__).parameters["period"].default)
+    return TrackSineArguments().period
 
 
 def apparent_gap(series: Mapping[str, np.ndarray], start: float, stop: float) -> float:
