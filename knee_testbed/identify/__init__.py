@@ -36,6 +36,11 @@ class _CallablePackage(types.ModuleType):
 
 sys.modules[__name__].__class__ = _CallablePackage
 __signature__ = inspect.signature(identify)  # what help() and inspect show for the call
+# Calling the package is calling identify, so its docstring documents that call with
+# identify's own Parameters, Returns, Raises and Examples (appended, kept in one place).
+_CALL_DOC = inspect.cleandoc(identify.__doc__ or "")
+if "Parameters\n" in _CALL_DOC:  # not under python -OO, which strips docstrings
+    __doc__ = f"{__doc__}\n" + _CALL_DOC[_CALL_DOC.index("Parameters\n") :]
 
 __all__ = [
     "Excitation",

@@ -161,6 +161,15 @@ def excite(
         a drive train with a fitted mount clamp.
     UnsafeOutputError
         If ``out`` is a folder the testbed did not write.
+
+    Examples
+    --------
+    >>> from knee_testbed import identify
+    >>> result = identify.excite("full", seed=0)  # doctest: +SKIP
+    >>> print(result.estimate.summary())  # doctest: +SKIP
+    total gap 25.861 ± 0.027 deg (contact_ends, 2 crossings, 4739 samples)
+    >>> round(result.duration, 2)  # doctest: +SKIP
+    7.57
     """
     result = run_excitation(
         fidelity_features(fidelity),

@@ -89,11 +89,27 @@ ACCELERATION_WINDOW_S = 0.05
 
 
 class OnlyStruckError(InvalidInputError):
-    """An end of the dead zone is only struck, never rested against (a limit cycle)."""
+    """An end of the dead zone is only struck, never rested against (a limit cycle).
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong, in one sentence without the argument's name.
+    argument : str, optional
+        The Python argument the error is about (``"log"``).
+    """
 
 
 class NotReachedError(InvalidInputError):
-    """The turning points fitted as strikes at an end lie inside the range psi covers."""
+    """The turning points fitted as strikes at an end lie inside the range psi covers.
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong, in one sentence without the argument's name.
+    argument : str, optional
+        The Python argument the error is about (``"log"``).
+    """
 
 
 def from_encoders(
@@ -105,14 +121,39 @@ def from_encoders(
     fidelity: str | Fidelity = "full",
     params: KneeParams | None = None,
 ) -> GapEstimate:
-    """The dead-zone width from logged encoder angles (rad) at times t (s).
+    """The dead-zone width from logged encoder angles.
 
-    Resting contacts at both ends are used when the log has them, else its strikes,
-    which need the ``command`` (V, applied from each sample on) and the nominal drive
-    train: that of ``params`` at ``fidelity`` (a level's name or a ``Fidelity``), the model
-    the run was made on. ``InvalidInputError``
-    if the arrays differ in length or are not finite, the run does not cross the gap
-    twice, its strikes come without the command, or they do not fit the drive train.
+    Resting contacts at both ends are used when the log has them, else its strikes
+    (method ``struck_ends``), which need the ``command`` and the nominal drive train: that
+    of ``params`` at ``fidelity``, the model the run was made on.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times, s, increasing at a uniform period.
+    motor : array_like, shape (n,)
+        Motor (gearhead output) encoder angle, rad.
+    knee : array_like, shape (n,)
+        Knee encoder angle, rad.
+    command : array_like, shape (n,), optional
+        Motor command, V, applied from each sample on; needed only to measure strikes.
+    fidelity : str or Fidelity
+        The nominal drive train's fidelity level (a level's name or a ``Fidelity``);
+        default ``"full"``.
+    params : KneeParams, optional
+        The nominal drive train's parameters; default ``KneeParams()``.
+
+    Returns
+    -------
+    GapEstimate
+        The total gap and its time series (method ``contact_ends`` or ``struck_ends``).
+
+    Raises
+    ------
+    InvalidInputError
+        If the arrays differ in length or are not finite, the fidelity is unknown, the run
+        does not cross the gap twice, its strikes come without the command, or they do not
+        fit the drive train (``OnlyStruckError`` and ``NotReachedError`` are two of these).
     """
     features = fidelity_features(fidelity)
     t, motor, knee = (np.asarray(a, dtype=float) for a in (t, motor, knee))
@@ -160,8 +201,31 @@ def from_encoders(
 def estimate_from_strikes(
     t: np.ndarray, psi: np.ndarray, strikes: list[Strike], swung: int
 ) -> GapEstimate:
-    """The estimate of a log's strikes (module docstring); ``swung`` (``swings(psi)``)
-    for the message."""
+    """The estimate of a log's strikes (module docstring).
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s.
+    psi : numpy.ndarray, shape (n,)
+        Motor minus knee angle, rad.
+    strikes : list of Strike
+        The strikes found in the log (``find_strikes``).
+    swung : int
+        ``swings(psi)``, for the message when the strikes do not cross the gap twice.
+
+    Returns
+    -------
+    GapEstimate
+        The estimate with method ``struck_ends``.
+
+    Raises
+    ------
+    InvalidInputError
+        If the strikes kept cross the gap fewer than ``MIN_CROSSINGS`` times, their median
+        residual exceeds ``CHAIN_RESIDUAL_DEG`` (the drive train is not the run's), or psi
+        runs past an end further than its strikes do (``NotReachedError``).
+    """
     keep = fit_ends(strikes)[1] if strikes else np.zeros(0, dtype=bool)
     kept = [strike for strike, k in zip(strikes, keep, strict=True) if k]
     crossings = count_crossings([strike.side for strike in kept])
@@ -203,10 +267,26 @@ def estimate_from_strikes(
 def fit_ends(
     strikes: list[Strike], extra: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The strikes' ends fitted as two constants and a symmetric drift (module
-    docstring), plus the columns ``extra`` (one row per strike) if given: the
-    coefficients (upper, lower, drift..., extra...) and the mask of the strikes kept
-    (outliers beyond 4 robust sigmas, at least ``OUTLIER_DEG``, dropped)."""
+    """The strikes' ends fitted as two constants and a symmetric drift (module docstring).
+
+    Outliers beyond 4 robust sigmas, and at least ``OUTLIER_DEG`` off, are dropped; each
+    end keeps all its strikes if the fit would drop every one of them.
+
+    Parameters
+    ----------
+    strikes : list of Strike
+        The strikes to fit, at both ends.
+    extra : numpy.ndarray, shape (len(strikes), m), optional
+        Further columns of the regression, one row per strike.
+
+    Returns
+    -------
+    coefficients : numpy.ndarray
+        The fitted upper and lower end (rad), the drift's coefficients, then those of
+        ``extra``.
+    keep : numpy.ndarray of bool, shape (len(strikes),)
+        The mask of the strikes kept.
+    """
     ends = np.array([strike.end for strike in strikes])
     sides = np.array([strike.side for strike in strikes], dtype=float)
     drift = drift_basis(np.array([strike.t for strike in strikes]))
@@ -288,7 +368,18 @@ def _from_rests(
 
 
 def swings(psi: np.ndarray) -> int:
-    """Moves of psi between the outer END_BAND parts of its range, steady or not."""
+    """Moves of psi between the outer ``END_BAND`` parts of its range, steady or not.
+
+    Parameters
+    ----------
+    psi : numpy.ndarray, shape (n,)
+        Motor minus knee angle, rad.
+
+    Returns
+    -------
+    int
+        The number of changes of side between the two outer bands (0 if psi is constant).
+    """
     high, low = np.quantile(psi, [0.999, 0.001])
     band = END_BAND * (high - low) / 2
     if high - low <= 0:

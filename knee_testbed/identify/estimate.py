@@ -41,12 +41,33 @@ MIN_CROSSINGS = 2
 class GapEstimate:
     """An identified total dead-zone width, degrees, and how it was obtained.
 
-    ``total_gap_deg`` is the distance between the two zero-load ends fitted to all the
-    contact samples; ``gap_deg`` the width over time (sampled at ``t``, s), and
-    ``total_gap_std_deg`` the standard deviation of the per-phase widths (drift and
-    estimation noise together). ``ends_deg`` are the zero-load ends (lower, upper) in the
-    estimator's coordinate (motor minus knee, or motor angle at which the knee hangs
-    level). ``samples_used`` counts the log samples the fit kept.
+    Parameters
+    ----------
+    total_gap_deg : float
+        The distance between the two zero-load ends fitted to all the contact samples, deg.
+    total_gap_std_deg : float
+        The standard deviation of the per-phase widths (drift and estimation noise
+        together), deg.
+    method : str
+        The estimator: ``"contact_ends"``, ``"struck_ends"`` (both encoders) or a motor-only
+        method.
+    samples_used : int
+        The log samples the fit kept.
+    crossings : int
+        Gap crossings the log contains (contact phases at alternating ends, less one).
+    ends_deg : tuple of float
+        The zero-load ends (lower, upper), deg, in the estimator's coordinate (motor minus
+        knee, or motor angle at which the knee hangs level).
+    t : numpy.ndarray
+        Times of the width's time series, s (every ``SERIES_STEP``).
+    gap_deg : numpy.ndarray
+        The width over time at ``t``, deg.
+    psi : numpy.ndarray, optional
+        Motor minus knee angle (rad, per log sample) the ends are measured in, where the
+        estimate reconstructed it rather than read it (motor-only strikes).
+    true_gap_deg : float, optional
+        The simulator's mean total gap over the log (deg), where the log recorded the gap
+        ends in force (a simulated run's ``gap_low``, ``gap_high``); None otherwise.
     """
 
     total_gap_deg: float
@@ -65,13 +86,27 @@ class GapEstimate:
     ends in force (a simulated run's ``gap_low``, ``gap_high``); None otherwise."""
 
     def summary(self) -> str:
-        """One line for a terminal."""
+        """One line for a terminal.
+
+        Returns
+        -------
+        str
+            The total gap with its spread, the method, crossings and samples used.
+        """
         return (
             f"total gap {self.total_gap_deg:.3f} ± {self.total_gap_std_deg:.3f} deg"
             f" ({self.method}, {self.crossings} crossings, {self.samples_used} samples)"
         )
 
     def to_json(self) -> dict[str, Any]:
+        """The estimate as identified.json holds it.
+
+        Returns
+        -------
+        dict
+            The scalar fields, ``ends_deg`` as a list, and ``series`` (``t`` in s,
+            ``total_gap_deg`` in deg) as lists; ``psi`` and ``true_gap_deg`` are left out.
+        """
         return {
             "total_gap_deg": self.total_gap_deg,
             "total_gap_std_deg": self.total_gap_std_deg,
@@ -84,7 +119,23 @@ class GapEstimate:
 
 
 def sample_period(t: np.ndarray) -> float:
-    """The log's (uniform) sample period, s; ValueError if t does not increase."""
+    """The log's (uniform) sample period.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s.
+
+    Returns
+    -------
+    float
+        The median step of ``t``, s.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``t`` has fewer than 3 samples or does not increase.
+    """
     steps = np.diff(t)
     if len(t) < 3 or not np.all(steps > 0):
         raise InvalidInputError(
@@ -94,7 +145,24 @@ def sample_period(t: np.ndarray) -> float:
 
 
 def derivatives(x: np.ndarray, h: float, window_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """First and second derivative of a quantised signal (Savitzky-Golay, quadratic)."""
+    """First and second derivative of a quantised signal (Savitzky-Golay, quadratic).
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (n,)
+        The signal, sampled every ``h``.
+    h : float
+        Sample period, s.
+    window_s : float
+        Length of the filter's window, s (at least 5 samples, odd, at most the signal).
+
+    Returns
+    -------
+    rate : numpy.ndarray, shape (n,)
+        dx/dt, x's unit per s.
+    acceleration : numpy.ndarray, shape (n,)
+        d2x/dt2, x's unit per s^2.
+    """
     window = max(5, int(round(window_s / h)) | 1)
     if window > len(x):
         window = len(x) if len(x) % 2 else len(x) - 1
@@ -106,8 +174,26 @@ def derivatives(x: np.ndarray, h: float, window_s: float) -> tuple[np.ndarray, n
 def load_torque(
     u: np.ndarray, rate: np.ndarray, acceleration: np.ndarray, params: KneeParams
 ) -> np.ndarray:
-    """r = K u - D theta_m' - J_m theta_m'', N m, with the nominal drive of ``params``:
-    the torque the motor passes on to the rest of the chain."""
+    """The torque the motor passes on to the rest of the chain, with the nominal drive.
+
+    r = K u - D theta_m' - J_m theta_m'', with K, D and J_m those of ``params``.
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        Motor command, V.
+    rate : numpy.ndarray
+        Motor angular rate, rad/s.
+    acceleration : numpy.ndarray
+        Motor angular acceleration, rad/s^2.
+    params : KneeParams
+        The nominal drive train.
+
+    Returns
+    -------
+    numpy.ndarray
+        The torque, N m, elementwise.
+    """
     # J_m: the reflected rotor; the rotor's and gearhead shaft's own inertia add 4e-6.
     return (
         params.torque_at_1v * u
@@ -119,29 +205,83 @@ def load_torque(
 def drive_acceleration(
     t: np.ndarray, u: np.ndarray, motor: np.ndarray, params: KneeParams
 ) -> np.ndarray:
-    """(K u - D theta_m') / J_m over each sample interval, rad/s^2: the acceleration the
-    command (V, applied from each sample on) and the motor's damping give the free motor,
-    with the motor encoder's mean rate over the interval."""
+    """The acceleration the command and the motor's damping give the free motor.
+
+    (K u - D theta_m') / J_m over each sample interval, with the motor encoder's mean
+    rate over the interval.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s.
+    u : numpy.ndarray, shape (n,)
+        Motor command, V, applied from each sample on.
+    motor : numpy.ndarray, shape (n,)
+        Motor encoder angle, rad.
+    params : KneeParams
+        The nominal drive train.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The acceleration, rad/s^2.
+    """
     rate = interval_rates(t, motor)
     return load_torque(u, rate, np.zeros_like(rate), params) / params.motor_armature
 
 
 def interval_rates(t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """x's mean rate over each sample interval [t_k, t_k+1), the last one repeated."""
+    """x's mean rate over each sample interval [t_k, t_k+1), the last one repeated.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s.
+    x : numpy.ndarray, shape (n,)
+        The signal.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The rates, x's unit per s.
+    """
     rate = np.diff(x) / np.diff(t)
     return np.r_[rate, rate[-1]]
 
 
 def rolling_span(x: np.ndarray, width: int) -> np.ndarray:
-    """Peak-to-peak of x over a centred window of ``width`` samples."""
+    """Peak-to-peak of x over a centred window of ``width`` samples.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (n,)
+        The signal.
+    width : int
+        The window, samples (the ends repeat the nearest sample).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The span at each sample, x's unit.
+    """
     return maximum_filter1d(x, width, mode="nearest") - minimum_filter1d(x, width, mode="nearest")
 
 
 def phases(side: np.ndarray) -> list[tuple[int, int, int]]:
-    """Contact phases (start, stop, side) from per-sample sides (-1, +1; 0 = unused).
+    """Contact phases from per-sample sides.
 
     Used samples at one end, with no used sample at the other end between them, are one
     phase (a pause in the contact is no crossing).
+
+    Parameters
+    ----------
+    side : numpy.ndarray of int, shape (n,)
+        Each sample's side: -1 (lower end), +1 (upper end) or 0 (unused).
+
+    Returns
+    -------
+    list of tuple of int
+        ``(start, stop, side)`` of each phase, ``stop`` one past its last used sample.
     """
     out: list[list[int]] = []
     for index in np.flatnonzero(side):
@@ -156,7 +296,21 @@ def phases(side: np.ndarray) -> list[tuple[int, int, int]]:
 def robust_lstsq(rows: np.ndarray, y: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
     """Least squares that drops outliers (4 robust sigmas, at least ``floor``) twice.
 
-    Returns the coefficients and the mask of the samples kept.
+    Parameters
+    ----------
+    rows : numpy.ndarray, shape (n, m)
+        The regressors, one row per sample.
+    y : numpy.ndarray, shape (n,)
+        The values fitted.
+    floor : float
+        The least residual that counts as an outlier, y's unit.
+
+    Returns
+    -------
+    coefficients : numpy.ndarray, shape (m,)
+        The fit of the samples kept.
+    keep : numpy.ndarray of bool, shape (n,)
+        The mask of the samples kept.
     """
     keep = np.ones(len(y), dtype=bool)
     coefficients = np.zeros(rows.shape[1])
@@ -169,7 +323,19 @@ def robust_lstsq(rows: np.ndarray, y: np.ndarray, floor: float) -> tuple[np.ndar
 
 
 def drift_basis(times: np.ndarray) -> np.ndarray:
-    """Columns of a smooth function of time without its constant (DRIFT_KNOT_S)."""
+    """Columns of a smooth function of time without its constant (``DRIFT_KNOT_S``).
+
+    Parameters
+    ----------
+    times : numpy.ndarray, shape (n,)
+        The samples' times, s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, degree)
+        Legendre polynomials of degree 1 to ``ceil(span / DRIFT_KNOT_S)`` (at most
+        ``DRIFT_DEGREE_MAX``) of the times scaled onto [-1, 1].
+    """
     span = max(float(np.ptp(times)), 1e-9)
     degree = int(min(DRIFT_DEGREE_MAX, math.ceil(span / DRIFT_KNOT_S)))
     scaled = 2 * (times - times.min()) / span - 1
@@ -177,12 +343,41 @@ def drift_basis(times: np.ndarray) -> np.ndarray:
 
 
 def count_crossings(sides: list[int]) -> int:
-    """Gap crossings in a sequence of contact sides (+1, -1): changes of side."""
+    """Gap crossings in a sequence of contact sides: changes of side.
+
+    Parameters
+    ----------
+    sides : list of int
+        The contact sides (+1, -1) in time order.
+
+    Returns
+    -------
+    int
+        The number of changes of side.
+    """
     return sum(1 for a, b in zip(sides, sides[1:], strict=False) if a != b)
 
 
 def require_crossings(sides: list[int], what: str) -> int:
-    """Number of gap crossings in a sequence of phase sides; ValueError below MIN_CROSSINGS."""
+    """The number of gap crossings in a sequence of phase sides, at least ``MIN_CROSSINGS``.
+
+    Parameters
+    ----------
+    sides : list of int
+        The phases' sides (+1, -1) in time order.
+    what : str
+        The argument named in the error.
+
+    Returns
+    -------
+    int
+        The number of crossings.
+
+    Raises
+    ------
+    InvalidInputError
+        If there are fewer than ``MIN_CROSSINGS``.
+    """
     crossings = count_crossings(sides)
     if crossings < MIN_CROSSINGS:
         raise InvalidInputError(
@@ -196,11 +391,27 @@ def require_crossings(sides: list[int], what: str) -> int:
 def width_series(
     t: np.ndarray, sample_t: np.ndarray, sample_width: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A smooth time series (SERIES_STEP, SERIES_SMOOTHING) of scattered width samples.
+    """A smooth time series (``SERIES_STEP``, ``SERIES_SMOOTHING``) of scattered width samples.
 
-    Samples are reduced to one median per SERIES_STEP bin; the series is the Gaussian
+    Samples are reduced to one median per ``SERIES_STEP`` bin; the series is the Gaussian
     kernel average of those medians, so it holds the last estimate across stretches
     without contact (the crossings) and interpolates between them.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The log's sample times, s (the series spans ``t[0]`` to ``t[-1]``).
+    sample_t : numpy.ndarray, shape (k,)
+        Times of the width samples, s.
+    sample_width : numpy.ndarray, shape (k,)
+        The width samples.
+
+    Returns
+    -------
+    grid : numpy.ndarray
+        The series' times, s, every ``SERIES_STEP``.
+    series : numpy.ndarray
+        The smoothed width at each time, in the samples' unit.
     """
     grid = np.arange(t[0], t[-1] + 0.5 * SERIES_STEP, SERIES_STEP)
     bins = np.clip(((sample_t - t[0]) / SERIES_STEP).astype(int), 0, len(grid) - 1)
@@ -230,7 +441,37 @@ def summarise(
     samples_used: int,
     crossings: int,
 ) -> GapEstimate:
-    """The GapEstimate of width samples (rad) and per-phase widths (rad)."""
+    """The GapEstimate of width samples and per-phase widths.
+
+    Parameters
+    ----------
+    method : str
+        The estimator's name, stored in the estimate.
+    t : numpy.ndarray
+        The log's sample times, s.
+    sample_t : numpy.ndarray, shape (k,)
+        Times of the width samples, s.
+    sample_width : numpy.ndarray, shape (k,)
+        The width samples, rad.
+    phase_widths : list of float
+        One width per contact phase, rad (their spread is ``total_gap_std_deg``).
+    ends : tuple of float
+        The zero-load ends (lower, upper), rad.
+    samples_used : int
+        The log samples the fit kept.
+    crossings : int
+        Gap crossings in the log.
+
+    Returns
+    -------
+    GapEstimate
+        The estimate, in degrees.
+
+    Raises
+    ------
+    InvalidInputError
+        If there are no width samples.
+    """
     if len(sample_t) == 0:
         raise InvalidInputError(
             f"no contact phase usable for the {method} estimate", argument="log"

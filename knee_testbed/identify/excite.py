@@ -34,9 +34,24 @@ SERVO_KD = 0.5
 
 @dataclasses.dataclass(frozen=True)
 class Excitation:
-    """The estimate, the simulated time the experiment took (s), its log, the
-    environment it ran on (whose physics and task hold the true gap, for checking), its
-    settings, and the folder it was written to (None when it was not)."""
+    """An identification experiment's outcome (``run_excitation``).
+
+    Parameters
+    ----------
+    estimate : GapEstimate
+        The gap identified from the log.
+    duration : float
+        The simulated time the experiment took, s.
+    log : dict of str to numpy.ndarray
+        Columns ``t`` (s), ``u`` (V), ``motor_encoder`` and ``knee_encoder`` (rad).
+    environment : Any
+        The environment it ran on, whose physics and task hold the true gap, for checking.
+    settings : dict
+        Its settings: fidelity, seed, motor_only, speed, turn, lift_deg, margin and the
+        parameters.
+    path : Path, optional
+        The folder it was written to; None when it was not.
+    """
 
     estimate: GapEstimate
     duration: float
@@ -53,6 +68,24 @@ def sweep_reference(
 
     A triangle of angle whose corners are rounded: the rate reverses linearly over
     ``turn`` s instead of at once, which would set the carried shank ringing.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Times from the start, s, uniformly spaced.
+    amplitude : float
+        The triangle's amplitude A, rad.
+    speed : float
+        The rate along each leg, rad/s.
+    turn : float
+        How long each reversal takes, s.
+
+    Returns
+    -------
+    angle : numpy.ndarray, shape (n,)
+        The motor's angle from its start, rad.
+    rate : numpy.ndarray, shape (n,)
+        Its rate, rad/s (0 once the sweep is over).
     """
     leg = amplitude / speed
     h = float(t[1] - t[0])
@@ -77,10 +110,42 @@ def run_excitation(
     lift_deg: float = 20.0,
     margin: float = 1.15,
 ) -> Excitation:
-    """Runs the sweep on ``knee_testbed.load("hold", ...)`` and identifies the gap
-    (``knee_testbed.identify.excite`` documents the arguments; this one writes nothing).
+    """Runs the sweep on ``knee_testbed.load("hold", ...)`` and identifies the gap.
 
-    The log holds ``t``, ``u``, ``motor_encoder``, ``knee_encoder``.
+    ``knee_testbed.identify.excite`` is the public call, which may also write the
+    result; this one writes nothing.
+
+    Parameters
+    ----------
+    fidelity : Fidelity
+        The plant's fidelity level, resolved.
+    params : KneeParams, optional
+        The plant's (and nominal) parameters; default ``KneeParams()``.
+    seed : int
+        The environment's seed.
+    motor_only : bool
+        Identify from the command and the motor encoder alone.
+    speed : float
+        The motor's sweep rate, rad/s (positive).
+    turn : float
+        How long each reversal takes, s.
+    lift_deg : float
+        How far beyond the gap each leg lifts the shank, deg (positive).
+    margin : float
+        Factor (at least 1) on the nominal gap, for an error in it.
+
+    Returns
+    -------
+    Excitation
+        The estimate, the simulated duration, the log (``t``, ``u``,
+        ``motor_encoder``, ``knee_encoder``), the environment and the settings; ``path``
+        None.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``speed`` or ``lift_deg`` is not positive, ``margin`` is below 1, or
+        ``motor_only`` is asked of a drive train with a fitted mount clamp.
     """
     params = params or KneeParams()
     for name, value in (("speed", speed), ("lift_deg", lift_deg)):

@@ -54,8 +54,27 @@ TRUTH: tuple[str, ...] = ("gap_low", "gap_high")
 def read_log(
     folder: str | Path, columns: tuple[str, ...], optional: tuple[str, ...] = ()
 ) -> dict[str, np.ndarray]:
-    """The named columns of the folder's timeseries, and those of ``optional`` it holds;
-    ``InvalidRunFolderError`` naming what is missing."""
+    """The named columns of the folder's timeseries, and those of ``optional`` it holds.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A run folder (its ``timeseries.csv`` or ``.npz``).
+    columns : tuple of str
+        The columns the log must hold.
+    optional : tuple of str
+        Columns read when the timeseries holds them.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The columns, by name.
+
+    Raises
+    ------
+    InvalidRunFolderError
+        If a column of ``columns`` is missing or the log has fewer than 3 samples.
+    """
     path = timeseries.find(folder)
     series = timeseries.read(path)
     missing = [name for name in columns if name not in series]
@@ -156,8 +175,31 @@ def identify_folder(
 def estimate_log(
     log: dict[str, np.ndarray], motor_only: bool, params: KneeParams, fidelity: Fidelity
 ) -> GapEstimate:
-    """The gap estimate of a log's columns (``BOTH_ENCODERS`` and ``u`` if it has it, or
-    ``MOTOR_ONLY``), with ``true_gap_deg`` from its ``TRUTH`` columns where it has them."""
+    """The gap estimate of a log's columns.
+
+    Parameters
+    ----------
+    log : dict of str to numpy.ndarray
+        ``BOTH_ENCODERS`` (and ``u`` if the log has it) or ``MOTOR_ONLY``, and the
+        ``TRUTH`` columns where the log recorded them.
+    motor_only : bool
+        Estimate from the command and the motor encoder alone (``from_motor``).
+    params : KneeParams
+        The nominal drive train's parameters.
+    fidelity : Fidelity
+        The nominal drive train's fidelity level, resolved.
+
+    Returns
+    -------
+    GapEstimate
+        The estimate, with ``true_gap_deg`` (the mean of ``gap_high - gap_low``) where the
+        log has the ``TRUTH`` columns.
+
+    Raises
+    ------
+    InvalidInputError
+        If the log does not identify the gap (``from_encoders``, ``from_motor``).
+    """
     if motor_only:
         estimate = from_motor(log["t"], log["u"], log["motor_encoder"], params, fidelity)
     else:
@@ -183,6 +225,21 @@ def write_identified(estimate: GapEstimate, log: dict[str, np.ndarray], folder: 
     testbed wrote whole it is rewritten over every file; in any other folder it gets (or
     keeps) entries for these two only, so a later identification may replace them and
     nothing else of the folder counts as the testbed's.
+
+    Parameters
+    ----------
+    estimate : GapEstimate
+        The estimate written (``GapEstimate.to_json``) and drawn.
+    log : dict of str to numpy.ndarray
+        The log it came from, drawn under the estimated band.
+    folder : str or Path
+        An existing folder.
+
+    Raises
+    ------
+    UnsafeOutputError
+        If ``folder`` is not a folder, holds a manifest the testbed did not write, or holds
+        an identified.* file its manifest does not list unchanged.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -227,9 +284,30 @@ def _listed_unchanged(folder: Path, name: str, manifest: dict | None) -> bool:
 
 
 def save_excitation(result: Excitation, out: str | Path) -> Path:
-    """A new folder ``out`` (replaced only if the testbed wrote it) with the experiment's
-    log (timeseries.csv: t, u, motor_encoder, knee_encoder), identified.json (plus the
-    experiment's settings and simulated duration) and identified.png."""
+    """A new folder ``out`` with an excitation's log, identified.json and identified.png.
+
+    The log is timeseries.csv (``t``, ``u``, ``motor_encoder``, ``knee_encoder``);
+    identified.json adds the experiment's settings and simulated duration
+    (``excitation``). The folder is written beside ``out`` and renamed to it when complete
+    (``output.staged_folder``).
+
+    Parameters
+    ----------
+    result : Excitation
+        The experiment (``run_excitation``).
+    out : str or Path
+        The folder to write: new, or replaced only if the testbed wrote it.
+
+    Returns
+    -------
+    Path
+        ``out``, resolved.
+
+    Raises
+    ------
+    ValueError
+        If ``out`` may not be replaced or cannot be written (``output.check_out``).
+    """
     with staged_folder(out) as folder:
         columns = ("t", "u", "motor_encoder", "knee_encoder")
         table = np.column_stack([result.log[name] for name in columns])
@@ -249,9 +327,24 @@ def save_excitation(result: Excitation, out: str | Path) -> Path:
 
 
 def plot_identified(estimate: GapEstimate, log: dict[str, np.ndarray]) -> Figure:
-    """Motor minus knee encoder with the estimated band; for a motor-only log the motor
+    """The log's psi with the estimated band, and the width over time.
+
+    For a two-encoder log psi is motor minus knee encoder; for a motor-only log the motor
     encoder, the band being the motor angles at which each end holds the shank level, or
-    (motor-only strikes) motor minus the reconstructed knee."""
+    (motor-only strikes) motor minus the reconstructed knee.
+
+    Parameters
+    ----------
+    estimate : GapEstimate
+        The estimate drawn.
+    log : dict of str to numpy.ndarray
+        The log it came from (``t``, ``motor_encoder`` and, if present, ``knee_encoder``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels: psi (deg) with the band, and the total gap (deg) over time.
+    """
     figure = Figure(figsize=(9.0, 6.0), layout="constrained")
     axes, width_axes = figure.subplots(2, 1, sharex=True, height_ratios=(2, 1))
     t = log["t"]

@@ -105,11 +105,24 @@ MOVING_RATE = 0.01
 
 
 def check_motor_only(params: KneeParams, fidelity: Fidelity, argument: str) -> None:
-    """``InvalidInputError`` (about ``argument``) if the motor alone cannot identify this
-    drive train: a fitted mount clamp on a fidelity with dry friction.
+    """Refuse a drive train the motor alone cannot identify: a mount clamp, dry friction.
 
     Inside the gap the clamp passes the shank's load to the motor as an end stop would, at
     a place that moves only when it slips: from the motor alone the two look alike.
+
+    Parameters
+    ----------
+    params : KneeParams
+        The nominal drive train's parameters (``mount_clamp_torque``, N m).
+    fidelity : Fidelity
+        Its fidelity level, resolved.
+    argument : str
+        The argument the error names.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``fidelity.dry_friction`` and ``params.mount_clamp_torque > 0``.
     """
     if fidelity.dry_friction and params.mount_clamp_torque > 0:
         raise InvalidInputError(
@@ -128,14 +141,38 @@ def from_motor(
     params: KneeParams | None = None,
     fidelity: str | Fidelity = "full",
 ) -> GapEstimate:
-    """The dead-zone width from the command u (V, applied from each sample on) and the
-    motor encoder (rad); ``params`` and ``fidelity`` give the nominal drive train.
+    """The dead-zone width from the command and the motor encoder alone.
 
-    Loaded contacts at both ends are used when the log has them, else its strikes, on
-    the knee angle the drive train's momentum gives (module docstring). ``fidelity`` is
-    a level's name or a ``Fidelity``. ``InvalidInputError`` if
-    the arrays differ in length, are not finite, or the run does not cross the gap twice,
-    or if the drive train has a fitted mount clamp (its load inside the gap is an end's).
+    Loaded contacts at both ends are used when the log has them (method ``motor_load``),
+    else its strikes (``motor_strikes``), on the knee angle the drive train's momentum
+    gives (module docstring).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times, s, increasing.
+    u : array_like, shape (n,)
+        Motor command, V, applied from each sample on.
+    motor : array_like, shape (n,)
+        Motor (gearhead output) encoder angle, rad.
+    params : KneeParams, optional
+        The nominal drive train's parameters; default ``KneeParams()``.
+    fidelity : str or Fidelity
+        The nominal drive train's fidelity level (a level's name or a ``Fidelity``);
+        default ``"full"``.
+
+    Returns
+    -------
+    GapEstimate
+        The estimate; in motor angle (``motor_load``), or in motor minus the reconstructed
+        knee, which it holds in ``psi`` (``motor_strikes``).
+
+    Raises
+    ------
+    InvalidInputError
+        If the arrays differ in length or are not finite, the fidelity is unknown, the run
+        does not cross the gap twice, or the drive train has a fitted mount clamp on a
+        fidelity with dry friction (``check_motor_only``).
     """
     params = params or KneeParams()
     features = fidelity_features(fidelity)

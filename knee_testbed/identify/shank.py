@@ -51,11 +51,39 @@ def knee_from_motor(
     fidelity: Fidelity,
     start: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
-    """The knee angle (rad) at each sample from the command (V, applied from each sample
-    on) and the motor encoder (rad), from ``start``: the knee angle (rad) and the train's
-    momentum (N m s) at the first sample, by default the shank hanging at rest. Also its
-    change per rad of the start angle and per N m s of the start momentum, and the start
-    used."""
+    """The knee angle at each sample from the command and the motor encoder.
+
+    Integrates the drive train's angular momentum (module docstring) forward from
+    ``start``.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s.
+    u : numpy.ndarray, shape (n,)
+        Motor command, V, applied from each sample on.
+    motor : numpy.ndarray, shape (n,)
+        Motor encoder angle, rad.
+    params : KneeParams
+        The nominal drive train's parameters.
+    fidelity : Fidelity
+        Its fidelity level, resolved (the gearhead's dry friction counts only with
+        ``fidelity.dry_friction``).
+    start : tuple of float, optional
+        The knee angle (rad) and the train's momentum (N m s) at the first sample; default
+        the shank hanging at rest (angle 0, the motor side's momentum at its first rate).
+
+    Returns
+    -------
+    knee : numpy.ndarray, shape (n,)
+        The knee angle, rad.
+    per_angle : numpy.ndarray, shape (n,)
+        Its change per rad of the start angle.
+    per_momentum : numpy.ndarray, shape (n,)
+        Its change per N m s of the start momentum.
+    start : tuple of float
+        The start used (rad, N m s).
+    """
     motor_side, between, shank = chain_inertias(params, fidelity)
     h = np.diff(t)
     rate = interval_rates(t, motor)

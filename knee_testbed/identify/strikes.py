@@ -139,9 +139,25 @@ class ImpactChain:
 
 @dataclasses.dataclass(frozen=True)
 class Strike:
-    """One fitted strike: time (s) and sample index of the apex, end (+1 upper, -1
-    lower), the end's position c in psi (rad), how far past it the apex lies (rad), the
-    samples fitted, and the fit's RMS residual (rad)."""
+    """One fitted strike.
+
+    Parameters
+    ----------
+    t : float
+        Time of the apex, s.
+    index : int
+        Sample index of the apex.
+    side : int
+        The end struck: +1 upper, -1 lower.
+    end : float
+        The end's position c in psi, rad.
+    depth : float
+        How far past the end the apex lies, rad.
+    samples : int
+        The samples fitted.
+    rms : float
+        The fit's RMS residual, rad.
+    """
 
     t: float
     index: int
@@ -157,8 +173,24 @@ def find_strikes(
 ) -> list[Strike]:
     """The strikes of a log at either end (module docstring), in time order.
 
-    ``drive``: the acceleration (rad/s^2) the command and the motor's damping give the
-    motor over each sample interval (``estimate.drive_acceleration``).
+    At most ``MAX_STRIKES`` candidates per end, spread evenly over the log, are fitted.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s.
+    psi : numpy.ndarray, shape (n,)
+        Motor minus knee angle, rad.
+    drive : array_like, shape (n,)
+        The acceleration (rad/s^2) the command and the motor's damping give the motor
+        over each sample interval (``estimate.drive_acceleration``).
+    chain : ImpactChain
+        The nominal drive train the strikes are fitted with.
+
+    Returns
+    -------
+    list of Strike
+        The fits that pass as strikes, sorted by time.
     """
     drive = np.asarray(drive, dtype=float)
     h = float(np.median(np.diff(t)))
