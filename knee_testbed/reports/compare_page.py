@@ -17,7 +17,21 @@ from knee_testbed.reports.style import PAGE_CSS, data_uri
 
 
 def format_metric(key: str, value: Any) -> str:
-    """A metric for the table: radians with degrees, percentages, None as a dash."""
+    """A metric for the HTML table: radians with degrees, percentages, None as a dash.
+
+    Parameters
+    ----------
+    key : str
+        The metric's name (angle metrics, ``ANGLE_METRICS``, are in rad).
+    value : Any
+        Its value: None, bool, int, float or anything else.
+
+    Returns
+    -------
+    str
+        HTML: a dash for None, ``yes``/``no``, an int as is, an angle in degrees with its
+        radians, another float to 4 significant digits, else the escaped text.
+    """
     if value is None:
         return "&ndash;"
     if isinstance(value, bool):
@@ -75,6 +89,18 @@ SPREAD_KEYS = ("rms_error", "max_abs_error", "oscillation_rms", "mean_abs_u", "g
 
 
 def seed_range(config: Mapping[str, Any]) -> str:
+    """The seeds of a comparison across seeds, for a heading.
+
+    Parameters
+    ----------
+    config : Mapping
+        The comparison's config: ``seeds`` (a list), else ``seed``.
+
+    Returns
+    -------
+    str
+        ``"<first>-<last> (<n> runs each)"``.
+    """
     seeds = config.get("seeds") or [config.get("seed")]
     return f"{seeds[0]}-{seeds[-1]} ({len(seeds)} runs each)"
 
@@ -108,7 +134,19 @@ def _spread_table(
 
 
 def column_header(key: str) -> str:
-    """A metric's column header with its unit: degrees for angles."""
+    """A metric's column header with its unit: degrees for angles.
+
+    Parameters
+    ----------
+    key : str
+        The metric's name.
+
+    Returns
+    -------
+    str
+        ``"<key> (<unit>)"``: deg for angles, the unit in ``METRICS``, s for a ``_time``
+        key, ``share`` for a ``_fraction`` key; the key alone without a unit.
+    """
     if key in ANGLE_METRICS:
         return f"{key} (deg)"
     metric = METRICS.get(key)
@@ -130,7 +168,18 @@ def _video_tag(src: str, label: str) -> str:
 
 
 def metric_keys(results: Sequence[Any]) -> list[str]:
-    """Metric names in the order of the first run, then any others (no status keys)."""
+    """Metric names in the order of the first run, then any others (no status keys).
+
+    Parameters
+    ----------
+    results : Sequence
+        Run results (each with a ``metrics`` mapping).
+
+    Returns
+    -------
+    list of str
+        The names, without ``diverged``, ``diverged_at`` and ``divergence``.
+    """
     skip = {"diverged", "diverged_at", "divergence"}
     keys: list[str] = []
     for result in results:
@@ -152,8 +201,39 @@ def write_report(
     plots: Mapping[str, Path] | None = None,
     spread: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> Path:
-    """report.html in ``folder``: paths of videos are relative to it, images are embedded
-    (each run's plot.png, or ``plots[controller]`` when given)."""
+    """Write a comparison's report.html in ``folder``.
+
+    Paths of videos are relative to the folder; images are embedded as data URIs (each
+    run's plot.png, or ``plots[controller]`` when given).
+
+    Parameters
+    ----------
+    folder : str or Path
+        The comparison's folder (existing); report.html is written into it.
+    results : Sequence
+        The runs' results (``controller``, ``metrics``, ``diverged``, ``path``, ``config``).
+    config : Mapping
+        The comparison's config (``task``, ``duration``, ``fidelity``, ``seed``, ``seeds``,
+        ``created``), also shown whole.
+    title : str
+        The page's title and heading.
+    comparison_png : str or None
+        The comparison plot's file in ``folder``, embedded if it exists.
+    comparison_video : str or None
+        The side-by-side video's file in ``folder``, shown if it exists.
+    verdicts : Mapping, optional
+        ``{controller: (label, reason)}`` for the verdict column.
+    plots : Mapping, optional
+        ``{controller: path}`` of plots to embed instead of each run's plot.png.
+    spread : Mapping, optional
+        ``{controller: {metric: (mean, std), "diverged": n}}`` across seeds, shown in a
+        table of its own.
+
+    Returns
+    -------
+    Path
+        The report.html written.
+    """
     folder = Path(folder)
     parts = [
         "<!DOCTYPE html>",

@@ -66,6 +66,16 @@ def dead_zone(series: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]
 
     The knee angle is the motor angle plus the play hinges' angles (and the shank's small
     flex), so without contact load the knee lies within motor + [low, high].
+
+    Parameters
+    ----------
+    series : Mapping of str to numpy.ndarray
+        A run's timeseries (``gap_low`` and ``gap_high`` if recorded).
+
+    Returns
+    -------
+    tuple of numpy.ndarray or None
+        ``(low, high)``, rad, per sample; None without those columns.
     """
     if "gap_low" not in series or "gap_high" not in series:
         return None
@@ -83,12 +93,23 @@ def _first_sign_change(values: np.ndarray, start: int) -> int | None:
 
 
 def reversal_window(series: Mapping[str, np.ndarray]) -> tuple[float, float, str] | None:
-    """(start, end in s, what) of the zoom on the first reversal after the start-up, or None.
+    """The zoom on the first reversal after the start-up, or None.
 
     The reversal is the first crossing of the mount gap (contact leaves one end and
     reaches the other), else the reference's first change of direction, else its first
     step (a reference that is constant but for a few jumps), else the motor's first
     change of direction.
+
+    Parameters
+    ----------
+    series : Mapping of str to numpy.ndarray
+        A run's timeseries (``t``, ``contact``, ``reference``, ``motor_angle``).
+
+    Returns
+    -------
+    tuple of (float, float, str) or None
+        Start and end of the window (s, within the run) and what it shows (e.g.
+        ``"gap crossing"``); None for fewer than 3 samples or no reversal.
     """
     t = np.asarray(series["t"])
     if t.size < 3:
@@ -197,7 +218,15 @@ def _legend(figure: Figure, axes: Sequence[Any]) -> None:
 
 
 def plot_run(result: Any, path: str | Path) -> None:
-    """plot.png of a run (a ``Result``): ``run_figure`` at 100 dpi."""
+    """plot.png of a run: ``run_figure`` at 100 dpi.
+
+    Parameters
+    ----------
+    result : Result
+        The run (``knee_testbed.experiment``'s result, with its timeseries).
+    path : str or Path
+        The PNG file written.
+    """
     save_figure(run_figure(result), Path(path))
 
 
@@ -208,6 +237,16 @@ def run_figure(result: Any) -> Figure:
     play angle with its gap ends. Right: the knee against the motor (the backlash's
     hysteresis loop, inside the band of the dead zone) and a zoom on one reversal. One
     legend for the figure, one entry per meaning.
+
+    Parameters
+    ----------
+    result : Result
+        The run (its ``timeseries``, ``controller``, ``metrics``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure, not yet saved.
     """
     series = result.timeseries
     t = series["t"]
@@ -271,7 +310,15 @@ def run_figure(result: Any) -> Figure:
 
 
 def plot_comparison(results: Sequence[Any], path: str | Path) -> None:
-    """comparison.png: overlaid tracking errors, and one bar chart per metric."""
+    """comparison.png: overlaid tracking errors, and one bar chart per metric.
+
+    Parameters
+    ----------
+    results : Sequence of Result
+        The compared runs.
+    path : str or Path
+        The PNG file written.
+    """
     figure = Figure(figsize=(12, 9), layout="constrained")
     grid = figure.add_gridspec(3, 3, height_ratios=[1.4, 1, 1])
     errors = figure.add_subplot(grid[0, :])

@@ -17,14 +17,37 @@ from matplotlib.figure import Figure
 
 
 def new_figure(figsize: tuple[float, float], **kwargs: Any) -> Figure:
-    """A figure on its own Agg canvas."""
+    """A figure on its own Agg canvas.
+
+    Parameters
+    ----------
+    figsize : tuple of float
+        Width and height, inches.
+    **kwargs
+        Further arguments of ``matplotlib.figure.Figure`` (e.g. ``layout``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure, attached to a ``FigureCanvasAgg``.
+    """
     figure = Figure(figsize=figsize, **kwargs)
     FigureCanvasAgg(figure)
     return figure
 
 
 def save_figure(figure: Figure, path: str | Path, dpi: int = 100) -> None:
-    """Write a figure as PNG (on an Agg canvas, whichever way it was made)."""
+    """Write a figure as PNG (on an Agg canvas, whichever way it was made).
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure; it is attached to a new Agg canvas.
+    path : str or Path
+        The PNG file written.
+    dpi : int
+        Resolution, dots per inch.
+    """
     FigureCanvasAgg(figure)
     figure.savefig(Path(path), dpi=dpi)
 
@@ -36,9 +59,26 @@ for about 1000 pixel columns)."""
 
 
 def envelope(t: np.ndarray, *values: np.ndarray, buckets: int = PLOT_POINTS) -> list[np.ndarray]:
-    """``t`` and each of ``values`` at the samples where the first of ``values`` has its
-    minimum and maximum in each of ``buckets`` equal runs of samples, in time order;
-    unchanged when there are no more than two samples a bucket."""
+    """A long line thinned to the samples of its minima and maxima, in time order.
+
+    Each of ``buckets`` equal runs of samples keeps the samples where the first of
+    ``values`` has its minimum and maximum (and the last, incomplete run all of its
+    samples); the lines are unchanged when there are no more than two samples a bucket.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times.
+    *values : numpy.ndarray, shape (n,)
+        The lines sampled at ``t``; the first chooses the samples kept.
+    buckets : int
+        The number of runs of samples.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        ``t`` and each of ``values`` at the samples kept.
+    """
     n = len(t)
     if n <= 2 * buckets:
         return [t, *values]
@@ -53,12 +93,40 @@ def envelope(t: np.ndarray, *values: np.ndarray, buckets: int = PLOT_POINTS) -> 
 
 
 def data_uri(path: Path, mime: str = "image/png") -> str:
-    """A file as a base64 data URI, for pages that open offline."""
+    """A file as a base64 data URI, for pages that open offline.
+
+    Parameters
+    ----------
+    path : Path
+        The file embedded.
+    mime : str
+        Its media type.
+
+    Returns
+    -------
+    str
+        ``data:<mime>;base64,...``.
+    """
     return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
 
 
 def format_number(value: Any, digits: int = 3, missing: str = "n/a") -> str:
-    """``digits`` significant digits; None and non-finite floats as ``missing``."""
+    """A number to ``digits`` significant digits; None and non-finite floats as ``missing``.
+
+    Parameters
+    ----------
+    value : Any
+        An int or float (formatted with ``g``), None, or anything else (``str``).
+    digits : int
+        Significant digits.
+    missing : str
+        The text for None and non-finite floats.
+
+    Returns
+    -------
+    str
+        The text.
+    """
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return missing
     if isinstance(value, (int, float)):

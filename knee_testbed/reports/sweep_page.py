@@ -116,7 +116,31 @@ def write_sweep_report(
     axes: Sequence[str] | None = None,
     out: str | Path | None = None,
 ) -> Path:
-    """Writes the report of the sweep in ``folder``; returns the report folder."""
+    """Write the report of the sweep in ``folder`` (module docstring); complete or absent.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The sweep folder (its ``sweep.json`` and ``results.csv``).
+    metrics : Sequence of str
+        The metrics reported, columns of results.csv.
+    axes : Sequence of str, optional
+        Two different swept axes for the heat maps; default the first two swept.
+    out : str or Path, optional
+        The report folder; default ``<folder>/report``. Replaced only if the testbed
+        wrote it.
+
+    Returns
+    -------
+    Path
+        The report folder, absolute.
+
+    Raises
+    ------
+    ValueError
+        If a metric is not in results.csv, ``axes`` are not two different swept axes, the
+        folder is not a readable sweep folder, or the report folder may not be written.
+    """
     from knee_testbed.output import staged_folder, write_json
 
     data = SweepData(folder)

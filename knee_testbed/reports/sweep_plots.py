@@ -38,7 +38,25 @@ def _mean_by(rows: Sequence[Mapping[str, str]], keys: Sequence[str], metric: str
 
 
 def plot_lines(data: SweepData, metric: str, path: Path) -> bool:
-    """The metric against each swept axis, one line (or scatter) per group."""
+    """The metric against each swept axis, one line (or scatter) per group.
+
+    The mean over the other axes and the seeds, with a band from best to worst; a random
+    sample gives scatter plots; without a swept axis, ``plot_bars``.
+
+    Parameters
+    ----------
+    data : SweepData
+        The sweep read back.
+    metric : str
+        The metric plotted (angles in degrees).
+    path : Path
+        The PNG file written.
+
+    Returns
+    -------
+    bool
+        True: the figure was written.
+    """
     if not data.axes:
         return plot_bars(data, metric, path)
     factor, unit = display_scale(metric)
@@ -97,7 +115,22 @@ def plot_lines(data: SweepData, metric: str, path: Path) -> bool:
 
 
 def plot_bars(data: SweepData, metric: str, path: Path) -> bool:
-    """No swept axis: one bar per group (mean over seeds, worst case as an error bar)."""
+    """No swept axis: one bar per group (mean over seeds, worst case as an error bar).
+
+    Parameters
+    ----------
+    data : SweepData
+        The sweep read back.
+    metric : str
+        The metric plotted (angles in degrees).
+    path : Path
+        The PNG file written.
+
+    Returns
+    -------
+    bool
+        True: the figure was written.
+    """
     factor, unit = display_scale(metric)
     groups = data.groups()
     figure = Figure(figsize=(max(5.0, 1.1 * len(groups) + 2), 4), layout="constrained")
@@ -122,7 +155,26 @@ def plot_bars(data: SweepData, metric: str, path: Path) -> bool:
 
 
 def plot_heatmaps(data: SweepData, metric: str, path: Path, pair: Sequence[str]) -> bool:
-    """One heat map per group of the metric on two axes (mean over the rest and seeds)."""
+    """One heat map per group of the metric on two axes (mean over the rest and seeds).
+
+    Panels share one colour scale; cells with failed runs are marked.
+
+    Parameters
+    ----------
+    data : SweepData
+        The sweep read back.
+    metric : str
+        The metric plotted (angles in degrees).
+    path : Path
+        The PNG file written.
+    pair : Sequence of str
+        The x and y axes, two swept axes.
+
+    Returns
+    -------
+    bool
+        True if the figure was written; False if no group has both axes.
+    """
     x_axis, y_axis = pair
     factor, unit = display_scale(metric)
     # Only the groups (e.g. tasks) that the two axes both apply to.

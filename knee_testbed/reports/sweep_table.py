@@ -25,7 +25,20 @@ _NOT_METRICS = frozenset(
 
 
 def display_scale(metric: str) -> tuple[float, str]:
-    """(factor, unit) for display: radians as degrees."""
+    """The factor and unit a metric is displayed in: radians as degrees.
+
+    Parameters
+    ----------
+    metric : str
+        The metric's name.
+
+    Returns
+    -------
+    factor : float
+        The factor on the stored value (180/pi for angles, else 1).
+    unit : str
+        The displayed unit (``"deg"`` for angles, else the one in ``METRICS``, or ``""``).
+    """
     if metric in ANGLE_METRICS:
         return math.degrees(1.0), "deg"
     known = METRICS.get(metric)
@@ -33,6 +46,18 @@ def display_scale(metric: str) -> tuple[float, str]:
 
 
 def number_or_none(text: str) -> float | None:
+    """A results.csv cell as a finite float, or None.
+
+    Parameters
+    ----------
+    text : str
+        The cell's text.
+
+    Returns
+    -------
+    float or None
+        The number; None for an empty cell, text that is no number, or a non-finite value.
+    """
     if text in ("", None):
         return None
     try:
@@ -43,7 +68,21 @@ def number_or_none(text: str) -> float | None:
 
 
 class SweepData:
-    """A sweep folder read back: its spec, its rows, the swept axes and the groups."""
+    """A sweep folder read back: its spec, its rows, the swept axes and the groups.
+
+    The swept axes (``axes``) are the spec's axis columns that take more than one value;
+    the groups are the controller, and the task and fidelity when they vary.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The sweep folder (``sweep.json`` and ``results.csv``).
+
+    Raises
+    ------
+    ValueError
+        If the folder has no sweep.json, it is unreadable, or there is no results.csv yet.
+    """
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
@@ -76,14 +115,45 @@ class SweepData:
         ]
 
     def values(self, column: str) -> list[float]:
+        """The distinct finite values of a column, sorted.
+
+        Parameters
+        ----------
+        column : str
+            A results.csv column.
+
+        Returns
+        -------
+        list of float
+            The values.
+        """
         return sorted(
             {v for row in self.rows if (v := number_or_none(row.get(column, ""))) is not None}
         )
 
     def group_of(self, row: Mapping[str, str]) -> str:
+        """The group a row belongs to.
+
+        Parameters
+        ----------
+        row : Mapping of str to str
+            A row of results.csv.
+
+        Returns
+        -------
+        str
+            The controller, then the task and fidelity when they vary, joined by ``" / "``.
+        """
         return " / ".join([row["controller"], *(row[key] for key in self.group_keys)])
 
     def groups(self) -> list[str]:
+        """The groups in the order of their first row.
+
+        Returns
+        -------
+        list of str
+            The group labels (``group_of``).
+        """
         order: list[str] = []
         for row in self.rows:
             label = self.group_of(row)
@@ -92,7 +162,13 @@ class SweepData:
         return order
 
     def metrics(self) -> list[str]:
-        """Numeric metric columns present in results.csv."""
+        """Numeric metric columns present in results.csv.
+
+        Returns
+        -------
+        list of str
+            The metric columns, in the file's order.
+        """
         return [c for c in self.columns if c not in _NOT_METRICS and c in _known_metrics()]
 
 
@@ -108,8 +184,25 @@ def _where(data: SweepData, row: Mapping[str, str]) -> str:
 
 
 def robustness(data: SweepData, metrics: Sequence[str]) -> list[dict[str, Any]]:
-    """One entry per group and metric: counts, failure rate and the metric's statistics
-    over the completed runs (display units), and where the worst case is."""
+    """The robustness table: one entry per metric and group.
+
+    Each entry holds the counts (``runs``, ``ok``, ``diverged``, ``error``),
+    ``failure_rate`` and the metric's statistics over the completed runs in display units
+    (``mean``, ``std``, ``median``, ``best``, ``worst``; None without a completed run), and
+    where the worst case is (``worst_at``, ``worst_run``).
+
+    Parameters
+    ----------
+    data : SweepData
+        The sweep read back.
+    metrics : Sequence of str
+        The metrics tabled.
+
+    Returns
+    -------
+    list of dict
+        The entries, by metric then group (keys ``TABLE_COLUMNS``).
+    """
     table: list[dict[str, Any]] = []
     groups = data.groups()
     for metric in metrics:
@@ -162,6 +255,18 @@ TABLE_COLUMNS = (
 
 
 def robustness_csv(table: Sequence[Mapping[str, Any]]) -> str:
+    """The robustness table as CSV, columns ``TABLE_COLUMNS``.
+
+    Parameters
+    ----------
+    table : Sequence of Mapping
+        The entries (``robustness``).
+
+    Returns
+    -------
+    str
+        The CSV text, floats in full precision and None as an empty cell.
+    """
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(TABLE_COLUMNS)
@@ -177,7 +282,20 @@ def robustness_csv(table: Sequence[Mapping[str, Any]]) -> str:
 
 
 def robustness_markdown(table: Sequence[Mapping[str, Any]], data: SweepData) -> str:
-    """The table as Markdown, one section per metric."""
+    """The table as Markdown, one section per metric.
+
+    Parameters
+    ----------
+    table : Sequence of Mapping
+        The entries (``robustness``).
+    data : SweepData
+        The sweep, whose axes and seeds each section's heading names.
+
+    Returns
+    -------
+    str
+        The Markdown text.
+    """
     lines: list[str] = []
     for metric in dict.fromkeys(entry["metric"] for entry in table):
         entries = [e for e in table if e["metric"] == metric]
