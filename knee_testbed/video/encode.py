@@ -10,7 +10,13 @@ import numpy as np
 
 
 def ffmpeg_exe() -> str:
-    """imageio-ffmpeg's bundled ffmpeg, also handed to mediapy."""
+    """imageio-ffmpeg's bundled ffmpeg, also handed to mediapy.
+
+    Returns
+    -------
+    str
+        The ffmpeg executable's path.
+    """
     import imageio_ffmpeg
     import mediapy
 
@@ -20,7 +26,23 @@ def ffmpeg_exe() -> str:
 
 
 class VideoWriter:
-    """H.264 mp4 through mediapy and the bundled ffmpeg; browser-ready (yuv420p, faststart)."""
+    """H.264 mp4 through mediapy and the bundled ffmpeg; browser-ready (yuv420p, faststart).
+
+    A context manager: leaving it closes the file.
+
+    Parameters
+    ----------
+    path : Path
+        The mp4 file written.
+    width, height : int
+        Frame size, px (even).
+    fps : float
+        Frame rate, frames per second.
+    crf : int
+        H.264 constant rate factor.
+    preset : str
+        x264 preset.
+    """
 
     def __init__(
         self,
@@ -48,10 +70,18 @@ class VideoWriter:
         self._writer.__enter__()
 
     def add(self, frame: np.ndarray) -> None:
+        """Encode one frame.
+
+        Parameters
+        ----------
+        frame : numpy.ndarray of uint8, shape (height, width, 3)
+            The RGB frame.
+        """
         self._writer.add_image(np.ascontiguousarray(frame))
         self.frames += 1
 
     def close(self) -> None:
+        """Finish the file (once; later calls do nothing)."""
         if self._writer is not None:
             writer, self._writer = self._writer, None
             writer.close()
@@ -64,7 +94,22 @@ class VideoWriter:
 
 
 def read_frames(path: Path, output_params: Sequence[str] = ()) -> tuple[dict[str, Any], Any]:
-    """(metadata, generator of RGB frames as bytes) by imageio-ffmpeg's reader."""
+    """A video's metadata and its frames, by imageio-ffmpeg's reader.
+
+    Parameters
+    ----------
+    path : Path
+        The video file.
+    output_params : Sequence of str
+        Further ffmpeg output arguments (e.g. a scale filter).
+
+    Returns
+    -------
+    meta : dict
+        The reader's metadata (``size``, ``fps``, ``codec``, ``pix_fmt``, ...).
+    frames : generator
+        The RGB frames, each as bytes; close it when done.
+    """
     import logging
 
     import imageio_ffmpeg
@@ -76,7 +121,19 @@ def read_frames(path: Path, output_params: Sequence[str] = ()) -> tuple[dict[str
 
 
 def video_info(path: Path) -> dict[str, Any]:
-    """Frame count, frame rate, duration and size of a video file (decoded by the bundled ffmpeg)."""
+    """Frame count, frame rate, duration and size of a video file (decoded by the bundled ffmpeg).
+
+    Parameters
+    ----------
+    path : Path
+        The video file.
+
+    Returns
+    -------
+    dict
+        ``frames``, ``seconds`` (s), ``fps``, ``width``, ``height`` (px), ``codec`` and
+        ``pix_fmt``.
+    """
     import imageio_ffmpeg
 
     meta, frames = read_frames(path)

@@ -32,7 +32,27 @@ MIN_CAP_PX = 12
 
 @dataclasses.dataclass
 class FrameInfo:
-    """What the overlay shows for one frame (radians, seconds, volts)."""
+    """What the overlay shows for one frame (radians, seconds, volts).
+
+    Parameters
+    ----------
+    time : float
+        Simulated time, s.
+    reference : float
+        The reference knee angle, rad.
+    knee : float
+        The knee angle, rad.
+    u : float
+        The motor command, V.
+    play : float
+        The mount play angle, rad.
+    gap : tuple of float
+        The mount gap's lower and upper end in force, rad.
+    contact : int
+        The mount gap's end in contact: -1 lower, +1 upper, 0 inside the gap.
+    preload : float, optional
+        The mount clamp's preload left, 0 to 1 (None: the model has no clamp).
+    """
 
     time: float
     reference: float
@@ -57,7 +77,22 @@ def _name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
 
 
 def coupling_occluders(model: mujoco.MjModel, data: mujoco.MjData, camera: int) -> list[int]:
-    """Geoms between the ``coupling`` camera and the key or slot walls (cast rays, peel, repeat)."""
+    """Geoms between the ``coupling`` camera and the key or slot walls (cast rays, peel, repeat).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The knee model (copied for the rays, not changed).
+    data : mujoco.MjData
+        Its data, with the camera and geom poses computed.
+    camera : int
+        The ``coupling`` camera's id.
+
+    Returns
+    -------
+    list of int
+        The ids of the geoms that hide the key or a slot wall from the camera.
+    """
     targets = [
         _name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
         for name in ("key", "slot_wall_pos", "slot_wall_neg")
@@ -80,7 +115,26 @@ def coupling_occluders(model: mujoco.MjModel, data: mujoco.MjData, camera: int) 
 
 
 class FrameRenderer:
-    """Renders knee frames offscreen with MuJoCo's renderer (own GL context and model copies)."""
+    """Renders knee frames offscreen with MuJoCo's renderer (own GL context and model copies).
+
+    A context manager: leaving it frees the GL context (``close``).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The knee model (copied, with the offscreen size and settings of ``settings``).
+    data : mujoco.MjData
+        Its data, posed, for finding what hides the key from the ``coupling`` camera.
+    settings : VideoSettings
+        Size, multisampling, shadows, skybox, inset, ghost and display scale.
+    label : str
+        The run's label (its controller), drawn as the title.
+
+    Raises
+    ------
+    GLUnavailableError
+        If no offscreen GL context can be made (``gl.gl_context``).
+    """
 
     def __init__(
         self, model: mujoco.MjModel, data: mujoco.MjData, settings: VideoSettings, label: str
@@ -247,10 +301,22 @@ class FrameRenderer:
         frame[y : y + h, max(marker - half, x) : marker + half] = (245, 245, 245)
 
     def render(self, data: mujoco.MjData, info: FrameInfo) -> np.ndarray:
-        """One frame, height x width x 3 uint8 (a view of an internal buffer: copy to keep).
+        """One frame (a view of an internal buffer: copy to keep).
 
         The 3D views come from MuJoCo; the text, the inset's border and the gauge are
         drawn on the pixels afterwards (cheaper than GL overlays in software GL).
+
+        Parameters
+        ----------
+        data : mujoco.MjData
+            The state to draw, its poses computed.
+        info : FrameInfo
+            What the overlay shows.
+
+        Returns
+        -------
+        numpy.ndarray of uint8, shape (height, width, 3)
+            The RGB frame.
         """
         self._context.make_current()
         con, every = self._con, mujoco.mjtCatBit.mjCAT_ALL
@@ -333,6 +399,7 @@ class FrameRenderer:
         self._text.block(frame, pad, pad, [("error", f"{error:+6.1f}°")])
 
     def close(self) -> None:
+        """Free the GL and rendering contexts (once; later calls do nothing)."""
         if self._context is None:
             return
         self._context.make_current()

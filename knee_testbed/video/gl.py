@@ -17,7 +17,24 @@ class GLUnavailableError(RuntimeError):
 
 
 def gl_context(width: int, height: int):
-    """An offscreen GL context for ``MUJOCO_GL`` (egl by default), or GLUnavailableError."""
+    """An offscreen GL context for ``MUJOCO_GL`` (egl by default).
+
+    Parameters
+    ----------
+    width, height : int
+        The framebuffer's size, px.
+
+    Returns
+    -------
+    mujoco.egl.GLContext, mujoco.osmesa.GLContext or mujoco.glfw.GLContext
+        The context of the backend ``MUJOCO_GL`` names.
+
+    Raises
+    ------
+    GLUnavailableError
+        If rendering is disabled (``MUJOCO_GL=disable``) or the backend cannot create a
+        context; the message names the system packages to install (``GL_PACKAGES``).
+    """
     backend = os.environ.get("MUJOCO_GL", "egl").lower()
     if backend in ("disable", "disabled", "off", "false", "0"):
         raise GLUnavailableError(

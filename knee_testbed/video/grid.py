@@ -21,11 +21,21 @@ LABEL_STRIP_PX = 32
 
 
 def grid_shape(n: int) -> tuple[int, int]:
-    """(rows, cols) for n panels: about 1.5 columns a row (4:3 panels make a 2:1 grid), few
-    empty cells.
+    """Rows and columns for n panels: about 1.5 columns a row, few empty cells.
 
-    Score: twice the fraction of empty cells plus how far (in octaves) cols/rows is from
-    1.5; e.g. 3 -> 1x3, 5 -> 2x3, 8 -> 2x4, 9 -> 3x3, 10 -> 3x4 (never one tall column).
+    4:3 panels make a 2:1 grid. Score: twice the fraction of empty cells plus how far (in
+    octaves) cols/rows is from 1.5; e.g. 3 -> 1x3, 5 -> 2x3, 8 -> 2x4, 9 -> 3x3,
+    10 -> 3x4 (never one tall column).
+
+    Parameters
+    ----------
+    n : int
+        The number of panels (at least 1).
+
+    Returns
+    -------
+    tuple of int
+        ``(rows, cols)``.
     """
     best = None
     for cols in range(1, n + 1):
@@ -38,14 +48,44 @@ def grid_shape(n: int) -> tuple[int, int]:
 
 
 def panel_scale(n: int, width: int, max_width: int = GRID_MAX_WIDTH) -> float:
-    """Scale of each of n panels of ``width`` px in a grid no wider than ``max_width``."""
+    """Scale of each of n panels of ``width`` px in a grid no wider than ``max_width``.
+
+    Parameters
+    ----------
+    n : int
+        The number of panels.
+    width : int
+        A panel's width, px.
+    max_width : int
+        The grid's widest, px.
+
+    Returns
+    -------
+    float
+        The scale, at most 1.
+    """
     return min(1.0, max_width / (grid_shape(n)[1] * width))
 
 
 def panel_settings(
     settings: VideoSettings, n: int, max_width: int = GRID_MAX_WIDTH
 ) -> VideoSettings:
-    """The settings of runs whose videos become n panels of a grid: labels sized for it."""
+    """The settings of runs whose videos become n panels of a grid: labels sized for it.
+
+    Parameters
+    ----------
+    settings : VideoSettings
+        The runs' settings.
+    n : int
+        The number of panels.
+    max_width : int
+        The grid's widest, px.
+
+    Returns
+    -------
+    VideoSettings
+        ``settings`` with ``display_scale`` the panels' scale (``panel_scale``).
+    """
     return dataclasses.replace(settings, display_scale=panel_scale(n, settings.width, max_width))
 
 
@@ -65,7 +105,37 @@ def compose_grid(
     All videos must share frame rate and size. ffmpeg scales each panel (area filter)
     so that the grid fits ``max_width`` (videos rendered with ``panel_settings`` carry
     labels sized for that scale); a shorter video (a diverged run) holds its last
-    frame. ``n_frames`` only sizes the progress bar. Returns the number of frames written.
+    frame.
+
+    Parameters
+    ----------
+    videos : Sequence of Path
+        The runs' videos, in panel order.
+    labels : Sequence of str
+        One label per video, drawn in a strip above its panel.
+    out_path : Path
+        The mp4 file written.
+    max_width : int
+        The grid's widest, px.
+    crf : int
+        H.264 constant rate factor.
+    preset : str
+        x264 preset.
+    progress : bool
+        Show a progress bar.
+    n_frames : int, optional
+        The expected number of frames; only sizes the progress bar.
+
+    Returns
+    -------
+    int
+        The number of frames written.
+
+    Raises
+    ------
+    ValueError
+        If there are no videos, the labels are not one per video, or the videos differ in
+        size or frame rate.
     """
     from tqdm import tqdm
 

@@ -11,7 +11,19 @@ import numpy as np
 def outline(
     frame: np.ndarray, x: int, y: int, w: int, h: int, colour: tuple[int, int, int]
 ) -> None:
-    """A 2-pixel rectangle outline, clipped to the frame."""
+    """A 2-pixel rectangle outline, clipped to the frame (drawn in place).
+
+    Parameters
+    ----------
+    frame : numpy.ndarray of uint8, shape (height, width, 3)
+        The frame drawn on.
+    x, y : int
+        The rectangle's top left corner, px from the frame's top left.
+    w, h : int
+        Its width and height, px.
+    colour : tuple of int
+        RGB, 0-255.
+    """
     height, width = frame.shape[:2]
     x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + w, width), min(y + h, height)
     for rows, cols in (
@@ -27,6 +39,12 @@ class TextPainter:
     """Monospaced text blended onto RGB frames from pre-rendered glyphs (DejaVu Sans Mono).
 
     The font ships with matplotlib; PIL renders each glyph once, drawing is numpy only.
+    Printable ASCII, ``°`` and ``±`` are drawn; other characters as ``?``.
+
+    Parameters
+    ----------
+    size : int
+        The font size, px.
     """
 
     CHARS = "".join(chr(code) for code in range(32, 127)) + "°±"
@@ -55,7 +73,18 @@ class TextPainter:
         """Rows of ink of a capital H (px)."""
 
     def mask(self, text: str) -> np.ndarray:
-        """Alpha (height x width*len x 1) of a line of text; unknown characters become '?'."""
+        """The alpha mask of a line of text; unknown characters become '?'.
+
+        Parameters
+        ----------
+        text : str
+            The line (empty: one space).
+
+        Returns
+        -------
+        numpy.ndarray of float32, shape (height, width * len(text), 1)
+            Alpha, 0 to 1 (cached for up to 256 lines).
+        """
         mask = self._cache.get(text)
         if mask is None:
             glyphs = [self._glyphs.get(char, self._glyphs["?"]) for char in text] or [
@@ -67,6 +96,21 @@ class TextPainter:
         return mask
 
     def draw(self, frame: np.ndarray, x: int, y: int, text: str, colour=(255, 255, 255)) -> None:
+        """Blend a line of text onto the frame, its top left at (x, y); clipped to the frame.
+
+        Nothing is drawn if (x, y) lies outside the frame.
+
+        Parameters
+        ----------
+        frame : numpy.ndarray of uint8, shape (height, width, 3)
+            The frame drawn on, in place.
+        x, y : int
+            The text's top left, px from the frame's top left.
+        text : str
+            The line.
+        colour : tuple of int
+            RGB, 0-255.
+        """
         mask = self.mask(text)
         h = min(mask.shape[0], frame.shape[0] - y)
         w = min(mask.shape[1], frame.shape[1] - x)
@@ -79,7 +123,18 @@ class TextPainter:
         )
 
     def size(self, rows: Sequence[tuple[str, str]]) -> tuple[int, int]:
-        """Width and height in pixels of ``block(rows)``."""
+        """Width and height in pixels of ``block(rows)``.
+
+        Parameters
+        ----------
+        rows : Sequence of tuple of str
+            The block's rows, ``(left, right)``.
+
+        Returns
+        -------
+        tuple of int
+            ``(width, height)``, px, padding included.
+        """
         left = max(len(a) for a, _ in rows)
         right = max(len(b) for _, b in rows)
         columns = left + (right + 1 if right else 0)
@@ -87,7 +142,22 @@ class TextPainter:
         return columns * self.width + 2 * pad, len(rows) * self.height + 2 * pad
 
     def block(self, frame: np.ndarray, x: int, y: int, rows: Sequence[tuple[str, str]]) -> int:
-        """Two columns of text on a darkened box at (x, y); returns the box's bottom."""
+        """Two columns of text on a darkened box at (x, y), drawn in place.
+
+        Parameters
+        ----------
+        frame : numpy.ndarray of uint8, shape (height, width, 3)
+            The frame drawn on.
+        x, y : int
+            The box's top left, px from the frame's top left.
+        rows : Sequence of tuple of str
+            ``(left, right)`` per row: a grey label and a white value.
+
+        Returns
+        -------
+        int
+            The box's bottom, px from the frame's top.
+        """
         left = max(len(a) for a, _ in rows)
         pad = max(2, self.height // 4)
         w, h = self.size(rows)
@@ -102,7 +172,18 @@ class TextPainter:
 
 
 def painter_for_cap(cap_px: float) -> TextPainter:
-    """The smallest TextPainter whose capitals are at least ``cap_px`` tall."""
+    """The smallest TextPainter whose capitals are at least ``cap_px`` tall.
+
+    Parameters
+    ----------
+    cap_px : float
+        The least height of a capital H, px.
+
+    Returns
+    -------
+    TextPainter
+        The painter.
+    """
     size = max(6, int(cap_px / 0.75))
     painter = TextPainter(size)
     while painter.cap_height < cap_px:
@@ -112,9 +193,21 @@ def painter_for_cap(cap_px: float) -> TextPainter:
 
 
 def label_strip(text: str, width: int, height: int) -> np.ndarray:
-    """A dark strip with ``text`` in white (PIL's bundled font), width x height x 3.
+    """A dark strip with ``text`` in white (PIL's bundled font).
 
     The font fills about 62 % of the strip's height, less if the text would not fit.
+
+    Parameters
+    ----------
+    text : str
+        The label.
+    width, height : int
+        The strip's size, px.
+
+    Returns
+    -------
+    numpy.ndarray of uint8, shape (height, width, 3)
+        The strip, RGB.
     """
     from PIL import Image, ImageDraw, ImageFont
 

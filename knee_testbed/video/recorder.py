@@ -23,6 +23,27 @@ class VideoRecorder:
     renders and pipes the frame to ffmpeg. MuJoCo releases the GIL while it renders, so
     the physics and the frames run on the two cores at once. ``close()`` waits for the
     last frame and re-raises any error of the render thread.
+
+    Parameters
+    ----------
+    physics : Physics
+        The run's physics (its model is copied, its qpos the first pose).
+    path : Path
+        The mp4 file written.
+    settings : VideoSettings
+        How the video is rendered and encoded.
+    label : str
+        The run's label, drawn as the title.
+    steps : numpy.ndarray of int
+        The control steps at which frames are taken (``frame_steps``).
+    queue_size : int
+        Frames that may wait for the render thread before ``record`` blocks.
+
+    Raises
+    ------
+    GLUnavailableError
+        If the render thread cannot make a GL context (or any other error it meets while
+        starting the renderer or the encoder).
     """
 
     def __init__(
@@ -121,10 +142,37 @@ class VideoRecorder:
                 continue
 
     def due(self, step: int) -> bool:
+        """Whether a frame is due at this control step.
+
+        Parameters
+        ----------
+        step : int
+            The control step's index.
+
+        Returns
+        -------
+        bool
+            True if the next frame's step is at most ``step``.
+        """
         return self._next < len(self._steps) and self._steps[self._next] <= step
 
     def record(self, physics: Any, info: FrameInfo, step: int) -> None:
-        """Queues the frame(s) due at ``step`` (repeats if frames fall between two steps)."""
+        """Queues the frame(s) due at ``step`` (repeats if frames fall between two steps).
+
+        Parameters
+        ----------
+        physics : Physics
+            The run's physics; its qpos is copied.
+        info : FrameInfo
+            What the overlay shows.
+        step : int
+            The control step's index.
+
+        Raises
+        ------
+        Exception
+            Any error the render thread met so far, re-raised.
+        """
         self._raise()
         count = 0
         while self.due(step):

@@ -17,12 +17,40 @@ DEFAULT_FPS = 25.0
 class VideoSettings:
     """How a run's video is rendered and encoded (validated; sizes are made even).
 
-    ``multisample`` is the number of MSAA samples (0: off); ``shadows`` turns on the
-    scene's shadow maps, ``skybox`` the gradient background. All are off by default: in
-    software GL they cost about 2.5-3x, 5-7x and 2x the frame time (module docstring).
-    ``display_scale`` is the scale the frames are shown at (below 1: a panel of a
-    comparison grid, ``grid.panel_settings``): the text and the gap gauge are drawn large
-    enough to read there, and only the main labels.
+    All three costly options are off by default: in software GL they cost about 2.5-3x
+    (``multisample``), 5-7x (``shadows``) and 2x (``skybox``) the frame time (module
+    docstring of ``knee_testbed.video``).
+
+    Parameters
+    ----------
+    fps : float
+        Frame rate, frames per second, in [1, 240].
+    width, height : int
+        Frame size, px, in [32, 4096]; an odd size is made even (H.264 4:2:0).
+    multisample : int
+        MSAA samples: 0 (off), 2, 4, 8 or 16.
+    shadows : bool
+        The scene's shadow maps.
+    skybox : bool
+        The gradient background.
+    inset : bool
+        The ``coupling`` camera's close-up at the top right, with the gap gauge.
+    ghost : bool
+        The translucent shank turned to the reference angle.
+    crf : int
+        H.264 constant rate factor, in [0, 51] (lower: better, larger).
+    preset : str
+        x264 preset: ``ultrafast``, ``superfast``, ``veryfast``, ``faster``, ``fast``,
+        ``medium`` or ``slow``.
+    display_scale : float
+        The scale the frames are shown at, in [0.1, 1] (below 1: a panel of a comparison
+        grid, ``grid.panel_settings``): the text and the gap gauge are drawn large enough
+        to read there, and only the main labels.
+
+    Raises
+    ------
+    ValueError
+        If a setting is out of its range or of the wrong type.
     """
 
     fps: float = DEFAULT_FPS
@@ -62,6 +90,13 @@ class VideoSettings:
             raise ValueError(f"preset: choose one of {', '.join(presets)}, got {self.preset!r}")
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as a dict, for a run's config.json.
+
+        Returns
+        -------
+        dict
+            Field name to value.
+        """
         return dataclasses.asdict(self)
 
 
@@ -77,6 +112,20 @@ def frame_steps(duration: float, control_period: float, fps: float) -> np.ndarra
     """Control-step indices at which the frames are taken: round(duration x fps) frames.
 
     Frame j shows the state at the control step nearest to j / fps.
+
+    Parameters
+    ----------
+    duration : float
+        The run's length, s.
+    control_period : float
+        The control step, s.
+    fps : float
+        The video's frame rate, frames per second.
+
+    Returns
+    -------
+    numpy.ndarray of int64
+        One control-step index per frame, non-decreasing, at most the last step.
     """
     n_frames = int(round(duration * fps))
     n_steps = int(round(duration / control_period))
