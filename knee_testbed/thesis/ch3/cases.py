@@ -40,7 +40,37 @@ def make_law(
     derivative_tau: float = DERIVATIVE_TAU,
     **compensator: float,
 ):
-    """``pid`` (eq. 3.9 alone) or ``compensated`` (eq. 3.3) at ``control_rate``, (r, y) -> V."""
+    """Chapter 3's law at ``control_rate``: ``pid`` (eq. 3.9 alone) or ``compensated`` (eq. 3.3).
+
+    Parameters
+    ----------
+    kind : str
+        ``"pid"`` (``PIDLaw`` with section 3.4's C) or ``"compensated"``
+        (``DFCompensatorLaw``).
+    control_rate : float
+        The law's rate, Hz.
+    plant : CameraPanParams
+        The motor whose gain and time constant eq. 3.3 inverts.
+    voltage_limit : float
+        |u| limit, V (with anti-windup); inf for none.
+    derivative_tau : float
+        C's derivative filter, s (0: a raw derivative).
+    **compensator : float
+        ``Eq33Design``'s fields for the compensated law (e.g. ``comp_kp``,
+        ``filter_tau``, or C's ``kp``, ``ki``, ``kd``); ignored by ``pid``.
+
+    Returns
+    -------
+    PIDLaw or DFCompensatorLaw
+        The law, ``law(reference, measurement) -> volts``.
+
+    Raises
+    ------
+    ValueError
+        If ``kind`` is neither ``"pid"`` nor ``"compensated"``.
+    InvalidInputError
+        If a setting is out of the law's range.
+    """
     dt = 1.0 / control_rate
     if kind == "pid":
         return PIDLaw(
@@ -64,7 +94,22 @@ def make_law(
 
 
 def run_metrics(run: StepRun, step: float) -> dict[str, Any]:
-    """The step metrics of the camera angle (``knee_testbed.step_metrics``), and what the run did."""
+    """The step metrics of the camera angle (``knee_testbed.step_metrics``), and what the run did.
+
+    Parameters
+    ----------
+    run : StepRun
+        A camera_pan step run.
+    step : float
+        The step, rad.
+
+    Returns
+    -------
+    dict
+        The step metrics, and ``diverged``, ``divergence_time`` (s), ``max_abs_command``
+        (V), ``peak_motor_angle`` (rad) and ``oscillation_frequency_hz`` over the last
+        quarter (NaN without an oscillation).
+    """
     y = run.camera_angle
     finite = np.isfinite(y)
     metrics: dict[str, Any] = dict(step_metrics(run.t, y, step, initial=0.0))
@@ -101,7 +146,28 @@ def run_case(
     step: float,
     plant: CameraPanParams | None = None,
 ) -> tuple[StepRun, dict[str, Any]]:
-    """One of ``CASES`` on the camera_pan model: the run and its metrics."""
+    """One of ``CASES`` on the camera_pan model: the run and its metrics.
+
+    Parameters
+    ----------
+    name : str
+        One of ``CASES``; a name ending in ``no_backlash`` runs with no gap.
+    duration : float
+        The run's length, s.
+    control_rate : float
+        The law's rate, Hz.
+    step : float
+        The step, rad.
+    plant : CameraPanParams, optional
+        The plant (its half gap for the backlash cases); default ``CameraPanParams()``.
+
+    Returns
+    -------
+    run : StepRun
+        The run.
+    metrics : dict
+        Its metrics (``run_metrics``).
+    """
     plant = plant or CameraPanParams()
     with_backlash = name.endswith("_backlash") and not name.endswith("no_backlash")
     plant = plant.replace(half_gap_deg=plant.half_gap_deg if with_backlash else 0.0)
@@ -114,7 +180,24 @@ def run_case(
 def extra_cases(
     plant: CameraPanParams, *, duration: float, control_rate: float, step: float
 ) -> dict[str, dict[str, Any]]:
-    """Side runs behind the findings: derivative variants and low control rates."""
+    """Side runs behind the findings: derivative variants and low or high control rates.
+
+    Parameters
+    ----------
+    plant : CameraPanParams
+        The plant with backlash (its rigid variant for the runs without).
+    duration : float
+        The runs' length, s (at most 5 s is used).
+    control_rate : float
+        The rate of the derivative variants, Hz (the others run at 1 or 10 kHz).
+    step : float
+        The step, rad.
+
+    Returns
+    -------
+    dict of str to dict
+        Each side run's metrics (``run_metrics``), by label.
+    """
     rate = control_rate
     duration = min(duration, 5.0)
     out: dict[str, dict[str, Any]] = {}

@@ -48,7 +48,7 @@ from knee_testbed.thesis.ch3.study import STUDY_GRID, STUDY_REFINEMENT, grid_siz
 class Chapter3Result:
     """Chapter 3 reproduced: its findings and the numbers behind them.
 
-    Attributes
+    Parameters
     ----------
     findings : list of dict
         Each claim with ``id``, ``claim``, ``criterion``, ``evidence`` and its computed

@@ -38,7 +38,13 @@ def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 3000) -> tuple[np.ndarra
 
 
 def plot_fig3_8(path: Path) -> None:
-    """-1/N(A) for m = 1, 5, 15, c = 1, A in (0, 10] (N = 0, no -1/N, for A <= c)."""
+    """Fig. 3.8: -1/N(A) for m = 1, 5, 15, c = 1, A in (0, 10] (N = 0, no -1/N, for A <= c).
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    """
     fig = new_figure((7, 5.5))
     ax = fig.subplots()
     amplitudes = np.linspace(1.0 + 1e-4, 10.0, 4000)
@@ -82,6 +88,21 @@ def _spec_lines(ax, step: float) -> None:
 
 
 def metrics_text(m: dict[str, Any]) -> str:
+    """A case's step metrics in one line, for a legend.
+
+    Parameters
+    ----------
+    m : dict
+        Step metrics (``overshoot_pct``, ``rise_time``, ``settling_time``,
+        ``limit_cycle_amplitude``).
+
+    Returns
+    -------
+    str
+        Overshoot (%), rise and settling time (s) and peak-to-peak (rad); ``n/a`` for
+        None or non-finite values.
+    """
+
     def fmt(x: Any, unit: str) -> str:
         return (
             "n/a"
@@ -105,7 +126,26 @@ def plot_step(
     ylim: tuple[float, float] | None = None,
     motor: str | None = None,
 ) -> None:
-    """Camera angle against time for each (label, run, metrics, style); optional zoom panel."""
+    """Camera angle against time for each (label, run, metrics, style); optional zoom panel.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    title : str
+        The figure's title.
+    curves : Iterable of tuple
+        ``(label, run, metrics, style)``: a StepRun, its metrics and matplotlib line
+        keywords.
+    step : float
+        The step, rad (the spec's lines are drawn about it).
+    zoom : tuple of float, optional
+        A time window (s) shown in a second panel.
+    ylim : tuple of float, optional
+        The main panel's angle limits, rad.
+    motor : str, optional
+        The label of the curve whose motor angle is also drawn.
+    """
     curves = list(curves)
     rows = 2 if zoom else 1
     fig = new_figure((8, 4.2 * rows))
@@ -142,7 +182,19 @@ def plot_step(
 def plot_nyquist(
     path: Path, plant: CameraPanParams, control_rate: float, analysis: dict[str, Any]
 ) -> None:
-    """Fig. 3.8's argument redone: the loops the backlash sees, against -1/N(A) (c = 10 deg)."""
+    """Fig. 3.8's argument redone: the loops the backlash sees, against -1/N(A) (c = 10 deg).
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    plant : CameraPanParams
+        The motor and the backlash.
+    control_rate : float
+        The sampled loops' rate, Hz.
+    analysis : dict
+        ``describing_function_analysis``'s result, whose limit cycles are marked.
+    """
     c = plant.half_gap
     w = frequency_grid()
     cont = continuous_loops(w, plant)
@@ -193,7 +245,13 @@ def plot_nyquist(
 
 
 def plot_fig4_7(path: Path) -> None:
-    """Su's backlash-like hysteresis (eq. 4.4; alpha 1, c 3.1635, B1 0.345) on v = 2.5 sin 2.3t."""
+    """Fig. 4.7: Su's backlash-like hysteresis (eq. 4.4; alpha 1, c 3.1635, B1 0.345) on v = 2.5 sin 2.3t.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    """
     t = np.linspace(0.0, 3 * 2 * np.pi / 2.3, 6000)
     v = 2.5 * np.sin(2.3 * t)
     w = backlash.su_hysteresis(v, 1.0, 3.1635, 0.345)
@@ -221,6 +279,31 @@ def write_figures(
     control_rate: float,
     step: float,
 ) -> None:
+    """All of chapter 3's figures into ``folder``.
+
+    fig3_8.png to fig3_12.png, nyquist.png, fig4_7.png and, with the study, study.png.
+
+    Parameters
+    ----------
+    folder : Path
+        The (staging) output folder.
+    runs : dict of str to StepRun
+        The four runs of ``CASES``.
+    cases : dict of str to dict
+        Their metrics.
+    analysis : dict
+        The describing-function analysis.
+    study : dict or None
+        The study's summary; None draws no study.png.
+    plant : CameraPanParams
+        The plant.
+    duration : float
+        The cases' length, s (places the zoom windows).
+    control_rate : float
+        The laws' rate, Hz.
+    step : float
+        The step, rad.
+    """
     plot_fig3_8(folder / "fig3_8.png")
     plot_step(
         folder / "fig3_9.png",

@@ -86,7 +86,22 @@ def build_findings(
 def findings_markdown(
     findings: list[dict[str, str]], cases: dict[str, dict[str, Any]], config: dict[str, Any]
 ) -> str:
-    """findings.md: the cases' table, then each claim with its verdict, evidence, criterion."""
+    """findings.md: the cases' table, then each claim with its verdict, evidence, criterion.
+
+    Parameters
+    ----------
+    findings : list of dict
+        The findings (``build_findings``).
+    cases : dict of str to dict
+        The four cases' metrics.
+    config : dict
+        The chapter's config (``control_rate``, ``duration``, ``plant``).
+
+    Returns
+    -------
+    str
+        The Markdown text.
+    """
     lines = [
         "# Thesis chapter 3, reproduced on the MuJoCo camera_pan model",
         "",

@@ -29,7 +29,22 @@ SAMPLES_PER_PERIOD = 1 << 14
 
 
 def eq_3_7_printed(amplitude: np.ndarray, half_gap: float, slope: float = 1.0) -> np.ndarray:
-    """N(A) = a + j b as eq. 3.7a-b prints it (A > c)."""
+    """N(A) = a + j b as eq. 3.7a-b prints it (A > c).
+
+    Parameters
+    ----------
+    amplitude : numpy.ndarray
+        Input amplitudes A (each above ``half_gap``).
+    half_gap : float
+        The backlash's half gap c, in A's unit.
+    slope : float
+        Its slope m.
+
+    Returns
+    -------
+    numpy.ndarray
+        N(A), complex, one per amplitude.
+    """
     a, c = np.asarray(amplitude, dtype=float), half_gap
     r = 2.0 * c / a - 1.0
     real = a * slope / math.pi * (math.pi / 2 - np.arcsin(r) - r * np.sqrt(1.0 - r * r))

@@ -32,6 +32,20 @@ def continuous_loops(
     ``pid``: C_y G (PID alone); ``inner``: P Q G^-1 G = P Q (what the compensator really
     closes around the backlash, the motor included); ``compensated``: P Q (1 + C_y G), the
     whole loop the backlash sees under eq. 3.3; ``p_alone``: P, the thesis's argument.
+
+    Parameters
+    ----------
+    w : numpy.ndarray
+        Frequencies, rad/s.
+    plant : CameraPanParams
+        The motor G (its gain and time constant).
+    **compensator : float
+        ``comp_kp``, ``comp_ki``, ``filter_tau`` (s) of P and Q; default section 3.4's.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Each loop's complex response at ``w``, by name.
     """
     s = 1j * w
     kp_c = compensator.get("comp_kp", THESIS_CH3["comp_kp"])
@@ -82,7 +96,25 @@ def _law_feedback(law: DFCompensatorLaw, z: np.ndarray) -> np.ndarray:
 def sampled_loops(
     w: np.ndarray, plant: CameraPanParams, control_rate: float, **compensator: float
 ) -> dict[str, np.ndarray]:
-    """The loops of ``continuous_loops`` as implemented: discrete laws and the ZOH motor."""
+    """The loops of ``continuous_loops`` as implemented: discrete laws and the ZOH motor.
+
+    Parameters
+    ----------
+    w : numpy.ndarray
+        Frequencies, rad/s (below the Nyquist frequency).
+    plant : CameraPanParams
+        The motor.
+    control_rate : float
+        The laws' rate, Hz.
+    **compensator : float
+        ``Eq33Design``'s fields for the compensated law.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``compensated``, ``inner`` and ``pid``: each loop's complex response at
+        z = e^{jwh}.
+    """
     dt = 1.0 / control_rate
     z = np.exp(1j * w * dt)
     g = _zoh_motor(plant, dt, z)
@@ -105,7 +137,22 @@ def sampled_loops(
 def closed_loop_spectral_radius(
     law: DFCompensatorLaw, plant: CameraPanParams, control_rate: float
 ) -> float:
-    """Largest |eigenvalue| of the sampled loop without backlash (N = 1): < 1 is stable."""
+    """Largest |eigenvalue| of the sampled loop without backlash (N = 1): < 1 is stable.
+
+    Parameters
+    ----------
+    law : DFCompensatorLaw
+        The discrete law (its state-space matrices).
+    plant : CameraPanParams
+        The motor, behind a zero-order hold.
+    control_rate : float
+        The law's rate, Hz.
+
+    Returns
+    -------
+    float
+        The spectral radius of the closed loop's state matrix.
+    """
     dt = 1.0 / control_rate
     num, den = plant.transfer_function()
     ap, bp, cp, _, _ = scipy.signal.cont2discrete(scipy.signal.tf2ss(num, den), dt, method="zoh")
@@ -121,7 +168,24 @@ def closed_loop_spectral_radius(
 def describing_function_analysis(
     plant: CameraPanParams, control_rate: float, **compensator: float
 ) -> dict[str, Any]:
-    """DF-predicted limit cycles and margins of the continuous and the sampled loops."""
+    """DF-predicted limit cycles and margins of the continuous and the sampled loops.
+
+    Parameters
+    ----------
+    plant : CameraPanParams
+        The motor and the backlash's half gap c.
+    control_rate : float
+        The sampled loops' rate, Hz.
+    **compensator : float
+        ``Eq33Design``'s fields for the compensated law.
+
+    Returns
+    -------
+    dict
+        ``continuous`` and ``sampled_<rate>_hz``, each ``{loop: {"limit_cycles": ...,
+        "crossover": ...}}`` (``df_intersections``, ``phase_margin``) for ``pid``,
+        ``inner`` and ``compensated``.
+    """
     c = plant.half_gap
     out: dict[str, Any] = {}
     for label, loops, w in (

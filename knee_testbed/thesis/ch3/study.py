@@ -51,9 +51,26 @@ STUDY_REFINEMENT: dict[str, tuple[float, ...]] = {
 
 
 def classify(metrics: dict[str, Any], diverged: bool, step: float) -> str:
-    """``diverged``, ``meets_spec`` (overshoot < 20 %, rise < 1 s and settles on the target),
+    """A study run's outcome.
+
+    ``diverged``, ``meets_spec`` (overshoot < 20 %, rise < 1 s and settles on the target),
     ``overshoot_and_rise_only`` (the two numbers, but it oscillates or stops off target),
-    ``settles_misses_spec`` or ``oscillates``."""
+    ``settles_misses_spec`` or ``oscillates``.
+
+    Parameters
+    ----------
+    metrics : dict
+        The run's step metrics.
+    diverged : bool
+        Whether the run diverged.
+    step : float
+        The step, rad (the settling thresholds are fractions of it).
+
+    Returns
+    -------
+    str
+        One of ``OUTCOMES``.
+    """
     if diverged:
         return "diverged"
     numbers = meets_spec(metrics["overshoot_pct"], metrics["rise_time"])
@@ -167,8 +184,29 @@ def run_study(
     step: float = 1.0,
     jobs: int = 1,
 ) -> dict[str, Any]:
-    """The compensated step with backlash over ``grid`` (and ``refinement``): which points meet
-    the specs. ``refinement=None`` skips the refinement; pass ``STUDY_REFINEMENT`` for it."""
+    """The compensated step with backlash over ``grid`` (and ``refinement``) against the spec.
+
+    Parameters
+    ----------
+    grid : dict of str to Sequence of float, optional
+        ``comp_kp``, ``filter_tau`` (s), ``control_rate`` (Hz) and ``voltage_limit`` (V)
+        values; default ``STUDY_GRID``.
+    refinement : dict of str to Sequence of float, optional
+        A second grid, summarised apart (``STUDY_REFINEMENT``); None skips it.
+    duration : float
+        Seconds per run.
+    step : float
+        The step, rad.
+    jobs : int
+        Processes.
+
+    Returns
+    -------
+    dict
+        The grid's summary (outcome counts, the points meeting the spec, the best settling
+        point, the describing function's agreement, every point), the criteria,
+        ``refinement``'s summary if run, and ``wall_time`` (s).
+    """
     grid = grid or STUDY_GRID
     main_points = _grid_points(grid, duration, step)
     extra_points = _grid_points(refinement, duration, step) if refinement else []
@@ -208,4 +246,16 @@ def _point_label(r: dict[str, Any]) -> dict[str, Any]:
 
 
 def grid_size(grid: dict[str, Sequence[float]]) -> int:
+    """The number of points of a grid.
+
+    Parameters
+    ----------
+    grid : dict of str to Sequence of float
+        The values of each axis.
+
+    Returns
+    -------
+    int
+        The product of the axes' lengths.
+    """
     return math.prod(len(v) for v in grid.values())

@@ -64,7 +64,15 @@ def _study_panels(
 
 
 def plot_study(path: Path, study: dict[str, Any]) -> None:
-    """One panel per (voltage limit, control rate): outcome over (k_p, tau), overshoot in %."""
+    """One panel per (voltage limit, control rate): outcome over (k_p, tau), overshoot in %.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    study : dict
+        ``run_study``'s result.
+    """
     grid = study["grid"]
     rates, limits = grid["control_rate"], grid["voltage_limit"]
     refine = study.get("refinement")

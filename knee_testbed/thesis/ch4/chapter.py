@@ -62,7 +62,7 @@ from knee_testbed.thesis.ch4.table import table_csv, table_markdown, table_rows
 class Chapter4Result:
     """Chapter 4 in simulation: its findings and the runs behind them.
 
-    Attributes
+    Parameters
     ----------
     findings : list of dict
         Each conclusion with ``id``, ``claim``, ``criterion``, ``measured``, ``verdict``

@@ -29,7 +29,7 @@ RESULTS_FOLDER = "sensitivity"
 class SensitivityResult:
     """Chapter 4's loosening findings over the sampled plants.
 
-    Attributes
+    Parameters
     ----------
     cells : list of dict
         One per plant and seed: its ``index``, ``seed``, ``params`` and each finding's
