@@ -77,42 +77,135 @@ chase across the gap is not)."""
 
 
 class OutcomeView:
-    """Read access to the outcomes: NaN for what a diverged or failed run does not have."""
+    """Read access to the outcomes: NaN for what a diverged or failed run does not have.
+
+    Parameters
+    ----------
+    outcomes : dict of str to dict
+        The runs' outcomes (``execute``), by key.
+    """
 
     def __init__(self, outcomes: dict[str, dict[str, Any]]) -> None:
         self.outcomes = outcomes
 
     def has(self, key: str | None) -> bool:
+        """Whether the run was made and did not raise.
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+
+        Returns
+        -------
+        bool
+            True if the outcome exists without an error.
+        """
         o = self.outcomes.get(key) if key else None
         return o is not None and not o["error"]
 
     def diverged(self, key: str | None) -> bool:
+        """Whether the run diverged.
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+
+        Returns
+        -------
+        bool
+            The metrics' ``diverged`` (False for a run not made).
+        """
         o = self.outcomes.get(key) if key else None
         return bool(o and (o.get("metrics") or {}).get("diverged"))
 
     def metric(self, key: str | None, name: str) -> float:
+        """A metric of the run's metrics.json.
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+        name : str
+            The metric's name.
+
+        Returns
+        -------
+        float
+            Its value, in the metric's unit; NaN if the run or the metric is missing.
+        """
         o = self.outcomes.get(key) if key else None
         value = ((o or {}).get("metrics") or {}).get(name)
         return float(value) if isinstance(value, (int, float)) else math.nan
 
     def signal(self, key: str | None, name: str) -> float:
+        """A signal statistic of the run (``signals.signal_stats``).
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+        name : str
+            The statistic's name (``SIGNAL_KEYS``).
+
+        Returns
+        -------
+        float
+            Its value; NaN if the run or the statistic is missing.
+        """
         o = self.outcomes.get(key) if key else None
         value = ((o or {}).get("signals") or {}).get(name)
         return float(value) if isinstance(value, (int, float)) else math.nan
 
     def loosening(self, key: str | None) -> dict[str, Any]:
-        """The run's jerk times, preload and apparent gaps (``loosening.loosening_record``)."""
+        """The run's jerk times, preload and apparent gaps (``loosening.loosening_record``).
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+
+        Returns
+        -------
+        dict
+            A copy of the record; empty if the run has none.
+        """
         o = self.outcomes.get(key) if key else None
         return dict((o or {}).get("loosening") or {})
 
     def rms_deg(self, key: str | None) -> float:
-        """RMS error in degrees; +inf for a diverged run (worse than anything)."""
+        """RMS error in degrees; +inf for a diverged run (worse than anything).
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+
+        Returns
+        -------
+        float
+            The RMS tracking error, deg (NaN if missing).
+        """
         if self.diverged(key):
             return math.inf
         return math.degrees(self.metric(key, "rms_error"))
 
     def max_deg(self, key: str | None, after_start: bool = False) -> float:
-        """Max |error| in degrees (from START_S on if ``after_start``); +inf if diverged."""
+        """Max |error| in degrees (from START_S on if ``after_start``); +inf if diverged.
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+        after_start : bool
+            Ignore the start-up (the signal statistic ``max_abs_error_after_start``).
+
+        Returns
+        -------
+        float
+            The largest absolute tracking error, deg (NaN if missing).
+        """
         if self.diverged(key):
             return math.inf
         if after_start:
@@ -120,7 +213,19 @@ class OutcomeView:
         return math.degrees(self.metric(key, "max_abs_error"))
 
     def works(self, key: str | None) -> bool:
-        """The thesis's "works" (sec. 4.3.1): no severe oscillation, an acceptable output."""
+        """The thesis's "works" (sec. 4.3.1): no severe oscillation, an acceptable output.
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+
+        Returns
+        -------
+        bool
+            True if the run was made, did not diverge, its RMS error is below
+            ``ACCEPTABLE_RMS_DEG`` and its knee oscillation below ``SEVERE_OSCILLATION_DEG``.
+        """
         return (
             self.has(key)
             and not self.diverged(key)
@@ -129,6 +234,19 @@ class OutcomeView:
         )
 
     def summary(self, key: str | None) -> str:
+        """The run's numbers in one line of Markdown, for a finding's evidence.
+
+        Parameters
+        ----------
+        key : str or None
+            The run's key (``ThesisRun.key``); None or an unknown key is a run not made.
+
+        Returns
+        -------
+        str
+            Failed or not run, diverged and when, or its RMS and max error, knee oscillation,
+            mean |u|, saturation and gap crossings.
+        """
         if not self.has(key):
             o = self.outcomes.get(key) if key else None
             return f"`{key}`: " + (f"failed ({o['error']})" if o else "not run")
@@ -144,6 +262,20 @@ class OutcomeView:
 
 
 def format_or_diverged(x: float, digits: int = 3) -> str:
+    """A number for the findings' text, +inf as "inf (diverged)".
+
+    Parameters
+    ----------
+    x : float
+        The number (e.g. ``OutcomeView.rms_deg``).
+    digits : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+        The text.
+    """
     if math.isinf(x):
         return "inf (diverged)"
     return _fmt(x, digits)
@@ -158,21 +290,69 @@ WORKS = (
 
 
 def jitters(v: OutcomeView, key: str) -> bool:
+    """Whether the run's motor jitters while the shank does not follow.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes.
+    key : str
+        The run's key.
+
+    Returns
+    -------
+    bool
+        True if the motor's oscillation RMS is at least ``JITTER_MOTOR_DEG`` and
+        ``JITTER_RATIO`` times the knee's.
+    """
     motor, knee = v.signal(key, "motor_osc_rms_deg"), v.signal(key, "knee_osc_rms_deg")
     return motor >= JITTER_MOTOR_DEG and motor >= JITTER_RATIO * knee
 
 
 def nominal_params():
+    """The nominal knee parameters.
+
+    Returns
+    -------
+    KneeParams
+        ``KneeParams()`` (imported on call).
+    """
     from knee_testbed.params import KneeParams
 
     return KneeParams()
 
 
 def gravity_torque(p) -> float:
+    """The shank's largest gravity torque, m g l.
+
+    Parameters
+    ----------
+    p : KneeParams
+        The parameters (shank mass, gravity, leg length).
+
+    Returns
+    -------
+    float
+        The torque, N m.
+    """
     return p.shank_mass * p.gravity * p.leg_length
 
 
 def default_gain(law: str, *names: str) -> float | None:
+    """A registered law's default value of the first of names it has.
+
+    Parameters
+    ----------
+    law : str
+        The law's registry name.
+    *names : str
+        Gain names, tried in order.
+
+    Returns
+    -------
+    float or None
+        The default; None if the law is not registered or has none of the gains.
+    """
     import controllers
 
     cls = controllers.REGISTRY.get(law)

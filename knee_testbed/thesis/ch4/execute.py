@@ -46,7 +46,23 @@ def series_statistics(series: Mapping[str, np.ndarray], fs: float) -> dict[str, 
 
 
 def execute(spec: ThesisRun) -> dict[str, Any]:
-    """One run (in a worker process): metrics, signal statistics, and maybe the timeseries."""
+    """One run (in a worker process): metrics, signal statistics, and maybe the timeseries.
+
+    A law that raises is reported in the outcome (``error``), not raised.
+
+    Parameters
+    ----------
+    spec : ThesisRun
+        The run.
+
+    Returns
+    -------
+    dict
+        ``key``, ``controller``, ``fidelity``, ``gain_overrides``, ``param_overrides``,
+        ``error`` (None, or the exception's type and message), ``metrics``, ``signals``,
+        ``loosening`` and ``gap_ends`` of a finished run, ``series`` (the
+        ``SERIES_KEYS`` columns if ``spec.keep_series``, else None) and ``wall_time`` (s).
+    """
     from knee_testbed.experiment import run_experiment
     from knee_testbed.params import KneeParams
 
@@ -90,6 +106,18 @@ def execute(spec: ThesisRun) -> dict[str, Any]:
 
 
 def describe_outcome(outcome: dict[str, Any]) -> str:
+    """An outcome in one line, for the progress report.
+
+    Parameters
+    ----------
+    outcome : dict
+        A run's outcome (``execute``).
+
+    Returns
+    -------
+    str
+        The error, the divergence and when, or the RMS and max error (deg) and saturation.
+    """
     if outcome["error"]:
         return f"ERROR {outcome['error']}"
     m = outcome["metrics"]
@@ -104,7 +132,22 @@ def describe_outcome(outcome: dict[str, Any]) -> str:
 def run_all(
     specs: Sequence[ThesisRun], workers: int, report: Callable[[str], None] | None = None
 ) -> dict[str, dict[str, Any]]:
-    """Every spec's outcome, keyed; in a process pool when ``workers`` > 1."""
+    """Every spec's outcome, keyed; in a process pool when ``workers`` > 1.
+
+    Parameters
+    ----------
+    specs : Sequence of ThesisRun
+        The runs.
+    workers : int
+        Processes.
+    report : callable, optional
+        Called with a progress line as each run finishes.
+
+    Returns
+    -------
+    dict of str to dict
+        The outcomes (``execute``) by ``ThesisRun.key``, in the order of ``specs``.
+    """
     started = time.perf_counter()
     outcomes: dict[str, dict[str, Any]] = {}
 

@@ -48,6 +48,15 @@ def plot_optimal(path: Path, title: str, outcome: dict[str, Any] | None) -> None
     """Figs. 4.9-4.11: knee (solid), motor (dotted) and reference (dashed), degrees.
 
     Below the whole run, a 4 s close-up around the largest error after the start-up.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    title : str
+        The figure's title.
+    outcome : dict or None
+        The run's outcome with its series; without one, a panel saying so.
     """
     if outcome is None or outcome.get("series") is None:
         _no_data(path, title, outcome)
@@ -100,8 +109,19 @@ def _motor_and_knee(ax, s: dict[str, Any], motor_label: str, knee_label: str) ->
 
 
 def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> None:
-    """Figs. 4.12-4.14 style: (a) reference and knee, (b) motor and knee, degrees, with the
-    mount clamp's preload (right axis) and the jerks across the gap (red ticks)."""
+    """Figs. 4.12-4.14 style: (a) reference and knee, (b) motor and knee, degrees.
+
+    With the mount clamp's preload (right axis) and the jerks across the gap (red ticks).
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    title : str
+        The figure's title.
+    outcome : dict or None
+        The run's outcome with its series; without one, a panel saying so.
+    """
     drawn = _series_figure(path, title, outcome)
     if drawn is None:
         return
@@ -128,7 +148,17 @@ def plot_tracking(path: Path, title: str, outcome: dict[str, Any] | None) -> Non
 
 
 def plot_simulation(path: Path, title: str, outcome: dict[str, Any] | None) -> None:
-    """Figs. 4.15-4.16: (a) motor, system output and reference, degrees; (b) the command."""
+    """Figs. 4.15-4.16: (a) motor, system output and reference, degrees; (b) the command.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    title : str
+        The figure's title.
+    outcome : dict or None
+        The run's outcome with its series; without one, a panel saying so.
+    """
     drawn = _series_figure(path, title, outcome)
     if drawn is None:
         return
@@ -152,7 +182,19 @@ def plot_simulation(path: Path, title: str, outcome: dict[str, Any] | None) -> N
 def plot_neural_jitter(
     path: Path, neural: dict[str, Any] | None, pid: dict[str, Any] | None, fs: float
 ) -> None:
-    """The neural law's command and the motor's response on ``full``, against PID's."""
+    """The neural law's command and the motor's response on ``full``, against PID's.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file written.
+    neural : dict or None
+        The neural law's outcome with its series.
+    pid : dict or None
+        PID's outcome with its series.
+    fs : float
+        The control rate, Hz (for the spectra).
+    """
     from matplotlib.figure import Figure
 
     from knee_testbed.params import KneeParams
@@ -233,7 +275,22 @@ def plot_neural_jitter(
 
 
 def write_figures(folder: Path, outcomes: dict[str, dict[str, Any]], fs: float) -> list[str]:
-    """Every figure of the chapter; returns the file names."""
+    """Every figure of the chapter into ``folder``.
+
+    Parameters
+    ----------
+    folder : Path
+        The (staging) output folder.
+    outcomes : dict of str to dict
+        The runs' outcomes, by key.
+    fs : float
+        The control rate, Hz.
+
+    Returns
+    -------
+    list of str
+        The file names written.
+    """
 
     def get(key: str | None) -> dict[str, Any] | None:
         return outcomes.get(key) if key else None

@@ -31,7 +31,21 @@ from knee_testbed.thesis.ch4.table import format_degrees, table_markdown
 
 
 def build_findings(outcomes: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
-    """The thesis's conclusions, each with its criterion, numbers, verdict and mechanism."""
+    """The thesis's conclusions, each with its criterion, numbers, verdict and mechanism.
+
+    Findings whose laws are not registered are left out.
+
+    Parameters
+    ----------
+    outcomes : dict of str to dict
+        The runs' outcomes, by key.
+
+    Returns
+    -------
+    list of dict of str to str
+        The findings (``id``, ``claim``, ``criterion``, ``measured``, ``verdict``,
+        ``mechanism``).
+    """
     import controllers
 
     v = OutcomeView(outcomes)
@@ -53,7 +67,18 @@ def build_findings(outcomes: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
 
 
 def anomalies(outcomes: dict[str, dict[str, Any]]) -> list[tuple[str, str]]:
-    """(key, note) of the runs that diverged, failed, or saturated at least 90 % of the time."""
+    """The runs that diverged, failed, or saturated at least 90 % of the time.
+
+    Parameters
+    ----------
+    outcomes : dict of str to dict
+        The runs' outcomes, by key.
+
+    Returns
+    -------
+    list of tuple of str
+        ``(key, note)`` for each, the note in Markdown.
+    """
     notes = []
     for key, o in outcomes.items():
         m = o.get("metrics") or {}
@@ -102,6 +127,24 @@ def findings_markdown(
     outcomes: dict[str, dict[str, Any]],
     config: dict[str, Any],
 ) -> str:
+    """findings.md: the setting, Table 4.4, each finding, the anomalies and the laws' notes.
+
+    Parameters
+    ----------
+    findings : Sequence of dict
+        The findings (``build_findings``).
+    rows : Sequence of dict
+        Table 4.4's rows (``table_rows``).
+    outcomes : dict of str to dict
+        The runs' outcomes, by key.
+    config : dict
+        The chapter's config (``duration`` and the settings).
+
+    Returns
+    -------
+    str
+        The Markdown text.
+    """
     p = nominal_params()
     half_gap = p.total_gap_deg / 2
     lines = [

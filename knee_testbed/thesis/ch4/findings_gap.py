@@ -29,7 +29,19 @@ from knee_testbed.thesis.verdicts import NOT_REPRODUCED, verdict_of
 
 
 def finding_optimal(v: OutcomeView) -> dict[str, str]:
-    """Sec. 4.3.5, Figs. 4.9-4.11: the optimal law is too sensitive to the gap estimate."""
+    """Sec. 4.3.5, Figs. 4.9-4.11: the optimal law is too sensitive to the gap estimate.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     keys = [optimal_key(r) for r in GAP_RATIOS]
     k1, k105, k11 = keys
     tracks = v.works(k1)
@@ -97,7 +109,19 @@ def finding_optimal(v: OutcomeView) -> dict[str, str]:
 
 
 def finding_zero_crossing_oscillation(v: OutcomeView) -> dict[str, str]:
-    """Sec. 4.4.2, Figs. 4.15-4.16: on the sandwiched model both laws oscillate at zero, adaptive more."""
+    """Sec. 4.4.2, Figs. 4.15-4.16: on the sandwiched model both laws oscillate at zero, adaptive more.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     r, a = "robust/sandwiched", "adaptive/sandwiched"
     r_osc, a_osc = v.signal(r, "knee_osc_rms_zero_deg"), v.signal(a, "knee_osc_rms_zero_deg")
     present = r_osc >= VAGUE_OSCILLATION_DEG and a_osc >= VAGUE_OSCILLATION_DEG
@@ -147,7 +171,19 @@ def finding_zero_crossing_oscillation(v: OutcomeView) -> dict[str, str]:
 
 
 def finding_gap_identification(v: OutcomeView) -> dict[str, str]:
-    """Sec. 4.4.1: the optimal law was not run on the robot for want of the exact gap."""
+    """Sec. 4.4.1: the optimal law was not run on the robot for want of the exact gap.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     from knee_testbed.thesis.ch4.runs import ThesisRun
 
     exact, wrong = optimal_key(1.0), optimal_key(GAP_RATIOS[-1])

@@ -29,7 +29,18 @@ LOOSENING_LAWS = ("robust", "adaptive")
 
 
 def clamp_off_key(law: str) -> str:
-    """The key of ``law``'s run on ``full`` with no set-screw clamp."""
+    """The key of ``law``'s run on ``full`` with no set-screw clamp.
+
+    Parameters
+    ----------
+    law : str
+        The law's registry name.
+
+    Returns
+    -------
+    str
+        ``"<law>/full/mount_clamp_torque=0"``.
+    """
     return f"{law}/full/mount_clamp_torque=0"
 
 
@@ -38,7 +49,21 @@ def _jerks(v: OutcomeView, key: str) -> float:
 
 
 def jerk_times(v: OutcomeView, key: str) -> str:
-    """The jerks' departure times, grouped into bursts less than JERK_BURST_GAP_S apart."""
+    """The jerks' departure times, grouped into bursts less than JERK_BURST_GAP_S apart.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+    key : str
+        The run's key.
+
+    Returns
+    -------
+    str
+        The times (s), a burst as its count and first and last time; ``"none"``
+        without jerks.
+    """
     times = v.loosening(key).get("jerk_times") or []
     if not times:
         return "none"
@@ -55,14 +80,42 @@ def jerk_times(v: OutcomeView, key: str) -> str:
 
 
 def preload_history(v: OutcomeView, key: str) -> str:
-    """The clamp's preload every ``loosening.PRELOAD_EVERY_S``, as "t s: p" pairs."""
+    """The clamp's preload every ``loosening.PRELOAD_EVERY_S``, as "t s: p" pairs.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+    key : str
+        The run's key.
+
+    Returns
+    -------
+    str
+        The pairs (time in s, preload left 0 to 1); ``"not recorded"`` without them.
+    """
     rec = v.loosening(key)
     pairs = zip(rec.get("preload_times") or [], rec.get("preload") or [], strict=True)
     return ", ".join(f"{t:g} s {p:.2f}" for t, p in pairs) or "not recorded"
 
 
 def finding_pid_tracks(v: OutcomeView, friction_high: float) -> dict[str, str]:
-    """Sec. 4.4.2, Fig. 4.12: PID tracks and its motor does not jerk across the gap."""
+    """Sec. 4.4.2, Fig. 4.12: PID tracks and its motor does not jerk across the gap.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+    friction_high : float
+        The mount friction (N m) of the run that carries the shank (``coupling_friction``,
+        rounded as in its key).
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     full = "pid/full"
     works = v.works(full)
     calm = v.has(full) and not v.diverged(full) and _jerks(v, full) <= PID_JERKS_ALLOWED
@@ -114,7 +167,19 @@ def finding_pid_tracks(v: OutcomeView, friction_high: float) -> dict[str, str]:
 
 
 def finding_oscillation_loosening(v: OutcomeView) -> dict[str, str]:
-    """Sec. 4.4.2, Figs. 4.13-4.14: robust and adaptive oscillate, loosen the mount and jerk."""
+    """Sec. 4.4.2, Figs. 4.13-4.14: robust and adaptive oscillate, loosen the mount and jerk.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     score, lines, mechanism = 0, [], []
     for law in LOOSENING_LAWS:
         key = f"{law}/full"
@@ -177,7 +242,19 @@ def finding_oscillation_loosening(v: OutcomeView) -> dict[str, str]:
 
 
 def finding_first_half_gap(v: OutcomeView) -> dict[str, str]:
-    """Sec. 4.4.2: in the first half period the measured gap is smaller than the true one."""
+    """Sec. 4.4.2: in the first half period the measured gap is smaller than the true one.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     score, lines, hidden_unclamped = 0, [], []
     for law in LOOSENING_LAWS:
         key = f"{law}/full"

@@ -22,7 +22,19 @@ from knee_testbed.thesis.verdicts import verdict_of
 
 
 def finding_robust_vs_adaptive(v: OutcomeView) -> dict[str, str]:
-    """Sec. 4.4.2 and 4.5: robust beats adaptive in error and in control effort."""
+    """Sec. 4.4.2 and 4.5: robust beats adaptive in error and in control effort.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     wins, lines = 0, []
     for fidelity in ("full", "sandwiched"):
         r, a = f"robust/{fidelity}", f"adaptive/{fidelity}"
@@ -84,7 +96,19 @@ def finding_robust_vs_adaptive(v: OutcomeView) -> dict[str, str]:
 
 
 def finding_neural_jitter(v: OutcomeView) -> dict[str, str]:
-    """Sec. 4.4.1: the neural controller only made the motor jitter."""
+    """Sec. 4.4.1: the neural controller only made the motor jitter.
+
+    Parameters
+    ----------
+    v : OutcomeView
+        The outcomes of the chapter's runs.
+
+    Returns
+    -------
+    dict of str to str
+        The finding: ``id``, ``claim``, ``criterion``, ``measured``, ``verdict`` and
+        ``mechanism``.
+    """
     from knee_testbed.model import nominal_damping
 
     n, p = "neural/full", "pid/full"

@@ -17,7 +17,13 @@ PRELOAD_EVERY_S = 10.0
 
 
 def reference_period() -> float:
-    """The period of ``track_sine``'s reference by default, s (the chapter runs it unchanged)."""
+    """The period of ``track_sine``'s reference by default (the chapter runs it unchanged).
+
+    Returns
+    -------
+    float
+        The period, s.
+    """
     from knee_testbed.tasks import TrackSine
 
     return float(inspect.signature(TrackSine.__init__).parameters["period"].default)

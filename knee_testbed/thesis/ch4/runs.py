@@ -41,7 +41,23 @@ COUPLING_MARGIN = 1.25
 
 @dataclasses.dataclass(frozen=True)
 class ThesisRun:
-    """One simulation: a law with gain and parameter overrides on a fidelity level."""
+    """One simulation: a law with gain and parameter overrides on a fidelity level.
+
+    Parameters
+    ----------
+    controller : str
+        The law's registry name.
+    fidelity : str
+        The fidelity level's name.
+    duration : float
+        Simulated time, s.
+    gains : tuple of tuple of (str, float)
+        Gain overrides, ``(name, value)``.
+    params : tuple of tuple of (str, float)
+        ``KneeParams`` overrides, ``(name, value)`` in the fields' units.
+    keep_series : bool
+        Keep the timeseries the figures need.
+    """
 
     controller: str
     fidelity: str
@@ -52,13 +68,20 @@ class ThesisRun:
 
     @property
     def key(self) -> str:
+        """The run's key: controller, fidelity and the overrides, joined by ``/``."""
         parts = [self.controller, self.fidelity]
         parts += [f"{k}={v:g}" for k, v in (*self.gains, *self.params)]
         return "/".join(parts)
 
 
 def gap_gain_name() -> str | None:
-    """The optimal law's gap-estimate gain (e.g. ``gap_estimate_ratio``), if registered."""
+    """The optimal law's gap-estimate gain (e.g. ``gap_estimate_ratio``), if registered.
+
+    Returns
+    -------
+    str or None
+        The gain's name; None if the optimal law or such a gain is not registered.
+    """
     import controllers
 
     law = controllers.REGISTRY.get("optimal")
@@ -69,7 +92,15 @@ def gap_gain_name() -> str | None:
 
 
 def coupling_friction() -> float:
-    """Mount friction (N m) that carries the shank at the reference's full amplitude."""
+    """Mount friction that carries the shank at the reference's full amplitude.
+
+    ``COUPLING_MARGIN`` times the gravity torque at ``track_sine``'s 30 deg amplitude.
+
+    Returns
+    -------
+    float
+        The friction torque, N m.
+    """
     from knee_testbed.params import KneeParams
 
     p = KneeParams()
@@ -93,7 +124,20 @@ FIGURE_RUNS: tuple[tuple[str, str], ...] = (
 
 
 def run_list(duration: float) -> list[ThesisRun]:
-    """Every run of the chapter, without duplicates, in the table's order first."""
+    """Every run of the chapter, without duplicates, in the table's order first.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time of each run, s.
+
+    Returns
+    -------
+    list of ThesisRun
+        Every registered law on every fidelity level, then the optimal law's gap
+        estimates, ``inverse`` with ``branch_by_load``, PID without and with the coupling
+        friction, and the clamp-off runs.
+    """
     import controllers
 
     specs: dict[str, ThesisRun] = {}
@@ -127,7 +171,18 @@ def run_list(duration: float) -> list[ThesisRun]:
 
 
 def optimal_key(ratio: float) -> str | None:
-    """The metrics key of the optimal run with gap estimate ``ratio`` (None: not registered)."""
+    """The metrics key of the optimal run with gap estimate ``ratio`` (None: not registered).
+
+    Parameters
+    ----------
+    ratio : float
+        The gap estimate C/c (one of ``GAP_RATIOS``).
+
+    Returns
+    -------
+    str or None
+        The run's key; None without the optimal law's gap-estimate gain.
+    """
     import controllers
 
     gain = gap_gain_name()

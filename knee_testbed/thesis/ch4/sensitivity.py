@@ -148,8 +148,20 @@ def _measures(v: OutcomeView) -> dict[str, float]:
 
 
 def fractions(judged: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, float]]:
-    """Per finding: the share of (plant, seed) cells where it is reproduced, at least partly
-    reproduced, and the share of plants where it is reproduced at every seed."""
+    """Per finding: how often it is reproduced over the plants and seeds.
+
+    Parameters
+    ----------
+    judged : Sequence of Mapping
+        The cells of ``judge`` (``index``, ``verdicts``).
+
+    Returns
+    -------
+    dict of str to dict of str to float
+        Per finding: ``reproduced`` and ``at_least_partly`` (shares of the (plant, seed)
+        cells) and ``every_seed`` (the share of plants where it is reproduced at every
+        seed).
+    """
     out: dict[str, dict[str, float]] = {}
     plants = sorted({c["index"] for c in judged})
     for name, _ in FINDINGS:
@@ -167,8 +179,22 @@ def fractions(judged: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, float]
 
 
 def split_by_parameter(judged: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, tuple]]:
-    """Per parameter and finding: the reproduced share in the range's lower and upper half
-    (geometric middle for a log range), to show which way each parameter pushes."""
+    """Per parameter and finding: the reproduced share in the range's lower and upper half.
+
+    The halves split at the range's middle (geometric for a log range), to show which way
+    each parameter pushes.
+
+    Parameters
+    ----------
+    judged : Sequence of Mapping
+        The cells of ``judge`` (``params``, ``verdicts``).
+
+    Returns
+    -------
+    dict of str to dict of str to tuple of float
+        ``{parameter: {finding: (lower half's share, upper half's share)}}``; NaN for an
+        empty half.
+    """
     out: dict[str, dict[str, tuple]] = {}
     for r in PLAUSIBLE_RANGES:
         middle = math.sqrt(r.low * r.high) if r.log else (r.low + r.high) / 2

@@ -21,7 +21,17 @@ SAMPLE_SEED = 0
 
 @dataclasses.dataclass(frozen=True)
 class PlausibleRange:
-    """A parameter's plausible range, sampled log-uniformly when ``log``."""
+    """A parameter's plausible range, sampled log-uniformly when ``log``.
+
+    Parameters
+    ----------
+    name : str
+        The ``KneeParams`` field.
+    low, high : float
+        The range's ends, in the field's unit.
+    log : bool
+        Sample log-uniformly (else uniformly).
+    """
 
     name: str
     low: float

@@ -26,7 +26,20 @@ PANELS: tuple[tuple[str, str, str], ...] = (
 
 
 def markdown(judged: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> str:
-    """sensitivity.md: the fractions per finding and per half of each parameter's range."""
+    """sensitivity.md: the fractions per finding and per half of each parameter's range.
+
+    Parameters
+    ----------
+    judged : Sequence of Mapping
+        The cells of ``judge``.
+    config : Mapping
+        The study's config (``sample_seed``, ``duration``).
+
+    Returns
+    -------
+    str
+        The Markdown text.
+    """
     share = fractions(judged)
     split = split_by_parameter(judged)
     plants = len({c["index"] for c in judged})
@@ -84,7 +97,15 @@ COLOURS = {
 
 
 def figure(judged: Sequence[Mapping[str, Any]], path: Path) -> None:
-    """sensitivity.png: a row per measure, a column per parameter, points coloured by verdict."""
+    """sensitivity.png: a row per measure, a column per parameter, points coloured by verdict.
+
+    Parameters
+    ----------
+    judged : Sequence of Mapping
+        The cells of ``judge`` (``params``, ``verdicts``, ``measures``).
+    path : Path
+        The PNG file written.
+    """
     from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
 

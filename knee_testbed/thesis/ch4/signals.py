@@ -36,6 +36,22 @@ ZERO_BAND_DEG = 5.0
 
 
 def welch(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Welch's power spectral density of a signal, mean removed and detrended.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The signal, sampled at ``fs``.
+    fs : float
+        Sampling rate, Hz.
+
+    Returns
+    -------
+    f : numpy.ndarray
+        Frequencies, Hz.
+    psd : numpy.ndarray
+        The density, x's unit squared per Hz (segments of up to 8192 samples).
+    """
     import scipy.signal
 
     n = x.size
@@ -69,20 +85,34 @@ SIGNAL_KEYS: tuple[str, ...] = (
 def signal_stats(series: Mapping[str, np.ndarray], fs: float) -> dict[str, float | None]:
     """What the findings need beyond a run's metrics.json, from one run's timeseries.
 
-    - ``du_rms``: RMS of the command's sample-to-sample change, V;
-    - ``du_sign_change_fraction``: among consecutive pairs of non-zero changes (above
-      DU_EPSILON), the share of opposite sign (0: a smooth command, 2/3: white noise);
-    - ``u_fast_share``: share of the command's variance above FAST_FACTOR x the motor's
-      corner frequency 1 / (2 pi T);
-    - ``u_peak_hz``: the frequency of the command's largest spectral peak above
-      OSCILLATION_CUTOFF_HZ (its oscillation, if it has one);
-    - ``u_osc_negative_share``: share of the high-passed command's energy while u < 0;
-      ``u_osc_time_share``: share of OSCILLATION_WINDOW_S windows in which the
-      high-passed command's RMS exceeds OSCILLATION_COMMAND_V;
-    - ``knee_osc_rms_deg``, ``knee_osc_rms_zero_deg``, ``motor_osc_rms_deg``: RMS of the
-      knee (over the run, and where |knee| < ZERO_BAND_DEG) and motor angles high-passed
-      at OSCILLATION_CUTOFF_HZ, deg;
-    - ``max_abs_error_after_start``: max |reference - knee| from START_S on, rad.
+    Parameters
+    ----------
+    series : Mapping of str to numpy.ndarray
+        The run's timeseries: ``t`` (s), ``u`` (V), ``reference``, ``knee_angle`` and
+        ``motor_angle`` (rad).
+    fs : float
+        The control rate, Hz.
+
+    Returns
+    -------
+    dict of str to float or None
+        ``SIGNAL_KEYS`` (all None when the command has fewer than 16 samples or is not
+        finite):
+
+        - ``du_rms``: RMS of the command's sample-to-sample change, V;
+        - ``du_sign_change_fraction``: among consecutive pairs of non-zero changes (above
+          DU_EPSILON), the share of opposite sign (0: a smooth command, 2/3: white noise);
+        - ``u_fast_share``: share of the command's variance above FAST_FACTOR x the motor's
+          corner frequency 1 / (2 pi T);
+        - ``u_peak_hz``: the frequency of the command's largest spectral peak above
+          OSCILLATION_CUTOFF_HZ (its oscillation, if it has one);
+        - ``u_osc_negative_share``: share of the high-passed command's energy while u < 0;
+          ``u_osc_time_share``: share of OSCILLATION_WINDOW_S windows in which the
+          high-passed command's RMS exceeds OSCILLATION_COMMAND_V;
+        - ``knee_osc_rms_deg``, ``knee_osc_rms_zero_deg``, ``motor_osc_rms_deg``: RMS of the
+          knee (over the run, and where |knee| < ZERO_BAND_DEG) and motor angles high-passed
+          at OSCILLATION_CUTOFF_HZ, deg;
+        - ``max_abs_error_after_start``: max |reference - knee| from START_S on, rad.
     """
     from knee_testbed.params import KneeParams
 

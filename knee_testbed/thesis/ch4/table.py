@@ -23,7 +23,20 @@ TABLE_COLUMNS: tuple[str, ...] = (
 
 
 def table_rows(outcomes: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    """Table 4.4 as rows: every registered law x every fidelity level."""
+    """Table 4.4 as rows: every registered law x every fidelity level.
+
+    Parameters
+    ----------
+    outcomes : dict of str to dict
+        The runs' outcomes, by key.
+
+    Returns
+    -------
+    list of dict
+        One row per law and level: ``controller``, ``fidelity``, the metrics of
+        ``TABLE_COLUMNS`` (rad, V, shares; None if missing), ``diverged`` and ``error``
+        (``"not run"`` for a run not made).
+    """
     import controllers
 
     rows = []
@@ -51,6 +64,18 @@ def _csv_value(value: Any) -> str:
 
 
 def table_csv(rows: Sequence[dict[str, Any]]) -> str:
+    """Table 4.4 as CSV, columns ``TABLE_COLUMNS``.
+
+    Parameters
+    ----------
+    rows : Sequence of dict
+        The rows (``table_rows``).
+
+    Returns
+    -------
+    str
+        The CSV text: floats in full precision, booleans as true/false, None empty.
+    """
     lines = [",".join(TABLE_COLUMNS)]
     for row in rows:
         lines.append(",".join(_csv_value(row[c]) for c in TABLE_COLUMNS))
@@ -58,16 +83,54 @@ def table_csv(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def format_count(x: float) -> str:
+    """A count for the findings' text.
+
+    Parameters
+    ----------
+    x : float
+        The count (NaN if missing).
+
+    Returns
+    -------
+    str
+        The whole number, or ``"n/a"``.
+    """
     return "n/a" if not math.isfinite(x) else str(int(x))
 
 
 def format_degrees(x: Any, digits: int = 3) -> str:
+    """An angle in radians as degrees.
+
+    Parameters
+    ----------
+    x : Any
+        The angle, rad (None or non-finite: missing).
+    digits : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+        The angle in degrees, or ``"n/a"``.
+    """
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "n/a"
     return f"{math.degrees(x):.{digits}g}"
 
 
 def table_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """Table 4.4 as Markdown: rad with deg, diverged runs in bold with any error.
+
+    Parameters
+    ----------
+    rows : Sequence of dict
+        The rows (``table_rows``).
+
+    Returns
+    -------
+    str
+        The Markdown table.
+    """
     lines = [
         "| controller | fidelity | rms_error rad (deg) | max_abs_error rad (deg) | mean_abs_u V "
         "| saturation_fraction | gap_fraction | diverged |",
