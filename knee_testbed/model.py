@@ -46,7 +46,18 @@ NO_SLIP_ITERATIONS = 1
 
 
 def models_dir() -> Path:
-    """The folder holding the MJCF files, from a source checkout or an installed wheel."""
+    """The folder holding the MJCF files, from a source checkout or an installed wheel.
+
+    Returns
+    -------
+    pathlib.Path
+        ``knee_testbed/models`` in a wheel, else ``models/`` beside the package.
+
+    Raises
+    ------
+    FileNotFoundError
+        If neither holds ``scene.xml``.
+    """
     package = Path(__file__).resolve().parent
     # The wheel ships models/ inside the package (pyproject.toml: knee_testbed.models).
     for candidate in (package / "models", package.parent / "models"):
@@ -56,6 +67,23 @@ def models_dir() -> Path:
 
 
 def model_path(name: str = "scene.xml") -> Path:
+    """The path of one of the MJCF files.
+
+    Parameters
+    ----------
+    name : str
+        The file's name in ``models_dir()`` (default ``scene.xml``, the default plant).
+
+    Returns
+    -------
+    pathlib.Path
+        The path (not checked for existence beyond ``models_dir``'s ``scene.xml``).
+
+    Raises
+    ------
+    FileNotFoundError
+        As ``models_dir``.
+    """
     return models_dir() / name
 
 
@@ -66,6 +94,16 @@ def nominal_damping(params: KneeParams) -> float:
     damping is (J_motor + I_chain) / T, with every body the motor turns at the nominal
     leg mass and length: the damping is a property of the motor and does not change when
     the leg is varied (nor with the fidelity: ``_lend_light_inertia`` keeps the total).
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters (its ``motor_armature`` and ``motor_time_constant``).
+
+    Returns
+    -------
+    float
+        The motor hinge's viscous damping, N m s/rad.
     """
     nominal = KneeParams()
     chain = nominal.shank_inertia_about_knee + sum(_drive_inertias().values())
@@ -147,7 +185,21 @@ def chain_inertias(params: KneeParams, fidelity: Fidelity) -> tuple[float, float
     ``build_spec`` builds them: the motor side of the gaps (armature, rotor and gearhead
     shaft: the gearhead's own gap is closed while the motor pushes), the parts beyond
     the mount gap up to the shank flex (socket and knee gear, lumped: the mesh gap
-    between them is closed in a strike), and the shank beyond the flex. Without a flex hinge the parts between turn with the shank and count with it.
+    between them is closed in a strike), and the shank beyond the flex. Without a flex
+    hinge the parts between turn with the shank and count with it.
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters.
+    fidelity : Fidelity
+        The level, resolved (``knee_testbed.params.fidelity_features``).
+
+    Returns
+    -------
+    tuple of float
+        (motor side, between the mount gap and the flex, shank), kg m^2; the middle one
+        is 0 without a flex hinge.
     """
     gaps = fidelity_gaps(params, fidelity)
     real = _drive_inertias()
@@ -162,6 +214,18 @@ def chain_inertias(params: KneeParams, fidelity: Fidelity) -> tuple[float, float
 
 
 def half_gap_rad(total_gap_deg: float) -> float:
+    """Half a total gap, in radians: the range of a play hinge is [-half, half].
+
+    Parameters
+    ----------
+    total_gap_deg : float
+        The gap's total width (both sides together), deg.
+
+    Returns
+    -------
+    float
+        Half of it, rad.
+    """
     return math.radians(total_gap_deg) / 2.0
 
 
@@ -171,6 +235,18 @@ def fidelity_gaps(params: KneeParams, fidelity: Fidelity) -> dict[str, float]:
     ``ideal`` and ``sandwiched`` lump all the play into the mount hinge (one gap, as in
     the static and sandwiched models of thesis sec. 2.1); ``full`` keeps the three stages.
     A stage without play is no hinge at all: its two sides are one rigid body.
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters (the three gap widths).
+    fidelity : Fidelity
+        The level, resolved.
+
+    Returns
+    -------
+    dict of str to float
+        Play hinge name (``PLAY_JOINTS``) -> its total gap, deg; only gaps above 0.
     """
     if fidelity.lumped_play:
         gaps = {"mount_play": params.total_gap_deg}
@@ -297,6 +373,16 @@ def nominal_drift(params: KneeParams) -> tuple[tuple[float, float, float], ...]:
     Three sinusoids of equal share of half ``mesh_gap_drift_deg`` with periods 0.5, 1 and
     2 times ``mesh_gap_drift_period`` and phase 0 (no widening at t = 0); an episode draws
     its own from its seed (``knee_testbed.tasks``).
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters (``mesh_gap_drift_deg``, ``mesh_gap_drift_period``).
+
+    Returns
+    -------
+    tuple of tuple of float
+        Three (amplitude rad, period s, phase rad) terms.
     """
     share = math.radians(params.mesh_gap_drift_deg) / 2 / 3
     return tuple((share, params.mesh_gap_drift_period * f, 0.0) for f in (0.5, 1.0, 2.0))
@@ -444,8 +530,23 @@ OUTSIDE_THE_STABILITY_CHECK = frozenset(
 
 
 def stability_key(params: KneeParams, fidelity: Fidelity) -> tuple:
-    """What ``check_stability`` depends on: equal keys, equal verdicts. A gap enters only by
-    being there or not (a stage without play is no hinge), not by its width."""
+    """What ``check_stability`` depends on: equal keys, equal verdicts.
+
+    A gap enters only by being there or not (a stage without play is no hinge), not by
+    its width; the fields in ``OUTSIDE_THE_STABILITY_CHECK`` do not enter.
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters.
+    fidelity : Fidelity
+        The level, resolved.
+
+    Returns
+    -------
+    tuple
+        Hashable: the fidelity, then (field, value) pairs (gaps as (field, present)).
+    """
     values = dataclasses.asdict(params)
     key = [(name, values[name] > 0) for name in GAP_FIELDS]
     key += [
@@ -457,12 +558,27 @@ def stability_key(params: KneeParams, fidelity: Fidelity) -> tuple:
 
 
 def check_stability(model: mujoco.MjModel, params: KneeParams, features: Fidelity) -> None:
-    """``InvalidInputError`` naming the timestep if a gap end or the shank's flex is too
-    stiff for it.
+    """Refuses a model whose timestep cannot carry its stiffest explicit spring.
 
     A spring of stiffness K on a hinge of inverse weight w (``dof_invweight0``: the
     hinge's inverse inertia with the rest of the chain free, which the contact stiffness,
-    the masses, the armature and the gear ratio all enter) oscillates at omega = sqrt(K w).
+    the masses, the armature and the gear ratio all enter) oscillates at omega = sqrt(K w);
+    the step must keep (omega dt)^2 within ``STABILITY_LIMIT``.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The compiled model.
+    params : KneeParams
+        Its parameters (``contact_stiffness``, ``shank_stiffness``, ``timestep``).
+    features : Fidelity
+        Its fidelity level: which springs it has (elastic gap ends, shank flex).
+
+    Raises
+    ------
+    InvalidInputError
+        ``argument="timestep"``, if a gap end or the shank's flex is too stiff for the
+        step; the message gives the largest step that would do.
     """
     springs: list[tuple[str, float]] = []
     if features.elastic_gap_ends:

@@ -11,6 +11,7 @@ import dataclasses
 import math
 from typing import Any
 
+from knee_testbed.doc_tables import KEEP_TOGETHER, entry, insert_section, interval, sentence
 from knee_testbed.errors import InvalidInputError
 
 
@@ -20,21 +21,33 @@ class Fidelity:
 
     ``models/README.md`` documents the same table; the builder, the physics and the
     tasks read these features and never compare fidelity names.
+
+    Parameters
+    ----------
+    name : str
+        The level's name (one of ``FIDELITIES``).
+    play_stages : tuple of str
+        Play hinges kept: the mount alone carrying the total gap (``("mount_play",)``),
+        or all three stages.
+    elastic_gap_ends : bool
+        Spring-damper gap ends (Modelica's ElastoBacklash); else rigid and inelastic.
+    dry_friction : bool
+        Gearhead and mount dry friction (the mount's grows with the mesh load).
+    shank_flex : bool
+        Torsional compliance of the shank (the ``shank_flex`` hinge).
+    realistic_sensors : bool
+        Quantised encoders and filtered-difference velocities; else exact states.
+    gap_drift : bool
+        The mesh gap drifts during a run (loosening screws).
     """
 
     name: str
     play_stages: tuple[str, ...]
-    """Play hinges kept: the mount alone carrying the total gap, or all three stages."""
     elastic_gap_ends: bool
-    """Spring-damper gap ends (Modelica's ElastoBacklash); else rigid and inelastic."""
     dry_friction: bool
-    """Gearhead and mount dry friction (the mount's grows with the mesh load)."""
     shank_flex: bool
-    """Torsional compliance of the shank (the ``shank_flex`` hinge)."""
     realistic_sensors: bool
-    """Quantised encoders and filtered-difference velocities; else exact states."""
     gap_drift: bool
-    """The mesh gap drifts during a run (loosening screws)."""
 
     @property
     def lumped_play(self) -> bool:
@@ -63,7 +76,19 @@ ROTOR_INERTIA = 3.2284e-6
 
 @dataclasses.dataclass(frozen=True)
 class Field:
-    """Metadata of one parameter: unit, valid range and a one-line description."""
+    """Metadata of one parameter: unit, valid range and a one-line description.
+
+    Parameters
+    ----------
+    unit : str
+        The unit the value is in (``"deg"``, ``"N m/rad"``, ``"-"`` for none).
+    low, high : float
+        The valid range's bounds; ``high`` is included.
+    doc : str
+        What the parameter is, and its source (thesis section or table, or assumption).
+    low_inclusive : bool
+        Whether ``low`` itself is valid (default True).
+    """
 
     unit: str
     low: float
@@ -87,8 +112,20 @@ finer than that: anything smaller only makes a run that cannot finish."""
 
 @dataclasses.dataclass(frozen=True)
 class KneeParams:
-    """Parameters of the NUSBIP-I knee testbed (validated: a bad value raises
-    ``InvalidInputError`` naming the field)."""
+    """Parameters of the NUSBIP-I knee testbed, validated on construction.
+
+    Each field's unit, valid range and source are declared beside it (``field_info``);
+    the ``Parameters`` section below is rendered from those declarations at import
+    time. ``models/README.md`` lists the same values with the reasons for them.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming the field: a value that is not a number, not finite or outside its range;
+        a ``timestep`` that makes more than ``MAX_SUB_STEPS`` physics steps per control
+        period or does not divide it (``control_rate``); a ``mesh_gap_drift_deg`` above
+        half ``mesh_gap_deg``.
+    """
 
     # Backlash: total gap widths (both sides together), degrees.
     gearhead_gap_deg: float = _field(
@@ -269,10 +306,12 @@ class KneeParams:
     # Derived quantities.
     @property
     def control_period(self) -> float:
+        """The controller's sampling period 1 / ``control_rate``, s."""
         return 1.0 / self.control_rate
 
     @property
     def n_sub_steps(self) -> int:
+        """Physics steps per control period (``control_period`` / ``timestep``)."""
         return int(round(self.control_period / self.timestep))
 
     @property
@@ -292,6 +331,7 @@ class KneeParams:
 
     @property
     def total_gap_deg(self) -> float:
+        """The three stages' play together (gearhead, mount, mesh), deg: the lumped gap."""
         return self.gearhead_gap_deg + self.mount_gap_deg + self.mesh_gap_deg
 
     def replace(self, **changes: Any) -> KneeParams:
@@ -322,14 +362,55 @@ UNKNOWN_PARAMETER = "unknown parameter (KneeParams has no such field)"
 
 
 def field_names() -> tuple[str, ...]:
+    """The names of ``KneeParams``' fields.
+
+    Returns
+    -------
+    tuple of str
+        In declaration order.
+    """
     return tuple(f.name for f in dataclasses.fields(KneeParams))
 
 
 def field_info(name: str) -> Field:
+    """The unit, valid range and description of one ``KneeParams`` field.
+
+    Parameters
+    ----------
+    name : str
+        The field's name (one of ``field_names()``).
+
+    Returns
+    -------
+    Field
+        Its declared metadata.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``KneeParams`` has no such field (``argument`` is the name).
+    """
     for spec in dataclasses.fields(KneeParams):
         if spec.name == name:
             return spec.metadata["meta"]
     raise InvalidInputError(UNKNOWN_PARAMETER, argument=name)
+
+
+def _parameter_entries() -> list[str]:
+    """``KneeParams``' numpydoc entries, rendered from the fields' ``Field`` metadata."""
+    lines: list[str] = []
+    for spec in dataclasses.fields(KneeParams):
+        meta: Field = spec.metadata["meta"]
+        unit = (
+            "Dimensionless" if meta.unit == "-" else "In " + meta.unit.replace(" ", KEEP_TOGETHER)
+        )
+        where = interval(meta.low, meta.high, meta.low_inclusive)
+        description = f"{sentence(meta.doc)} {unit}, range {where}."
+        lines += entry(spec.name, f"float, default {spec.default:.6g}", description)
+    return lines
+
+
+KneeParams.__doc__ = insert_section(KneeParams.__doc__, "Parameters", _parameter_entries())
 
 
 def fidelity_features(fidelity: str | Fidelity) -> Fidelity:

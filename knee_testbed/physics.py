@@ -28,6 +28,36 @@ class KneePhysics(dm_mujoco.Physics):
     same knee. Names are resolved once per model (``_cache_views``) and the accessors read
     the raw ``mujoco.MjData`` arrays directly: the control loop's hot path does no name
     lookups and goes through no wrapper properties.
+
+    Build one with ``from_params``; the constructor is dm_control's.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Passed to ``dm_control.mujoco.Physics`` (a ``mujoco.MjData``); ``from_params``
+        and ``from_model`` call it and then set the knee's ``params`` and ``features``.
+
+    Attributes
+    ----------
+    params : KneeParams
+        The parameters the model was built from.
+    fidelity : str
+        The fidelity level's name.
+    features : Fidelity
+        The fidelity level's features.
+
+    Examples
+    --------
+    >>> from knee_testbed import KneePhysics
+    >>> physics = KneePhysics.from_params(fidelity="ideal")
+    >>> physics.play_joints(), physics.knee_angle()
+    (('mount_play',), 0.0)
+    >>> physics.nominal_gap_ends().round(4)  # half the 26.05 deg total gap, rad
+    array([-0.2273,  0.2273])
+    >>> physics.set_voltage(1.0)
+    >>> physics.step(400)  # 0.1 s: the motor crosses the gap and pushes the shank
+    >>> round(physics.time(), 3), round(physics.motor_angle(), 3), physics.contact_side()
+    (0.1, 0.251, -1)
     """
 
     params: KneeParams
@@ -75,7 +105,19 @@ class KneePhysics(dm_mujoco.Physics):
         self._cache_views()
 
     def copy(self, share_model: bool = False) -> KneePhysics:
-        """A copy (dm_control's copy knows nothing of the params); the plant is in the model."""
+        """A copy that keeps the knee's ``params`` and fidelity (dm_control's drops them).
+
+        Parameters
+        ----------
+        share_model : bool
+            Share the ``MjModel`` with this physics instead of copying it (the plant is
+            in the model, the state in the data, which is always copied).
+
+        Returns
+        -------
+        KneePhysics
+            The copy, at this physics' state.
+        """
         new = super().copy(share_model=share_model)
         new.params, new.features, new.fidelity = self.params, self.features, self.fidelity
         return new
@@ -127,6 +169,17 @@ class KneePhysics(dm_mujoco.Physics):
         Same contract as ``dm_control.mujoco.Physics.step`` (whose legacy mode this
         keeps), with the warning check done on the counters' raw bytes: the generic
         context manager costs more than the 4 physics steps of a control period.
+
+        Parameters
+        ----------
+        nstep : int
+            Physics steps of ``params.timestep`` each (default 1).
+
+        Raises
+        ------
+        dm_control.rl.control.PhysicsError
+            If MuJoCo raised a new warning (e.g. an unstable state) during the steps and
+            warnings cause exceptions (dm_control's default); otherwise it is logged.
         """
         if self.legacy_step:
             super().step(nstep)
@@ -146,34 +199,81 @@ class KneePhysics(dm_mujoco.Physics):
 
     # State accessors.
     def time(self) -> float:
+        """The simulation time, s.
+
+        Returns
+        -------
+        float
+            ``data.time``.
+        """
         return self._raw_data.time
 
     def motor_angle(self) -> float:
-        """Gearhead output angle (before the play), rad."""
+        """The gearhead output's angle (before the play), rad.
+
+        Returns
+        -------
+        float
+            The motor hinge's angle.
+        """
         return float(self._qpos[self._motor_q])
 
     def motor_velocity(self) -> float:
+        """The gearhead output's velocity, rad/s.
+
+        Returns
+        -------
+        float
+            The motor hinge's velocity.
+        """
         return float(self._qvel[self._motor_v])
 
     def knee_angle(self) -> float:
-        """The knee joint's angle from hanging straight down, rad: where its encoder sits
-        (thesis sec. 4.2, Fig. 4.3), the sum of the hinge angles up to the knee gear."""
+        """The knee joint's angle from hanging straight down, rad.
+
+        Where its encoder sits (thesis sec. 4.2, Fig. 4.3): the sum of the hinge angles up
+        to the knee gear, before the shank's flex.
+
+        Returns
+        -------
+        float
+            The angle; positive swings the foot forward.
+        """
         # A Python sum of a list: numpy's reduction costs 6 times as much on 5 values.
         return sum(self._qpos.tolist()[: self._knee_count])
 
     def knee_velocity(self) -> float:
+        """The knee joint's velocity, rad/s (of ``knee_angle``).
+
+        Returns
+        -------
+        float
+            The sum of the hinge velocities up to the knee gear.
+        """
         return sum(self._qvel.tolist()[: self._knee_count])
 
     def shank_tip_angle(self) -> float:
-        """The shank tip's angle, rad: the knee joint's plus the shank's flex."""
+        """The shank tip's angle: the knee joint's plus the shank's flex.
+
+        Returns
+        -------
+        float
+            The angle, rad (the knee's when there is no flex hinge).
+        """
         return sum(self._qpos.tolist())
 
     def readings(self) -> tuple[float, ...]:
-        """The state a run records, read at once: knee angle, motor angle, mount play angle,
-        knee velocity, motor velocity, mount play velocity (rad, rad/s), the mount's contact
-        side (-1, 0, +1; ``contact_side``), the lower and upper end of the whole dead zone
-        in force (sums of the play hinges' ends, rad), the shank tip's angle (rad) and the
-        mount clamp's preload (0 to 1)."""
+        """The state a run records, read at once.
+
+        Returns
+        -------
+        tuple of float
+            Eleven values: knee angle, motor angle, mount play angle, knee velocity, motor
+            velocity, mount play velocity (rad, rad/s), the mount's contact side (-1, 0,
+            +1; ``contact_side``), the lower and upper end of the whole dead zone in force
+            (sums of the play hinges' ends, rad), the shank tip's angle (rad) and the
+            mount clamp's preload (0 to 1; 1 without a clamp).
+        """
         qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         joints = self._knee_count
         sensor = self._drive_train.tolist()
@@ -200,28 +300,96 @@ class KneePhysics(dm_mujoco.Physics):
         )
 
     def play_angle(self, name: str = "mount_play") -> float:
-        """Angle of a play hinge inside its gap, rad (the mount's by default; 0 without that play)."""
+        """The angle of a play hinge inside its gap.
+
+        Parameters
+        ----------
+        name : str
+            A play hinge (``knee_testbed.model.PLAY_JOINTS``; default the mount's).
+
+        Returns
+        -------
+        float
+            Its angle, rad (0 in the gap's middle; 0 if the model has no such hinge).
+        """
         adr = self._play_q.get(name)
         return 0.0 if adr is None else float(self._qpos[adr])
 
     def total_play_angle(self) -> float:
-        """Sum of all play hinges' angles: the knee joint's angle minus the motor's."""
+        """The sum of all play hinges' angles: the knee joint's angle minus the motor's.
+
+        Returns
+        -------
+        float
+            The whole play's angle, rad.
+        """
         return float(sum(self._qpos[adr] for adr in self._play_q.values()))
 
     def set_play_angle(self, name: str, angle: float) -> None:
-        """Places a play hinge inside its gap (call ``forward()`` afterwards)."""
+        """Places a play hinge inside its gap (call ``forward()`` afterwards).
+
+        Parameters
+        ----------
+        name : str
+            A play hinge the model has (``play_joints()``).
+        angle : float
+            Its angle, rad.
+
+        Raises
+        ------
+        KeyError
+            If the model has no such hinge.
+        """
         self._qpos[self._play_q[name]] = angle
 
     def set_motor_angle(self, angle: float) -> None:
+        """Sets the gearhead output's angle (call ``forward()`` afterwards).
+
+        Parameters
+        ----------
+        angle : float
+            The motor hinge's angle, rad.
+        """
         self._qpos[self._motor_q] = angle
 
     def play_dof(self, name: str) -> int:
+        """The degree of freedom of a play hinge, an index into ``qvel``.
+
+        Parameters
+        ----------
+        name : str
+            A play hinge the model has (``play_joints()``).
+
+        Returns
+        -------
+        int
+            Its dof address.
+
+        Raises
+        ------
+        KeyError
+            If the model has no such hinge.
+        """
         return int(self._raw_model.jnt_dofadr[self._play_ids[name]])
 
     def motor_dof(self) -> int:
+        """The motor hinge's degree of freedom, an index into ``qvel``.
+
+        Returns
+        -------
+        int
+            Its dof address.
+        """
         return self._motor_v
 
     def play_joints(self) -> tuple[str, ...]:
+        """The play hinges this model has, from the motor to the shank.
+
+        Returns
+        -------
+        tuple of str
+            A subset of ``knee_testbed.model.PLAY_JOINTS`` (a stage without play has none).
+        """
         return tuple(self._play_q)
 
     def gap_ends(self, name: str = "mount_play") -> np.ndarray:
@@ -229,6 +397,16 @@ class KneePhysics(dm_mujoco.Physics):
 
         The drive-train plugin's reading at the last physics step (the mesh gap drifts on
         ``full``); the model's joint range is the nominal gap.
+
+        Parameters
+        ----------
+        name : str
+            A play hinge (default the mount's).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (2,): lower and upper end, rad.
         """
         index = self._drive_train_index.get(name)
         if index is None:
@@ -236,56 +414,158 @@ class KneePhysics(dm_mujoco.Physics):
         return self._drive_train[index + 1 : index + 3].copy()
 
     def nominal_gap_ends(self, name: str = "mount_play") -> np.ndarray:
-        """Lower and upper end of a play hinge's gap as built (its joint range), rad."""
+        """Lower and upper end of a play hinge's gap as built (its joint range), rad.
+
+        Parameters
+        ----------
+        name : str
+            A play hinge (default the mount's).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (2,): lower and upper end, rad ((0, 0) without that play).
+        """
         if name not in self._play_ids:
             return np.zeros(2)
         return self._jnt_range[self._play_ids[name]].copy()
 
     def has_gap_drift(self) -> bool:
-        """Whether the mesh gap drifts (the plugin has drift terms)."""
+        """Whether the mesh gap drifts (the plugin has drift terms).
+
+        Returns
+        -------
+        bool
+            True on ``full`` with a mesh gap and a drift above 0.
+        """
         return len(self._drift_state) > 0
 
     def drift_terms(self) -> np.ndarray:
-        """The mesh gap's drift terms: amplitudes (rad), periods (s), phases (rad), as rows."""
+        """The mesh gap's drift terms, a copy of the plugin's state.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (3, n): amplitudes (rad), periods (s) and phases (rad) as rows; n = 0
+            without drift.
+        """
         return self._drift_state.reshape(3, -1).copy()
 
     def set_drift_terms(self, amplitudes, periods, phases) -> None:
-        """Sets the mesh gap's drift w(t) = sum a_i sin(2 pi t / T_i + phi_i) (plugin state)."""
+        """Sets the mesh gap's drift w(t) = sum a_i sin(2 pi t / T_i + phi_i) (plugin state).
+
+        Parameters
+        ----------
+        amplitudes : array_like
+            a_i, rad.
+        periods : array_like
+            T_i, s.
+        phases : array_like
+            phi_i, rad.
+
+        Raises
+        ------
+        ValueError
+            If the three do not together have the model's number of terms (3 each).
+        """
         self._drift_state[:] = np.concatenate([amplitudes, periods, phases])
 
     def mesh_torque(self) -> float:
-        """Torque carried through the gear mesh's gap end at the last step, N m (0 inside the gap)."""
+        """The torque carried through the gear mesh's gap end at the last step.
+
+        Returns
+        -------
+        float
+            N m; 0 inside the gap or without a mesh hinge.
+        """
         return self.gap_end_torque("mesh_play")
 
     def gap_end_torque(self, name: str = "mount_play") -> float:
-        """Last step's ElastoBacklash torque at a play hinge's gap end, N m (0 if rigid or absent)."""
+        """The last step's ElastoBacklash torque at a play hinge's gap end.
+
+        Parameters
+        ----------
+        name : str
+            A play hinge (default the mount's).
+
+        Returns
+        -------
+        float
+            N m; 0 inside the gap, on rigid ends (``ideal``) or without that hinge.
+        """
         index = self._drive_train_index.get(name)
         return 0.0 if index is None else float(self._drive_train[index])
 
     def mount_friction_limit(self) -> float:
-        """The mount's dry-friction limit at the last step, N m (its constant part, the
-        share of the mesh load and the clamp's; 0 without dry friction)."""
+        """The mount's dry-friction limit at the last step.
+
+        Returns
+        -------
+        float
+            N m: its constant part, the share of the mesh load and the clamp's; 0 without
+            dry friction.
+        """
         return float(self._drive_train[3 * len(self._play_ids)])
 
     def has_clamp(self) -> bool:
-        """Whether the mount has the set-screw clamp (``full``: the plugin's state holds it)."""
+        """Whether the mount has the set-screw clamp.
+
+        Returns
+        -------
+        bool
+            True when the plugin's state holds the clamp (``full``).
+        """
         return len(self._clamp_state) > 0
 
     def clamp_preload(self) -> float:
-        """The mount clamp's preload left, 0 to 1 of the fitted clamp (1 without a clamp)."""
+        """The mount clamp's preload left.
+
+        Returns
+        -------
+        float
+            0 to 1 of the fitted clamp (1 without a clamp).
+        """
         return float(self._clamp_state[0]) if len(self._clamp_state) else 1.0
 
     def clamp_carried_torque(self) -> float:
-        """The torque the mount's dry friction carried at the last step, N m (the clamp's
-        state: its loosening counts its changes; 0 without a clamp)."""
+        """The torque the mount's dry friction carried at the last step.
+
+        Returns
+        -------
+        float
+            N m (the clamp's state: its loosening counts its changes); 0 without a clamp.
+        """
         return float(self._clamp_state[1]) if len(self._clamp_state) else 0.0
 
     def set_clamp_preload(self, preload: float) -> None:
-        """Sets the clamp's preload (plugin state; a reset fits it again: 1)."""
+        """Sets the clamp's preload (plugin state; a reset fits it again: 1).
+
+        Parameters
+        ----------
+        preload : float
+            0 to 1 of the fitted clamp.
+
+        Raises
+        ------
+        IndexError
+            If the model has no clamp (``has_clamp()``).
+        """
         self._clamp_state[0] = preload
 
     def contact_side(self, name: str = "mount_play") -> int:
-        """-1 at the gap's lower end, +1 at its upper end, 0 inside the gap (+1 without play)."""
+        """Which end of its gap a play hinge is at.
+
+        Parameters
+        ----------
+        name : str
+            A play hinge (default the mount's).
+
+        Returns
+        -------
+        int
+            -1 at the gap's lower end, +1 at its upper end, 0 inside the gap (+1 without
+            that hinge: no play is contact).
+        """
         index = self._drive_train_index.get(name)
         if index is None:
             return 1
@@ -298,20 +578,53 @@ class KneePhysics(dm_mujoco.Physics):
         return 0
 
     def shank_flex_angle(self) -> float:
+        """The shank's torsional flex, rad.
+
+        Returns
+        -------
+        float
+            The ``shank_flex`` hinge's angle (0 without it).
+        """
         return 0.0 if self._flex_q < 0 else float(self._qpos[self._flex_q])
 
     def motor_actuator(self) -> int:
-        """Index of the knee motor's actuator (the others are the plugin's gap-end dampers)."""
+        """The knee motor's actuator, an index into ``ctrl``.
+
+        Returns
+        -------
+        int
+            Its id (the model's other actuators are the plugin's gap-end dampers).
+        """
         return self._actuator
 
     def voltage(self) -> float:
+        """The knee motor's command.
+
+        Returns
+        -------
+        float
+            V, as set (MuJoCo clamps it to the actuator's +-1 V ``ctrlrange`` in the step).
+        """
         return float(self._ctrl[self._actuator])
 
     def set_voltage(self, volts: float) -> None:
+        """Sets the knee motor's command for the next steps.
+
+        Parameters
+        ----------
+        volts : float
+            V (MuJoCo clamps it to the actuator's +-1 V ``ctrlrange``).
+        """
         self._ctrl[self._actuator] = volts
 
     def motor_torque(self) -> float:
-        """Torque the actuator applies at the gearhead output, N m."""
+        """The torque the actuator applies at the gearhead output.
+
+        Returns
+        -------
+        float
+            N m, at the last step (``torque_at_1v`` per volt).
+        """
         return float(self._raw_data.actuator_force[self._actuator])
 
     # Energy and mass properties.
@@ -320,6 +633,11 @@ class KneePhysics(dm_mujoco.Physics):
 
         MuJoCo's ``data.energy`` (needs mjENBL_ENERGY) counts joint springs but not the
         soft joint limits; a gap end penetrated by x stores (1/2) K x^2.
+
+        Returns
+        -------
+        float
+            J, at the last computed state.
         """
         elastic = 0.0
         if self.features.elastic_gap_ends:
@@ -331,7 +649,13 @@ class KneePhysics(dm_mujoco.Physics):
         return float(self._raw_data.energy[0] + self._raw_data.energy[1] + elastic)
 
     def leg_inertia_about_knee(self) -> float:
-        """Inertia about the knee axis of every body the motor hinge turns, kg m^2 (no armature)."""
+        """The inertia about the knee axis of every body the motor hinge turns.
+
+        Returns
+        -------
+        float
+            kg m^2, without the motor's armature (computed at the model's initial pose).
+        """
         model = self._raw_model
         data = mujoco.MjData(model)
         mujoco.mj_forward(model, data)
