@@ -24,6 +24,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from knee_testbed.doc_tables import entry, insert_section, sentence
 from knee_testbed.errors import InvalidInputError
 from knee_testbed.metrics import STEP_KEYS
 
@@ -37,7 +38,19 @@ runs add the step metrics (``knee_testbed.metrics.STEP_KEYS``)."""
 
 @dataclasses.dataclass(frozen=True)
 class Bound:
-    """One task argument's unit, range and meaning."""
+    """One task argument's unit, range and meaning.
+
+    Parameters
+    ----------
+    unit : str
+        The unit the value is in (``"deg"``, ``"s"``).
+    low, high : float
+        The range's bounds; ``high`` is included (and may be ``inf``).
+    doc : str
+        What the argument is.
+    low_inclusive : bool
+        Whether ``low`` itself is in the range (default True).
+    """
 
     unit: str
     low: float
@@ -46,12 +59,29 @@ class Bound:
     low_inclusive: bool = True
 
     def describe(self) -> str:
-        """The range as an interval, e.g. ``(0, inf) s``."""
+        """The range as an interval.
+
+        Returns
+        -------
+        str
+            E.g. ``(0, inf)`` or ``[-90, 90]`` (without the unit).
+        """
         bracket = "[" if self.low_inclusive else "("
         return f"{bracket}{self.low:g}, {self.high:g}{']' if math.isfinite(self.high) else ')'}"
 
     def holds(self, value: float) -> bool:
-        """Whether ``value`` (finite) lies in the range."""
+        """Whether a value lies in the range.
+
+        Parameters
+        ----------
+        value : float
+            A finite value, in ``unit``.
+
+        Returns
+        -------
+        bool
+            True inside the range.
+        """
         above_low = value >= self.low if self.low_inclusive else value > self.low
         return above_low and value <= self.high
 
@@ -117,9 +147,29 @@ class TaskArguments:
         return cls(**task_kwargs)
 
     def step_target(self) -> tuple[float, float] | None:
-        """(target in rad, time in s) of the constant reference a step-like task holds
-        from that time on; None for a moving reference."""
+        """The constant reference a step-like task holds, and from when.
+
+        Returns
+        -------
+        tuple of float or None
+            (target in rad, time in s); None for a moving reference (this default).
+        """
         return None
+
+
+def _document_arguments(cls: type[TaskArguments]) -> None:
+    """Renders ``cls``'s Parameters and Raises sections from its fields' ``Bound``s."""
+    lines: list[str] = []
+    for spec in dataclasses.fields(cls):
+        bound: Bound = spec.metadata["bound"]
+        description = f"{sentence(bound.doc)} In {bound.unit}, range {bound.describe()}."
+        lines += entry(spec.name, f"float, default {spec.default:g}", description)
+    raises = [
+        "InvalidInputError",
+        '    ``argument="task_kwargs"``, naming the argument: not a number, not finite or out',
+        "    of its range.",
+    ]
+    cls.__doc__ = insert_section(insert_section(cls.__doc__, "Parameters", lines), "Raises", raises)
 
 
 def _refused(reason: str) -> InvalidInputError:
@@ -144,6 +194,13 @@ class StepArguments(TaskArguments):
     step_time: float = _argument(1.0, "s", 0.0, math.inf, "when the step is taken")
 
     def step_target(self) -> tuple[float, float]:
+        """The step's target and time.
+
+        Returns
+        -------
+        tuple of float
+            (``target_deg`` in rad, ``step_time`` in s).
+        """
         return math.radians(self.target_deg), self.step_time
 
 
@@ -155,18 +212,42 @@ class HoldArguments(TaskArguments):
     angle_deg: float = _argument(30.0, "deg", -90.0, 90.0, "the angle held against gravity")
 
     def step_target(self) -> tuple[float, float]:
+        """The held angle, from the start.
+
+        Returns
+        -------
+        tuple of float
+            (``angle_deg`` in rad, 0 s).
+        """
         return math.radians(self.angle_deg), 0.0
+
+
+for _arguments in (TrackSineArguments, StepArguments, HoldArguments):
+    _document_arguments(_arguments)
 
 
 @dataclasses.dataclass(frozen=True)
 class TaskInfo:
-    """What a task is, declared: its name, kind, arguments, default duration, summary."""
+    """What a task is, declared: its name, kind, arguments, default duration, summary.
+
+    Parameters
+    ----------
+    name : str
+        The task's name (one of ``TASKS``).
+    kind : {"tracking", "step", "hold"}
+        What it asks of the knee (``KINDS``).
+    arguments : type of TaskArguments
+        The dataclass of its keyword arguments.
+    default_duration : float
+        Simulated seconds of a run or an episode unless told otherwise.
+    doc : str
+        A one-line summary (``knee-testbed list``).
+    """
 
     name: str
     kind: TaskKind
     arguments: type[TaskArguments]
     default_duration: float
-    """Simulated seconds of a run or an episode unless told otherwise."""
     doc: str
 
     @property

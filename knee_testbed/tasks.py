@@ -40,9 +40,22 @@ _GAUSSIAN_SCALE = math.sqrt(-2.0 * math.log(0.1))
 
 
 def tracking_reward(error: float) -> float:
-    """dm_control's ``rewards.tolerance(error, bounds=(-1 deg, 1 deg), margin=10 deg,
-    sigmoid="gaussian")`` (1 inside the bounds, 0.1 at the margin), on one float: the
-    general function costs about 20 us a call, a third of a control step's physics."""
+    """The tracking reward: 1 within 1 deg of the reference, 0.1 at 10 deg beyond that.
+
+    dm_control's ``rewards.tolerance(error, bounds=(-1 deg, 1 deg), margin=10 deg,
+    sigmoid="gaussian")`` on one float: the general function costs about 20 us a call, a
+    third of a control step's physics.
+
+    Parameters
+    ----------
+    error : float
+        Knee angle minus reference, rad.
+
+    Returns
+    -------
+    float
+        In (0, 1].
+    """
     distance = (abs(error) - _TOLERANCE) / _MARGIN
     if distance <= 0.0:
         return 1.0
@@ -108,11 +121,33 @@ class KneeTask(base.Task):
         self._reference = (0.0, 0.0, 0.0)
         self._true_knee = self._tip = 0.0
 
-    # The reference trajectory: angle, velocity and acceleration at time t.
     def reference(self, t: float) -> tuple[float, float, float]:
+        """The reference trajectory at time ``t`` (each task defines it).
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+
+        Returns
+        -------
+        tuple of float
+            Angle (rad), velocity (rad/s) and acceleration (rad/s^2).
+        """
         raise NotImplementedError
 
     def initialize_episode(self, physics: KneePhysics) -> None:
+        """Starts an episode: the shank hanging at rest, the play drawn from the seed.
+
+        Each play hinge's angle is drawn uniformly inside its gap and the motor placed so
+        that the knee is at 0; with gap drift, the episode's three drift terms are drawn
+        too. dm_control calls this on ``Environment.reset``.
+
+        Parameters
+        ----------
+        physics : KneePhysics
+            The environment's physics (set in place).
+        """
         with physics.reset_context():
             # The shank hangs at rest (knee angle 0); where the motor sits inside the gaps is
             # not known on the real robot: each play hinge's angle is drawn from the seed and
@@ -132,16 +167,45 @@ class KneeTask(base.Task):
         self._read_encoders(physics, reset=True)
 
     def action_spec(self, physics: KneePhysics) -> specs.BoundedArray:
-        """One value, the knee motor's command in volts (the model's other actuators are the
-        drive-train plugin's implicit gap-end dampers, not inputs)."""
+        """The action: one value, the knee motor's command in volts.
+
+        The model's other actuators are the drive-train plugin's implicit gap-end dampers,
+        not inputs.
+
+        Parameters
+        ----------
+        physics : KneePhysics
+            The environment's physics (its actuator's ``ctrlrange``).
+
+        Returns
+        -------
+        dm_env.specs.BoundedArray
+            Shape (1,), float64, within the actuator's range (+-1 V).
+        """
         low, high = physics.model.actuator_ctrlrange[physics.motor_actuator()]
         return specs.BoundedArray((1,), np.float64, [low], [high], name="knee_motor")
 
     def before_step(self, action, physics: KneePhysics) -> None:
+        """Applies the action, clipped to +-1 V, for the coming control period.
+
+        Parameters
+        ----------
+        action : array_like
+            Shape (1,): the motor command, V.
+        physics : KneePhysics
+            The environment's physics.
+        """
         volts = float(action[0])
         physics.set_voltage(-1.0 if volts < -1.0 else 1.0 if volts > 1.0 else volts)
 
     def after_step(self, physics: KneePhysics) -> None:
+        """Reads the encoders and the reference once per control step.
+
+        Parameters
+        ----------
+        physics : KneePhysics
+            The environment's physics, after the control period's physics steps.
+        """
         self._read_encoders(physics)
 
     def _read_encoders(self, physics: KneePhysics, reset: bool = False) -> None:
@@ -169,12 +233,36 @@ class KneeTask(base.Task):
         self._encoder = (motor, knee, motor_rate, knee_rate)
 
     def get_observation(self, physics: KneePhysics) -> collections.OrderedDict:
+        """The observation the controllers see, as read by the last ``after_step``.
+
+        Parameters
+        ----------
+        physics : KneePhysics
+            The environment's physics (not read again: the values are the last step's).
+
+        Returns
+        -------
+        collections.OrderedDict
+            ``OBSERVATION_KEYS`` -> a shape (1,) float64 array each.
+        """
         # One fresh buffer per step (the observations of different steps share no memory),
         # one row of it per entry.
         values = np.array((self._encoder + self._reference + (self._tip,),)).T
         return collections.OrderedDict(zip(OBSERVATION_KEYS, values, strict=True))
 
     def get_reward(self, physics: KneePhysics) -> float:
+        """``tracking_reward`` of the true (not the encoder's) knee angle's error.
+
+        Parameters
+        ----------
+        physics : KneePhysics
+            The environment's physics (not read again: the values are the last step's).
+
+        Returns
+        -------
+        float
+            In (0, 1].
+        """
         return tracking_reward(self._true_knee - self._reference[0])
 
 
@@ -194,7 +282,24 @@ tip's angle (rad, exact: the knee joint's plus the flex; no sensor of the thesis
 
 
 class TrackSine(KneeTask):
-    """Track r(t) = A sin(2 pi t / P) about the hanging position (``TrackSineArguments``)."""
+    """Track r(t) = A sin(2 pi t / P) about the hanging position (``TrackSineArguments``).
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters.
+    fidelity : Fidelity
+        The level, resolved.
+    random : int or numpy.random.RandomState, optional
+        The episode's seed.
+    arguments : TrackSineArguments, optional
+        The task's arguments (default ``TrackSineArguments()``).
+
+    Raises
+    ------
+    InvalidInputError
+        If ``arguments`` is not a ``TrackSineArguments`` (``argument="arguments"``).
+    """
 
     name = "track_sine"
 
@@ -204,12 +309,41 @@ class TrackSine(KneeTask):
         self.omega = 2 * math.pi / self.arguments.period
 
     def reference(self, t: float) -> tuple[float, float, float]:
+        """The sine and its two derivatives at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+
+        Returns
+        -------
+        tuple of float
+            Angle (rad), velocity (rad/s) and acceleration (rad/s^2).
+        """
         a, w = self.amplitude, self.omega
         return a * math.sin(w * t), a * w * math.cos(w * t), -a * w * w * math.sin(w * t)
 
 
 class Step(KneeTask):
-    """Regulate to a step of ``target_deg`` at ``step_time`` (``StepArguments``)."""
+    """Regulate to a step of ``target_deg`` at ``step_time`` (``StepArguments``).
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters.
+    fidelity : Fidelity
+        The level, resolved.
+    random : int or numpy.random.RandomState, optional
+        The episode's seed.
+    arguments : StepArguments, optional
+        The task's arguments (default ``StepArguments()``).
+
+    Raises
+    ------
+    InvalidInputError
+        If ``arguments`` is not a ``StepArguments`` (``argument="arguments"``).
+    """
 
     name = "step"
 
@@ -218,11 +352,40 @@ class Step(KneeTask):
         self.target, self.step_time = self.arguments.step_target()
 
     def reference(self, t: float) -> tuple[float, float, float]:
+        """The target from ``step_time`` on, 0 before it; no derivatives.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+
+        Returns
+        -------
+        tuple of float
+            Angle (rad), velocity (rad/s) and acceleration (rad/s^2).
+        """
         return (self.target if t >= self.step_time else 0.0), 0.0, 0.0
 
 
 class Hold(KneeTask):
-    """Raise the shank to ``angle_deg`` and hold it there against gravity (``HoldArguments``)."""
+    """Raise the shank to ``angle_deg`` and hold it there against gravity (``HoldArguments``).
+
+    Parameters
+    ----------
+    params : KneeParams
+        The plant's parameters.
+    fidelity : Fidelity
+        The level, resolved.
+    random : int or numpy.random.RandomState, optional
+        The episode's seed.
+    arguments : HoldArguments, optional
+        The task's arguments (default ``HoldArguments()``).
+
+    Raises
+    ------
+    InvalidInputError
+        If ``arguments`` is not a ``HoldArguments`` (``argument="arguments"``).
+    """
 
     name = "hold"
 
@@ -231,6 +394,18 @@ class Hold(KneeTask):
         self.angle = math.radians(self.arguments.angle_deg)
 
     def reference(self, t: float) -> tuple[float, float, float]:
+        """The held angle at every ``t``; no derivatives.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+
+        Returns
+        -------
+        tuple of float
+            Angle (rad), velocity (rad/s) and acceleration (rad/s^2).
+        """
         return self.angle, 0.0, 0.0
 
 
@@ -275,6 +450,19 @@ def load(
     InvalidInputError
         If the task or the fidelity is unknown, ``params`` is not a ``KneeParams``, or a
         task argument is unknown or out of its range (checked before anything is built).
+
+    Examples
+    --------
+    >>> import knee_testbed
+    >>> env = knee_testbed.load("step", fidelity="ideal", seed=0, task_kwargs={"target_deg": 10})
+    >>> time_step = env.reset()
+    >>> list(time_step.observation)[:4]
+    ['motor_angle', 'knee_angle', 'motor_velocity', 'knee_velocity']
+    >>> env.action_spec().shape, env.control_timestep()
+    ((1,), 0.001)
+    >>> time_step = env.step([0.5])  # one control period at 0.5 V
+    >>> time_step.reward  # the reference steps at 1 s: until then 0, and the knee hangs
+    1.0
     """
     info = task_info(task)
     arguments = info.arguments.from_kwargs(task_kwargs)
