@@ -32,7 +32,38 @@ REGISTRY: dict[str, type[Controller]] = {
 
 
 def make(name: str, params: KneeParams | None = None, **gains: Any) -> Controller:
-    """A controller by registry name, with nominal model parameters and gain overrides."""
+    """A controller by registry name, with nominal model parameters and gain overrides.
+
+    Parameters
+    ----------
+    name : str
+        One of ``REGISTRY``.
+    params : KneeParams, optional
+        The nominal model parameters the law may assume (default ``KneeParams()``).
+    **gains : float
+        Gains overriding the law's defaults, by name (its class's ``GAINS``).
+
+    Returns
+    -------
+    Controller
+        The law, reset: a dm_control policy, ``action = controller(time_step)``.
+
+    Raises
+    ------
+    ValueError
+        If the name is not registered, or a gain is unknown, not a finite number, out of
+        its range or inconsistent with another.
+
+    Examples
+    --------
+    >>> import controllers, knee_testbed
+    >>> pid = controllers.make("pid", kd=4.0)
+    >>> pid.kp, pid.kd, pid.dt
+    (35.0, 4.0, 0.001)
+    >>> env = knee_testbed.load("hold", fidelity="ideal", seed=0)
+    >>> pid(env.reset())  # 30 deg short of the held angle: the command saturates
+    array([1.])
+    """
     if name not in REGISTRY:
         raise ValueError(
             f"controller: unknown controller {name!r}; choose one of {', '.join(REGISTRY)}"

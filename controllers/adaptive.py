@@ -77,6 +77,15 @@ class SuAdaptive(Controller):
             raise ValueError(f"c_max: must not be below the nominal c = 1, got {self.c_max}")
 
     def reset(self) -> None:
+        """Checks the gains, builds the projection boxes, starts the estimates at the
+        nominal plant with c = 1.
+
+        Raises
+        ------
+        ValueError
+            If ``c_min`` > 1 or ``c_max`` < 1, ``centripetal`` is not 0 or 1,
+            ``leg_length_uncertainty`` is not below the leg length, or a box is empty.
+        """
         self.check_gains()
         plant = NominalPlant.from_gains(self.params, self.gains)
         self.plant = plant
@@ -97,6 +106,20 @@ class SuAdaptive(Controller):
         self.last = {}
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """Su's command for this sample; the estimates adapt for the next one.
+
+        Keeps S, S_eps and the unclipped v in ``last``.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         x1, x2 = scalar(observation, "knee_angle"), scalar(observation, "knee_velocity")
         e = x1 - scalar(observation, "reference")
         e_dot = x2 - scalar(observation, "reference_velocity")

@@ -77,7 +77,7 @@ def _poly(*factors: list[float] | np.ndarray) -> np.ndarray:
 class Eq33Design:
     """Eq. 3.3's design, the nine values and C's derivative placement.
 
-    Attributes
+    Parameters
     ----------
     motor_gain, motor_time_constant : float
         The nominal motor G = motor_gain / (s (motor_time_constant s + 1)) (default: Table
@@ -127,7 +127,13 @@ class Eq33Design:
             )
 
     def transfer_functions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(num_r, num_y, den), highest power first: u = (num_r r + num_y y) / den (eq. 3.3)."""
+        """Eq. 3.3 as one two-input transfer function.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            (num_r, num_y, den), highest power first: u = (num_r r + num_y y) / den.
+        """
         c_den = _poly([1.0, 0.0], [self.derivative_tau, 1.0])  # s (T_f s + 1)
         pi_num = _poly([self.kp, self.ki], [self.derivative_tau, 1.0])
         c_y = np.polyadd(pi_num, [self.kd, 0.0, 0.0])  # C on y: (kp s + ki)(T_f s + 1) + kd s^2
@@ -164,7 +170,27 @@ def continuous_law(**design: float | str) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 class DFCompensatorLaw:
-    """Discrete eq. 3.3: ``law(reference, measurement) -> volts`` at sampling period ``dt``."""
+    """Discrete eq. 3.3: ``law(reference, measurement) -> volts`` at sampling period ``dt``.
+
+    Parameters
+    ----------
+    dt : float
+        Sampling period, s.
+    output_limit : float
+        |u| limit, V (with anti-windup); inf for none.
+    tracking_time : float
+        The anti-windup's bleed time constant, s.
+    method : str
+        ``scipy.signal.cont2discrete``'s method.
+    **design : float or str
+        ``Eq33Design``'s fields (the motor, C, P, Q); the others take its defaults.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``dt``, ``output_limit`` or ``tracking_time`` is not positive, or as
+        ``Eq33Design``.
+    """
 
     def __init__(
         self,
@@ -175,26 +201,6 @@ class DFCompensatorLaw:
         method: str = "bilinear",
         **design: float | str,
     ) -> None:
-        """
-        Parameters
-        ----------
-        dt : float
-            Sampling period, s.
-        output_limit : float
-            |u| limit, V (with anti-windup); inf for none.
-        tracking_time : float
-            The anti-windup's bleed time constant, s.
-        method : str
-            ``scipy.signal.cont2discrete``'s method.
-        **design : float or str
-            ``Eq33Design``'s fields (the motor, C, P, Q); the others take its defaults.
-
-        Raises
-        ------
-        InvalidInputError
-            If ``dt``, ``output_limit`` or ``tracking_time`` is not positive, or as
-            ``Eq33Design``.
-        """
         for name, value in (
             ("dt", dt),
             ("output_limit", output_limit),
@@ -243,6 +249,7 @@ class DFCompensatorLaw:
         return placed.gain_matrix[0]
 
     def reset(self) -> None:
+        """Zeroes the state (the law at rest)."""
         self.state = np.zeros(self.a.shape[0])
         self.unsaturated = 0.0  # the last output before the limit, V
 
@@ -258,7 +265,20 @@ class DFCompensatorLaw:
 
 
 def knee_motor_model(params) -> dict[str, float]:
-    """The knee's nominal G as (motor_gain, motor_time_constant): b T and T of eq. 4.1."""
+    """The knee's nominal motor G = b T / (s (T s + 1)) of eq. 4.1 without gravity.
+
+    Parameters
+    ----------
+    params : KneeParams
+        The nominal parameters (b = torque_at_1v / I, I = shank_inertia_about_knee +
+        motor_armature, T = motor_time_constant).
+
+    Returns
+    -------
+    dict of str to float
+        ``motor_gain`` (b T, rad/(V s)) and ``motor_time_constant`` (T, s), as
+        ``Eq33Design`` takes them.
+    """
     inertia = params.shank_inertia_about_knee + params.motor_armature
     b = params.torque_at_1v / inertia
     return {
@@ -283,6 +303,7 @@ class DFCompensator(Controller):
     }
 
     def reset(self) -> None:
+        """Builds a fresh ``DFCompensatorLaw`` from the gains and the knee's nominal motor."""
         design = {name: getattr(self, name) for name in self.GAINS if name != "output_limit"}
         self.law = DFCompensatorLaw(
             self.dt,
@@ -292,4 +313,16 @@ class DFCompensator(Controller):
         )
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """Eq. 3.3's command from the reference and the knee encoder.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         return self.law(scalar(observation, "reference"), scalar(observation, "knee_angle"))

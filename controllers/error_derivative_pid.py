@@ -14,7 +14,18 @@ from controllers.df_compensator import THESIS_CH3
 
 
 class ErrorDerivativePID:
-    """Eq. 3.9 literally, C (r - y) with the derivative on the error: (r, y) -> V."""
+    """Eq. 3.9 literally, C (r - y) with the derivative on the error: (r, y) -> V.
+
+    The gains are section 3.4's (``THESIS_CH3``: 5.5, 12, 1.2); ``law(reference,
+    measurement)`` returns one sample's command.
+
+    Parameters
+    ----------
+    dt : float
+        Sampling period, s.
+    derivative_tau : float
+        Time constant of the derivative's first-order filter, s.
+    """
 
     def __init__(self, dt: float, derivative_tau: float) -> None:
         self.dt, self.tau = dt, derivative_tau

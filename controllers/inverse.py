@@ -112,9 +112,18 @@ class BacklashInverse(Controller):
 
     @property
     def nominal_half_gap(self) -> float:
+        """C's nominal value: half of ``params.total_gap_deg``, rad."""
         return math.radians(self.params.total_gap_deg) / 2.0
 
     def reset(self) -> None:
+        """Checks the gains and starts the inverse at its initial estimates, branch unset.
+
+        Raises
+        ------
+        ValueError
+            As ``check_gains``: a flag not 0 or 1, ``m`` outside [``m_min``, ``m_max``],
+            or the initial gap outside the projection box.
+        """
         self.check_gains()
         self.plant = NominalPlant.from_params(self.params)
         c = self.gap_scale * self.nominal_half_gap
@@ -129,7 +138,22 @@ class BacklashInverse(Controller):
 
     # The inverse proper: branch logic and v from u_d.
     def update_branch(self, u_d: float, u_d_rate: float, load: float) -> int:
-        """The branch (RIGHT or LEFT) after this sample's u_d (or load torque, if so set)."""
+        """The branch after this sample's u_d (or load torque, with ``branch_by_load``).
+
+        Parameters
+        ----------
+        u_d : float
+            The desired backlash output, rad.
+        u_d_rate : float
+            Its rate, rad/s (chooses the first branch).
+        load : float
+            The feedforward torque, V (the branch's sign with ``branch_by_load``).
+
+        Returns
+        -------
+        int
+            ``RIGHT`` (1) or ``LEFT`` (-1).
+        """
         if self.branch_by_load:
             if self.branch == 0:
                 self.branch = RIGHT if load >= 0 else LEFT
@@ -154,11 +178,37 @@ class BacklashInverse(Controller):
         return self.branch
 
     def inverse(self, u_d: float) -> float:
-        """v = (u_d + theta2)/theta1 on the right branch, (u_d + theta3)/theta1 on the left."""
+        """v = (u_d + theta2)/theta1 on the right branch, (u_d + theta3)/theta1 on the left.
+
+        Parameters
+        ----------
+        u_d : float
+            The desired backlash output (knee angle), rad.
+
+        Returns
+        -------
+        float
+            The backlash input (motor angle) that gives it on the current branch, rad.
+        """
         offset = self.theta[1] if self.branch == RIGHT else self.theta[2]
         return (u_d + offset) / self.theta[0]
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """The motor servo's command towards the inverse's motor angle v.
+
+        Adapts the estimates when ``adaptive`` is 1; keeps v, the branch, S and the
+        unclipped command in ``last``.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         x1, x2 = scalar(observation, "knee_angle"), scalar(observation, "knee_velocity")
         motor, motor_rate = (
             scalar(observation, "motor_angle"),

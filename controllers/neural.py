@@ -85,12 +85,35 @@ _WEIGHT_LIMIT = 1.0e3
 
 
 def sigmoid(z: np.ndarray) -> np.ndarray:
-    """The logistic sigmoid (scipy's expit: overflow-safe)."""
+    """The logistic sigmoid 1 / (1 + exp(-z)) (scipy's expit: overflow-safe).
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        Any shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        Element-wise, in (0, 1).
+    """
     return expit(z)
 
 
 class HebbianNetwork:
-    """Two-layer NN y = W' sigma(V' x) with Selmic & Lewis's Hebbian tuning law."""
+    """Two-layer NN y = W' sigma(V' x) with Selmic & Lewis's Hebbian tuning law.
+
+    Parameters
+    ----------
+    n_inputs : int
+        Length of x.
+    n_hidden : int
+        Hidden units.
+    init_scale : float
+        V(0) is uniform in [-init_scale, init_scale]; W(0) = 0.
+    seed : int
+        Seed of V(0) (``numpy.random.default_rng``).
+    """
 
     def __init__(self, n_inputs: int, n_hidden: int, init_scale: float, seed: int) -> None:
         self.n_inputs, self.n_hidden = n_inputs, n_hidden
@@ -98,13 +121,25 @@ class HebbianNetwork:
         self.reset()
 
     def reset(self) -> None:
+        """Draws V(0) again from the seed and silences the output layer (W = 0)."""
         rng = np.random.default_rng(self.seed)
         self.V = rng.uniform(-self.init_scale, self.init_scale, size=(self.n_inputs, self.n_hidden))
         self.W = np.zeros(self.n_hidden)
         self.hidden = sigmoid(np.zeros(self.n_hidden))
 
     def output(self, x: np.ndarray) -> float:
-        """y = W' sigma(V' x); keeps sigma for the update."""
+        """y = W' sigma(V' x); keeps sigma for the update.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The input, shape (n_inputs,).
+
+        Returns
+        -------
+        float
+            The output y.
+        """
         self.hidden = sigmoid(x @ self.V)
         return float(self.W @ self.hidden)
 
@@ -113,7 +148,26 @@ class HebbianNetwork:
     ) -> tuple[float, float]:
         """One Euler step of W' = S sigma e - k S |e| W, V' = -T |e| x sigma' - k T |e| V.
 
-        Returns the new weights' norms.
+        Uses the hidden layer of the last ``output``. A layer whose Frobenius norm passes
+        1e3 is scaled back to it (a numerical guard).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The input of the last ``output``, shape (n_inputs,).
+        error : float
+            The error e the tuning acts on (tau_err), V.
+        dt : float
+            The step, s.
+        s, t : float
+            The tuning rates S and T of the second and first layer.
+        k : float
+            The e-modification rate.
+
+        Returns
+        -------
+        tuple of float
+            The new Frobenius norms of W and V (at most 1e3).
         """
         size = abs(error)
         self.W *= 1.0 - dt * k * s * size
@@ -128,7 +182,13 @@ class HebbianNetwork:
         return min(w_norm, _WEIGHT_LIMIT), min(v_norm, _WEIGHT_LIMIT)
 
     def norms(self) -> tuple[float, float]:
-        """Frobenius norms of W and V."""
+        """Frobenius norms of W and V.
+
+        Returns
+        -------
+        tuple of float
+            (||W||_F, ||V||_F).
+        """
         w, v = self.W, self.V.ravel()
         return math.sqrt(w.dot(w)), math.sqrt(v.dot(v))
 
@@ -167,6 +227,7 @@ class NeuralBacklash(Controller):
         super().__init__(params, **gains)
 
     def reset(self) -> None:
+        """Starts the network and the compensator from rest (u = 0, W = 0, V(0) from ``seed``)."""
         # Gains as plain attributes: the control loop reads them 20 times a sample.
         vars(self).update(self.gains)
         self.plant = NominalPlant.from_params(self.params)
@@ -197,7 +258,22 @@ class NeuralBacklash(Controller):
         ref_acc: float,
         drift: float | None = None,
     ) -> tuple[float, float]:
-        """(tau_des in V, r in rad/s): the backstepping outer loop (``drift``: f(x) if known)."""
+        """The backstepping outer loop: the torque the knee should get.
+
+        Parameters
+        ----------
+        x1, x2 : float
+            Knee angle (rad) and velocity (rad/s).
+        ref, ref_vel, ref_acc : float
+            Reference angle (rad), velocity (rad/s) and acceleration (rad/s^2).
+        drift : float, optional
+            f(x), rad/s^2, if already computed (default: the nominal plant's).
+
+        Returns
+        -------
+        tuple of float
+            (tau_des in V of torque, the filtered error r in rad/s).
+        """
         e, e_dot = ref - x1, ref_vel - x2
         r = e_dot + self.lam * e
         f = self.plant.drift(x1, x2) if drift is None else drift
@@ -205,7 +281,18 @@ class NeuralBacklash(Controller):
         return tau_des, r
 
     def robust_term(self, tau_error: float) -> float:
-        """v2 = (K_z1 ||W||_F + K_z2 ||V||_F + K_z3 Z_m) tau_err, at the current weights."""
+        """v2 = (K_z1 ||W||_F + K_z2 ||V||_F + K_z3 Z_m) tau_err, at the current weights.
+
+        Parameters
+        ----------
+        tau_error : float
+            tau_des - tau_hat, V.
+
+        Returns
+        -------
+        float
+            v2, a term of the command's rate, V/s.
+        """
         return (self.kz1 * self.w_norm + self.kz2 * self.v_norm + self.kz3 * self.zm) * tau_error
 
     def _filtered_rate(self, value: float, previous: float | None, state: float) -> float:
@@ -215,6 +302,21 @@ class NeuralBacklash(Controller):
         return state + gain * ((value - previous) / self.dt - state)
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """The integrated command u after one step of u' = phi; the weights tune.
+
+        Updates the ``last_*`` signals; a non-finite observation or state restarts the
+        compensator from rest and sets ``diverged``.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         x1 = scalar(observation, "knee_angle")
         x2 = scalar(observation, "knee_velocity")
         ref = scalar(observation, "reference")

@@ -80,6 +80,25 @@ class TraversalPlan:
 
     Times are relative to the plan's start; ``u0`` is the command that keeps the motor
     moving with the shank (the offset of the relative dynamics).
+
+    Parameters
+    ----------
+    p, q : float
+        P and Q of u(t), V.
+    t_f : float
+        The crossing's duration, s.
+    alpha : float
+        D / J_m, 1/s.
+    beta : float
+        K / J_m, rad/s^2 per volt.
+    u0 : float
+        The command that keeps the motor moving with the shank, V.
+    psi0, w0 : float
+        The relative angle (rad) and velocity (rad/s) at the start.
+    psi_f : float
+        The target relative angle, rad (the far gap end, +-C).
+    rho : float
+        The energy weight of J, 1/V^2.
     """
 
     p: float
@@ -94,12 +113,38 @@ class TraversalPlan:
     rho: float
 
     def command(self, t: float) -> float:
-        """The unconstrained optimal command (V) at time t into the plan."""
+        """The unconstrained optimal command at a time into the plan.
+
+        Parameters
+        ----------
+        t : float
+            Time into the plan, s.
+            Clipped to [0, t_f].
+
+        Returns
+        -------
+        float
+            P + Q exp(alpha t), V.
+        """
         t = min(max(t, 0.0), self.t_f)
         return self.p + self.q * math.exp(self.alpha * t)
 
     def held_command(self, t: float, h: float) -> float:
-        """The mean of u over [t, t + h]: the zero-order-hold value with no half-sample lag."""
+        """The mean of u over [t, t + h]: the zero-order-hold value with no half-sample lag.
+
+        Parameters
+        ----------
+        t : float
+            Time into the plan, s.
+            Clipped to [0, t_f].
+        h : float
+            The hold, s (shortened to end at t_f).
+
+        Returns
+        -------
+        float
+            The mean command, V (``command(t)`` at or past t_f).
+        """
         t = min(max(t, 0.0), self.t_f)
         h = min(h, self.t_f - t)
         if h <= 0.0:
@@ -108,7 +153,18 @@ class TraversalPlan:
         return self.p + self.q * math.exp(self.alpha * t) * growth
 
     def state(self, t: float) -> tuple[float, float]:
-        """Relative angle psi and velocity w at time t into the plan (closed form)."""
+        """Relative angle psi and velocity w at a time into the plan (closed form).
+
+        Parameters
+        ----------
+        t : float
+            Time into the plan, s.
+
+        Returns
+        -------
+        tuple of float
+            (psi in rad, w in rad/s).
+        """
         a, b = self.alpha, self.beta
         decay = math.exp(-a * t)
         du = self.p - self.u0
@@ -122,11 +178,23 @@ class TraversalPlan:
         return psi, w
 
     def cost(self) -> float:
-        """J = int_0^tf (1 + rho u^2) dt."""
+        """The plan's cost J = int_0^tf (1 + rho u^2) dt.
+
+        Returns
+        -------
+        float
+            J, s.
+        """
         return _cost(self.p, self.q, self.t_f, self.alpha, self.rho)
 
     def hamiltonian(self) -> float:
-        """H at t = 0 (zero on the optimum with free final time)."""
+        """The Hamiltonian at t = 0 (zero on the optimum with free final time).
+
+        Returns
+        -------
+        float
+            H.
+        """
         return _hamiltonian(self.p, self.q, self.alpha, self.beta, self.rho, self.w0, self.u0)
 
 
@@ -162,6 +230,20 @@ class GapTraversal:
     integrator-like motor, with t_f = sqrt(rho) |dv| / k_m). The unconstrained optimum is returned; a caller at a voltage
     limit clips it (the constrained optimum, sat(P + Q e^{alpha t}) with other P, Q, is not
     solved here [R]); at the default rho = 2 a crossing from rest stays within +-0.71 V plus u0.
+
+    Parameters
+    ----------
+    alpha : float
+        D / J_m, 1/s.
+    beta : float
+        K / J_m, rad/s^2 per volt.
+    rho : float
+        The energy weight of J, 1/V^2.
+
+    Raises
+    ------
+    ValueError
+        If ``alpha``, ``beta`` or ``rho`` is not positive.
     """
 
     def __init__(self, alpha: float, beta: float, rho: float) -> None:
@@ -173,7 +255,24 @@ class GapTraversal:
     def coefficients(
         self, t_f: float, psi0: float, w0: float, psi_f: float, u0: float
     ) -> tuple[float, float]:
-        """(P, Q) meeting psi(t_f) = psi_f and w(t_f) = 0 for a given t_f."""
+        """(P, Q) meeting psi(t_f) = psi_f and w(t_f) = 0 for a given t_f.
+
+        Parameters
+        ----------
+        t_f : float
+            The crossing's duration, s.
+        psi0, w0 : float
+            Relative angle (rad) and velocity (rad/s) at the start.
+        psi_f : float
+            Target relative angle, rad.
+        u0 : float
+            The offset of the relative dynamics, V.
+
+        Returns
+        -------
+        tuple of float
+            (P, Q), V.
+        """
         a, b = self.alpha, self.beta
         decay = math.exp(-a * t_f)
         ramp = t_f - (1.0 - decay) / a
@@ -190,7 +289,27 @@ class GapTraversal:
         return value if math.isfinite(value) else math.inf
 
     def solve(self, psi0: float, w0: float, psi_f: float, u0: float = 0.0) -> TraversalPlan:
-        """The optimal plan from (psi0, w0) to (psi_f, 0)."""
+        """The optimal plan from (psi0, w0) to (psi_f, 0), t_f free.
+
+        Parameters
+        ----------
+        psi0, w0 : float
+            Relative angle (rad) and velocity (rad/s) at the start.
+        psi_f : float
+            Target relative angle, rad.
+        u0 : float
+            The offset of the relative dynamics, V (default 0).
+
+        Returns
+        -------
+        TraversalPlan
+            The unconstrained optimum (t_f within 1 ms and 5 s).
+
+        Raises
+        ------
+        ValueError
+            If a boundary value is not finite.
+        """
         values = (psi0, w0, psi_f, u0)
         if not all(math.isfinite(v) for v in values):
             raise ValueError("GapTraversal.solve: non-finite boundary values")
@@ -240,6 +359,7 @@ class OptimalGapTraversal(Controller):
     }
 
     def reset(self) -> None:
+        """Builds the nominal motor and the gap estimate; starts with no plan, mode "start"."""
         # Gains as plain attributes: the control loop reads them every sample.
         vars(self).update(self.gains)
         p = self.params
@@ -267,14 +387,40 @@ class OptimalGapTraversal(Controller):
 
     # Parts of the law, usable on their own.
     def tau_star(self, x1: float, x2: float, ref: float, ref_vel: float, ref_acc: float) -> float:
-        """Contact-mode linearising command (V) on the rigid-contact plant, eq. 4.1."""
+        """The contact-mode linearising command on the rigid-contact plant, eq. 4.1.
+
+        Parameters
+        ----------
+        x1, x2 : float
+            Knee angle (rad) and velocity (rad/s).
+        ref, ref_vel, ref_acc : float
+            Reference angle (rad), velocity (rad/s) and acceleration (rad/s^2).
+
+        Returns
+        -------
+        float
+            tau*, V (unclipped).
+        """
         v = ref_acc + self.k1 * (ref_vel - x2) + self.k0 * (ref - x1)
         return (v - self.plant.drift(x1, x2)) / self.plant.b
 
     def plan_traversal(
         self, theta_m: float, omega_m: float, theta_l: float, omega_l: float
     ) -> TraversalPlan:
-        """Solves the crossing to the far side psi_f = side * C from the measured state."""
+        """Solves the crossing to the far side psi_f = side * C from the measured state.
+
+        Parameters
+        ----------
+        theta_m, omega_m : float
+            Motor angle (rad) and velocity (rad/s).
+        theta_l, omega_l : float
+            Knee angle (rad) and velocity (rad/s).
+
+        Returns
+        -------
+        TraversalPlan
+            The plan, its times from now.
+        """
         a_l = -self.plant.gravity_torque * math.sin(theta_l) / self.shank_inertia
         u0 = (self.alpha * omega_l + a_l) / self.beta
         return self.traversal.solve(
@@ -292,6 +438,22 @@ class OptimalGapTraversal(Controller):
         self.last_replan = self.time
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """Contact-mode tau*, or the traversal plan's held command while crossing.
+
+        Starts a traversal when tau* reverses, re-plans every ``replan_period`` outside
+        the final approach, and updates ``mode``, ``side``, ``plan`` and ``last_*``; a
+        non-finite observation gives 0 V and sets ``diverged``.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         keys = ("motor_angle", "motor_velocity", "knee_angle", "knee_velocity")
         obs = tuple(scalar(observation, k) for k in keys)
         ref = (

@@ -96,6 +96,7 @@ class OptimalIdentified(OptimalGapTraversal):
     }
 
     def reset(self) -> None:
+        """Starts the optimal law at the initial estimate and the identifier from its prior."""
         self.gap_estimate_ratio = self.gains["initial_gap_ratio"]  # read by the optimal law
         super().reset()
         self.initial_estimate = self.gap_estimate
@@ -115,15 +116,29 @@ class OptimalIdentified(OptimalGapTraversal):
 
     @property
     def c_upper(self) -> float:
+        """The estimated upper gap end (psi in contact on the + side, at zero load), rad."""
         return float(self.theta[0])
 
     @property
     def c_lower(self) -> float:
+        """The estimated lower gap end (psi in contact on the - side, at zero load), rad."""
         return float(self.theta[1])
 
     def observe(self, psi: float, load: float) -> bool:
-        """Feeds one sample of psi (rad) and the torque passed on to the load (N m);
-        True if it was a contact sample."""
+        """Feeds one sample to the identifier; a contact sample updates the estimate.
+
+        Parameters
+        ----------
+        psi : float
+            Motor encoder minus knee encoder, rad.
+        load : float
+            The torque the motor passes on to the load, N m.
+
+        Returns
+        -------
+        bool
+            True if the window's middle sample was a contact sample (and was used).
+        """
         self.history.append(psi)
         self.loads.append(load)
         self.samples_since_update += 1
@@ -150,7 +165,14 @@ class OptimalIdentified(OptimalGapTraversal):
         return True
 
     def identified_half_gap(self) -> float:
-        """C from the ends seen often enough, bounded (module docstring)."""
+        """C from the ends seen often enough, bounded (module docstring).
+
+        Returns
+        -------
+        float
+            The half gap C, rad: from both ends, or one, or ``unidentified_fraction`` of
+            the initial estimate before either is identified.
+        """
         upper = self.end_samples[1] >= self.min_samples
         lower = self.end_samples[-1] >= self.min_samples
         if upper and lower:
@@ -165,6 +187,18 @@ class OptimalIdentified(OptimalGapTraversal):
         return min(max(estimate, low * self.half_gap), high * self.half_gap)
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """Observes psi and the load, then the optimal law's command with the new C.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         motor, knee = scalar(observation, "motor_angle"), scalar(observation, "knee_angle")
         # Torque on the load: what the last command gives less the motor's damping (the
         # motor's acceleration is small when psi is steady).

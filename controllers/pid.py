@@ -46,7 +46,30 @@ from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, posi
 
 
 class PIDLaw:
-    """Discrete PID with output limit, back-calculation anti-windup and filtered D on y."""
+    """Discrete PID with output limit, back-calculation anti-windup and filtered D on y.
+
+    ``law(reference, measurement)`` returns the command of one sample; the integrator and
+    the derivative filter are backward Euler at ``dt``.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain, V/rad.
+    ki : float
+        Integral gain, V/(rad s).
+    kd : float
+        Derivative gain on the measurement, V s/rad.
+    dt : float
+        Sampling period, s.
+    derivative_tau : float
+        Time constant of the derivative's first-order filter, s (default 5 ms).
+    output_limit : float
+        |u| limit, V (default inf: none).
+    tracking_time : float, optional
+        Back-calculation time constant T_t, s; default sqrt(Ti Td) (Astrom & Hagglund),
+        Ti = kp / ki, Td = kd / kp, at least ``dt`` (Ti, or 1 s, when there is no
+        derivative or no integral).
+    """
 
     def __init__(
         self,
@@ -72,6 +95,14 @@ class PIDLaw:
         self.reset()
 
     def reset(self, measurement: float | None = None) -> None:
+        """Clears the integral and the derivative filter.
+
+        Parameters
+        ----------
+        measurement : float, optional
+            The measurement to differentiate the next one from; None (default): the next
+            call's own, so that its derivative is 0.
+        """
         self.integral = 0.0
         self.derivative = 0.0
         self.previous_measurement = measurement
@@ -105,6 +136,7 @@ class PID(Controller):
     }
 
     def reset(self) -> None:
+        """Builds a fresh ``PIDLaw`` from the gains at the control period."""
         self.law = PIDLaw(
             self.kp,
             self.ki,
@@ -115,4 +147,16 @@ class PID(Controller):
         )
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """The PID's command from the reference and the knee encoder.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         return self.law(scalar(observation, "reference"), scalar(observation, "knee_angle"))

@@ -49,23 +49,57 @@ _GRID = 9
 
 
 def sat(x: float) -> float:
-    """The unit saturation: x clipped to [-1, 1]."""
+    """The unit saturation: x clipped to [-1, 1].
+
+    Parameters
+    ----------
+    x : float
+        Any value.
+
+    Returns
+    -------
+    float
+        -1 below -1, 1 above 1, else x.
+    """
     return -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
 
 
 @dataclasses.dataclass(frozen=True)
 class NominalPlant:
-    """Eq. 4.1 per unit inertia with nominal KneeParams, and its leg-length uncertainty."""
+    """Eq. 4.1 per unit inertia with nominal KneeParams, and its leg-length uncertainty.
+
+    Build one with ``from_params`` (or ``from_gains``); the fields with a leading
+    underscore are the uncertainty's precomputed bounds.
+
+    Parameters
+    ----------
+    inertia : float
+        I: shank inertia about the knee plus reflected motor inertia, kg m^2.
+    b : float
+        Input gain, rad/s^2 per volt.
+    coefficients : numpy.ndarray
+        a with f(x) = -a'Y(x): [1/T, m g l / I (, -m l / I)], shape (2,) or (3,).
+    torque_at_1v : float
+        Knee torque per volt, N m/V.
+    gravity_torque : float
+        m g l, N m: the gravity torque at x1 = 90 deg.
+    centripetal : bool
+        Whether eq. 4.1's m l x2^2 cos x1 term is in f.
+    leg_length_uncertainty : float
+        Delta L, m.
+    _delta_a : numpy.ndarray
+        a over the sampled leg lengths minus the nominal a, shape (len(a), 9).
+    _delta_b : float
+        Largest |b_l - b| over the leg-length range, rad/s^2 per volt.
+    _a_range, _b_range, _a_over_b_range : tuple
+        (lowest, highest) of a, b and a/b over the leg-length range.
+    """
 
     inertia: float
-    """I: shank inertia about the knee plus reflected motor inertia, kg m^2."""
     b: float
-    """Input gain, rad/s^2 per volt."""
     coefficients: np.ndarray
-    """a with f(x) = -a'Y(x): [1/T, m g l / I (, -m l / I)]."""
     torque_at_1v: float
     gravity_torque: float
-    """m g l, N m: the gravity torque at x1 = 90 deg."""
     centripetal: bool
     leg_length_uncertainty: float
     _delta_a: np.ndarray = dataclasses.field(repr=False)
@@ -76,7 +110,26 @@ class NominalPlant:
 
     @classmethod
     def from_gains(cls, params: KneeParams, gains: dict[str, float]) -> NominalPlant:
-        """The plant for a law declaring ``PLANT_GAINS``; ValueError naming a bad one."""
+        """The plant for a law declaring ``PLANT_GAINS``.
+
+        Parameters
+        ----------
+        params : KneeParams
+            The nominal parameters.
+        gains : dict of str to float
+            The law's gains, with ``centripetal`` (0 or 1) and ``leg_length_uncertainty``
+            (m).
+
+        Returns
+        -------
+        NominalPlant
+            As ``from_params``.
+
+        Raises
+        ------
+        ValueError
+            Naming the gain: ``centripetal`` not 0 or 1, or as ``from_params``.
+        """
         if gains["centripetal"] not in (0.0, 1.0):
             raise ValueError(f"centripetal: must be 0 or 1, got {gains['centripetal']}")
         return cls.from_params(
@@ -93,6 +146,28 @@ class NominalPlant:
         centripetal: bool = False,
         leg_length_uncertainty: float = LEG_LENGTH_UNCERTAINTY,
     ) -> NominalPlant:
+        """Eq. 4.1 per unit inertia at the nominal parameters, with its uncertainty bounds.
+
+        Parameters
+        ----------
+        params : KneeParams, optional
+            The nominal parameters (default ``KneeParams()``).
+        centripetal : bool
+            Include eq. 4.1's m l x2^2 cos x1 term (default False: a pendulum about a
+            fixed axis has none).
+        leg_length_uncertainty : float
+            Delta L, m: the leg length's uncertain range (default 0.05, Table 4.3).
+
+        Returns
+        -------
+        NominalPlant
+            The plant.
+
+        Raises
+        ------
+        ValueError
+            If ``leg_length_uncertainty`` is not finite or not in [0, leg_length).
+        """
         params = params or KneeParams()
         if not (
             math.isfinite(leg_length_uncertainty)
@@ -147,13 +222,39 @@ class NominalPlant:
         )
 
     def regressor(self, x1: float, x2: float) -> np.ndarray:
-        """Y(x), with f(x) = -a'Y(x)."""
+        """The regressor Y(x), with f(x) = -a'Y(x).
+
+        Parameters
+        ----------
+        x1 : float
+            Knee angle from hanging, rad.
+        x2 : float
+            Knee velocity, rad/s.
+
+        Returns
+        -------
+        numpy.ndarray
+            [x2, sin x1 (, x2^2 cos x1)].
+        """
         if self.centripetal:
             return np.array([x2, math.sin(x1), x2 * x2 * math.cos(x1)])
         return np.array([x2, math.sin(x1)])
 
     def drift(self, x1: float, x2: float) -> float:
-        """f(x): the knee's acceleration at zero command, rad/s^2."""
+        """f(x): the knee's acceleration at zero command.
+
+        Parameters
+        ----------
+        x1 : float
+            Knee angle from hanging, rad.
+        x2 : float
+            Knee velocity, rad/s.
+
+        Returns
+        -------
+        float
+            rad/s^2.
+        """
         a = self.coefficients
         f = -a[0] * x2 - a[1] * math.sin(x1)
         if self.centripetal:
@@ -161,22 +262,66 @@ class NominalPlant:
         return f
 
     def gravity_volts(self, x1: float) -> float:
-        """The command (V) whose torque holds the shank still at x1."""
+        """The command whose torque holds the shank still at an angle.
+
+        Parameters
+        ----------
+        x1 : float
+            Knee angle from hanging, rad.
+
+        Returns
+        -------
+        float
+            m g l sin x1 / torque_at_1v, V.
+        """
         return self.gravity_torque * math.sin(x1) / self.torque_at_1v
 
     def uncertainty_bound(self, x1: float, x2: float, u_max: float = 1.0) -> float:
-        """Bound on |f_l(x) - f(x)| + |b_l - b| |u| over the leg-length range, |u| <= u_max."""
+        """Bound on |f_l(x) - f(x)| + |b_l - b| |u| over the leg-length range, |u| <= u_max.
+
+        Parameters
+        ----------
+        x1 : float
+            Knee angle from hanging, rad.
+        x2 : float
+            Knee velocity, rad/s.
+        u_max : float
+            The command's bound, V (default 1).
+
+        Returns
+        -------
+        float
+            rad/s^2 (over the 9 sampled leg lengths).
+        """
         y = self.regressor(x1, x2)
         return float(np.max(np.abs(y @ self._delta_a))) + self._delta_b * abs(u_max)
 
     def coefficient_range(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lowest and highest a over the leg-length range (element-wise)."""
+        """Lowest and highest a over the leg-length range (element-wise).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            (low, high), each shaped as ``coefficients`` (copies).
+        """
         return self._a_range[0].copy(), self._a_range[1].copy()
 
     def b_range(self) -> tuple[float, float]:
-        """Lowest and highest b over the leg-length range."""
+        """Lowest and highest b over the leg-length range.
+
+        Returns
+        -------
+        tuple of float
+            (low, high), rad/s^2 per volt.
+        """
         return self._b_range
 
     def coefficient_over_b_range(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lowest and highest a/b (a and b at the same leg length) over the leg-length range."""
+        """Lowest and highest a/b (a and b at the same leg length) over the leg-length range.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            (low, high), element-wise, shaped as ``coefficients`` (copies).
+        """
         return self._a_over_b_range[0].copy(), self._a_over_b_range[1].copy()

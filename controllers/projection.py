@@ -16,7 +16,22 @@ import numpy as np
 def project_rate(
     theta: np.ndarray, rate: np.ndarray, low: np.ndarray, high: np.ndarray
 ) -> np.ndarray:
-    """Proj(rate) at theta: outward components on the box's faces set to zero."""
+    """Proj(rate) at theta: outward components on the box's faces set to zero.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        The estimate, shape (n,).
+    rate : numpy.ndarray
+        Its unprojected rate of change, shape (n,).
+    low, high : numpy.ndarray
+        The box, shape (n,) (or scalars).
+
+    Returns
+    -------
+    numpy.ndarray
+        The projected rate, shape (n,).
+    """
     theta, rate = np.asarray(theta, dtype=float), np.asarray(rate, dtype=float)
     outward = ((theta <= low) & (rate < 0)) | ((theta >= high) & (rate > 0))
     return np.where(outward, 0.0, rate)
@@ -25,13 +40,41 @@ def project_rate(
 def projected_step(
     theta: np.ndarray, rate: np.ndarray, dt: float, low: np.ndarray, high: np.ndarray
 ) -> np.ndarray:
-    """theta + dt Proj(rate), clipped to [low, high]."""
+    """One forward-Euler step of the projected update: theta + dt Proj(rate), clipped.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        The estimate, shape (n,).
+    rate : numpy.ndarray
+        Its unprojected rate of change, shape (n,).
+    dt : float
+        The step, s.
+    low, high : numpy.ndarray
+        The box, shape (n,) (or scalars).
+
+    Returns
+    -------
+    numpy.ndarray
+        The new estimate, inside [low, high].
+    """
     step = np.asarray(theta, dtype=float) + dt * project_rate(theta, rate, low, high)
     return np.clip(step, low, high)
 
 
 def check_box(low: np.ndarray, high: np.ndarray) -> None:
-    """Raises ValueError if a box is empty or not finite."""
+    """Refuses a box that is empty or not finite.
+
+    Parameters
+    ----------
+    low, high : numpy.ndarray
+        The box's bounds, element-wise.
+
+    Raises
+    ------
+    ValueError
+        If a bound is not finite, or some ``low`` exceeds its ``high``.
+    """
     low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
         raise ValueError("projection: bounds must be finite")

@@ -86,11 +86,33 @@ class RobustVSC(Controller):
             raise ValueError(f"c_r: must exceed c_l = {self.c_l}, got {self.c_r}")
 
     def reset(self) -> None:
+        """Checks the gains against each other and builds the nominal plant.
+
+        Raises
+        ------
+        ValueError
+            If ``rho_m`` >= ``m``, ``c_r`` <= ``c_l``, ``centripetal`` is not 0 or 1, or
+            ``leg_length_uncertainty`` is not below the leg length.
+        """
         self.check_gains()
         self.plant = NominalPlant.from_gains(self.params, self.gains)
         self.last = {}
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """The VSC command on the knee encoder and velocity, the reference and its derivatives.
+
+        Keeps S, sigma, K, rho_delta and the unclipped v of this sample in ``last``.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (``knee_testbed.tasks.OBSERVATION_KEYS``).
+
+        Returns
+        -------
+        float
+            The command, V, within +-``output_limit``.
+        """
         x1, x2 = scalar(observation, "knee_angle"), scalar(observation, "knee_velocity")
         xd = scalar(observation, "reference")
         xd_dot = scalar(observation, "reference_velocity")

@@ -22,4 +22,16 @@ class ZeroCommand(Controller):
     GAINS = {}
 
     def control(self, observation: Mapping[str, np.ndarray]) -> float:
+        """0 V.
+
+        Parameters
+        ----------
+        observation : mapping of str to numpy.ndarray
+            The task's observation (not read).
+
+        Returns
+        -------
+        float
+            0.0.
+        """
         return 0.0
