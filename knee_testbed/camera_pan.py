@@ -35,24 +35,46 @@ _CHECK_EVERY = 64
 
 @dataclasses.dataclass(frozen=True)
 class CameraPanParams:
-    """Parameters of the camera pan system (SI units; the gap in degrees). Validated."""
+    """Parameters of the camera pan system (SI units; the gap in degrees). Validated.
+
+    Parameters
+    ----------
+    rotor_inertia : float
+        J, kg m^2 (Table 3.1; the table prints its unit as N m). Default 3.2284e-6.
+    torque_constant : float
+        K, N m/A = V s/rad (Table 3.1). Default 2.74e-2.
+    resistance : float
+        R, ohm (Table 3.1). Default 4.
+    half_gap_deg : float
+        c, half of the backlash gap, deg (Table 3.1), in [0, 180); 0 removes the
+        backlash. Default 10.
+    load_inertia : float
+        I_l, the camera's inertia about the pan axis, kg m^2 (negligible: 3e-6 J).
+        Default 1e-11.
+    load_damping : float
+        b_l, the camera's viscous damping to ground, N m s/rad (0.05 % of K^2/R), >= 0.
+        Default 1e-7.
+    voltage_limit : float
+        |V| limit of the motor command, V (the thesis states none: default inf).
+    timestep : float
+        Physics time step, s, in (0, 1e-3] (default 2e-5, 50 kHz: control rates up to
+        50 kHz divide it).
+
+    Raises
+    ------
+    ValueError
+        Naming the field: not a number, not finite (``voltage_limit`` may be inf), not
+        positive (the inertias, constants and the limit), or out of its range.
+    """
 
     rotor_inertia: float = 3.2284e-6
-    """J, kg m^2 (Table 3.1; the table prints its unit as N m)."""
     torque_constant: float = 2.74e-2
-    """K, N m/A = V s/rad (Table 3.1)."""
     resistance: float = 4.0
-    """R, ohm (Table 3.1)."""
     half_gap_deg: float = 10.0
-    """c, half of the backlash gap, deg (Table 3.1); 0 removes the backlash."""
     load_inertia: float = 1e-11
-    """I_l, the camera's inertia about the pan axis, kg m^2 (negligible: 3e-6 J)."""
     load_damping: float = 1e-7
-    """b_l, the camera's viscous damping to ground, N m s/rad (0.05 % of K^2/R)."""
     voltage_limit: float = math.inf
-    """|V| limit of the motor command, V (the thesis states none)."""
     timestep: float = 2e-5
-    """Physics time step, s (50 kHz: control rates up to 50 kHz divide it)."""
 
     def __post_init__(self) -> None:
         for spec in dataclasses.fields(self):
@@ -93,15 +115,51 @@ class CameraPanParams:
         return 1.0 / self.torque_constant
 
     def transfer_function(self) -> tuple[list[float], list[float]]:
-        """(num, den) of G(s) = (1/K) / (s (tau_m s + 1)), highest power first."""
+        """The motor's G(s) = (1/K) / (s (tau_m s + 1)) (eq. 3.8).
+
+        Returns
+        -------
+        tuple of list of float
+            (num, den), highest power first.
+        """
         return [self.motor_gain], [self.motor_time_constant, 1.0, 0.0]
 
     def replace(self, **changes: float) -> CameraPanParams:
+        """A copy with some fields changed (validated).
+
+        Parameters
+        ----------
+        **changes : float
+            New values of fields, by name.
+
+        Returns
+        -------
+        CameraPanParams
+            The copy.
+
+        Raises
+        ------
+        TypeError
+            If a name is not a field.
+        ValueError
+            If a value is invalid.
+        """
         return dataclasses.replace(self, **changes)
 
 
 def build_spec(params: CameraPanParams | None = None) -> mujoco.MjSpec:
-    """The camera_pan MjSpec with ``params`` applied (not compiled)."""
+    """The camera_pan MjSpec with ``params`` applied (not compiled).
+
+    Parameters
+    ----------
+    params : CameraPanParams, optional
+        The plant's parameters (default: Table 3.1's).
+
+    Returns
+    -------
+    mujoco.MjSpec
+        The spec of ``models/camera_pan.xml`` with the parameters applied.
+    """
     params = params or CameraPanParams()
     spec = mujoco.MjSpec.from_file(str(models_dir() / MODEL_FILE))
     spec.option.timestep = params.timestep
@@ -133,6 +191,18 @@ def build_spec(params: CameraPanParams | None = None) -> mujoco.MjSpec:
 
 
 def build_model(params: CameraPanParams | None = None) -> mujoco.MjModel:
+    """The compiled camera_pan model.
+
+    Parameters
+    ----------
+    params : CameraPanParams, optional
+        The plant's parameters (default: Table 3.1's).
+
+    Returns
+    -------
+    mujoco.MjModel
+        ``build_spec(params)`` compiled.
+    """
     return build_spec(params).compile()
 
 
@@ -142,20 +212,46 @@ Law = Callable[[float, float], float]
 
 @dataclasses.dataclass
 class StepRun:
-    """One closed-loop run: equal-length arrays sampled at the control rate, and its outcome."""
+    """One closed-loop run: equal-length arrays sampled at the control rate, and its outcome.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times, s.
+    reference : numpy.ndarray
+        The reference, rad (constant: a step at t = 0).
+    camera_angle : numpy.ndarray
+        y, the camera's pan angle, rad (NaN after a divergence).
+    motor_angle : numpy.ndarray
+        The motor's angle, rad.
+    command : numpy.ndarray
+        The law's output, V.
+    voltage : numpy.ndarray
+        The voltage applied (after the limit), V.
+    diverged : bool
+        Whether the run stopped early (``CameraPan.run``).
+    divergence_time : float or None
+        When, s; None if it did not.
+    """
 
     t: np.ndarray
     reference: np.ndarray
     camera_angle: np.ndarray
     motor_angle: np.ndarray
     command: np.ndarray
-    """The law's output, V."""
     voltage: np.ndarray
-    """The voltage applied (after the limit), V."""
     diverged: bool
     divergence_time: float | None
 
     def as_dict(self) -> dict[str, np.ndarray]:
+        """The run's arrays by name.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``t``, ``reference``, ``camera_angle``, ``motor_angle``, ``command`` and
+            ``voltage`` (the arrays themselves, not copies).
+        """
         return {
             "t": self.t,
             "reference": self.reference,
@@ -167,7 +263,13 @@ class StepRun:
 
 
 class CameraPan:
-    """The compiled camera_pan model and its data, with the angles the controllers see."""
+    """The compiled camera_pan model and its data, with the angles the controllers see.
+
+    Parameters
+    ----------
+    params : CameraPanParams, optional
+        The plant's parameters (default: Table 3.1's).
+    """
 
     def __init__(self, params: CameraPanParams | None = None) -> None:
         self.params = params or CameraPanParams()
@@ -182,7 +284,16 @@ class CameraPan:
         self.reset()
 
     def reset(self, motor_angle: float = 0.0, play_angle: float = 0.0) -> None:
-        """Rest state: motor at ``motor_angle``, camera ``play_angle`` from the rotor (in the gap)."""
+        """Rest state: motor at ``motor_angle``, camera ``play_angle`` from the rotor (in the gap).
+
+        Parameters
+        ----------
+        motor_angle : float
+            The motor's angle, rad (default 0).
+        play_angle : float
+            The camera's angle relative to the rotor, rad, clipped into [-c, c] (default 0;
+            ignored without backlash).
+        """
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._motor_q] = motor_angle
         if self._has_play:
@@ -192,18 +303,22 @@ class CameraPan:
 
     @property
     def time(self) -> float:
+        """The simulation time, s."""
         return float(self.data.time)
 
     @property
     def motor_angle(self) -> float:
+        """The motor's (rotor's) angle, rad."""
         return float(self.data.qpos[self._motor_q])
 
     @property
     def motor_velocity(self) -> float:
+        """The motor's velocity, rad/s."""
         return float(self.data.qvel[self._motor_v])
 
     @property
     def play_angle(self) -> float:
+        """The camera's angle relative to the rotor, inside the gap, rad (0 without backlash)."""
         return float(self.data.qpos[self._play_q]) if self._has_play else 0.0
 
     @property
@@ -213,11 +328,18 @@ class CameraPan:
 
     @property
     def camera_velocity(self) -> float:
+        """The camera's pan velocity (motor velocity + play velocity), rad/s."""
         v = self.data.qvel[self._motor_v]
         return float(v + self.data.qvel[self._play_v]) if self._has_play else float(v)
 
     def set_voltage(self, volts: float) -> None:
-        """The motor command (MuJoCo clamps it to the voltage limit)."""
+        """Sets the motor command (MuJoCo clamps it to the voltage limit).
+
+        Parameters
+        ----------
+        volts : float
+            The command, V.
+        """
         self.data.ctrl[0] = volts
 
     @property
@@ -228,6 +350,13 @@ class CameraPan:
         return min(max(v, -limit), limit)
 
     def step(self, n_steps: int = 1) -> None:
+        """Advances the physics.
+
+        Parameters
+        ----------
+        n_steps : int
+            Physics steps of ``params.timestep`` each (default 1).
+        """
         mujoco.mj_step(self.model, self.data, n_steps)
 
     def run(
@@ -246,6 +375,30 @@ class CameraPan:
         motor angle leaves ``divergence_bound`` (rad), the command leaves 100 x the bound in
         volts (no such motor exists; the published compensator's limit cycle needs about
         1e4 V) or MuJoCo flags an unstable state; the rest of the record is then NaN.
+
+        Parameters
+        ----------
+        law : callable
+            ``law(reference, camera_angle) -> volts`` (``Law``), called once a sample.
+        reference : float
+            The step's target, rad (default 1).
+        duration : float
+            s (default 5), at least 4 control periods.
+        control_rate : float
+            Hz (default 50 kHz); its period must be a whole number of physics steps.
+        divergence_bound : float
+            The motor angle's bound, rad (default 1e3).
+
+        Returns
+        -------
+        StepRun
+            The record, from the plant's present state.
+
+        Raises
+        ------
+        ValueError
+            If the control period is not a whole number of physics steps, or the
+            duration is under 4 control periods.
         """
         steps = self.params.timestep * control_rate
         n_sub = round(1.0 / steps)

@@ -18,12 +18,53 @@ from knee_testbed import backlash
 
 
 def negative_inverse_df(amplitude: np.ndarray, half_gap: float, slope: float = 1.0) -> np.ndarray:
-    """-1/N(A) (A > c)."""
+    """-1/N(A), the curve a loop's Nyquist plot meets at a predicted limit cycle.
+
+    Parameters
+    ----------
+    amplitude : numpy.ndarray
+        The backlash input's amplitude, A > c (for A <= c, N = 0 and the value is not
+        finite).
+    half_gap : float
+        c >= 0.
+    slope : float
+        m > 0 (default 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, shaped as ``amplitude``.
+
+    Raises
+    ------
+    ValueError
+        As ``backlash.describing_function``.
+    """
     return -1.0 / np.asarray(backlash.describing_function(amplitude, half_gap, slope))
 
 
 def ss_response(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, z: np.ndarray) -> np.ndarray:
-    """c (zI - a)^-1 b + d at each z (batched linear solves; no polynomial conditioning)."""
+    """c (zI - a)^-1 b + d at each z (batched linear solves; no polynomial conditioning).
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        State matrix, shape (n, n).
+    b : numpy.ndarray
+        Input vector, shape (n,).
+    c : numpy.ndarray
+        Output vector, shape (n,).
+    d : float
+        Feedthrough.
+    z : numpy.ndarray
+        Complex points, shape (k,): s = jw for a continuous system, e^{jwh} for a
+        sampled one.
+
+    Returns
+    -------
+    numpy.ndarray
+        The response, complex, shape (k,).
+    """
     n = a.shape[0]
     systems = z[:, np.newaxis, np.newaxis] * np.eye(n) - a[np.newaxis, :, :]
     rhs = np.broadcast_to(b.astype(complex), (z.size, n))[..., np.newaxis]
@@ -38,6 +79,23 @@ def df_intersections(
     -1/N(A) runs monotonically in phase from -90 deg (A -> c) to -180 deg (A -> inf), so
     each third-quadrant point of L has one candidate A; sign changes of
     log|L| - log|1/N(A)| along w are the intersections (refined linearly).
+
+    Parameters
+    ----------
+    loop : numpy.ndarray
+        L(jw) at the frequencies ``w``, complex.
+    w : numpy.ndarray
+        Frequencies, rad/s, increasing.
+    half_gap : float
+        c > 0 of the backlash.
+    slope : float
+        m > 0 (default 1).
+
+    Returns
+    -------
+    list of dict
+        One per intersection, in frequency order: ``omega`` (rad/s), ``amplitude`` (A),
+        ``amplitude_over_half_gap`` and ``output_peak_to_peak`` (2 m (A - c)).
     """
     amplitudes = half_gap * (1.0 + np.logspace(-9, 4, 40000))
     curve = negative_inverse_df(amplitudes, half_gap, slope)
@@ -67,7 +125,21 @@ def df_intersections(
 
 
 def phase_margin(loop: np.ndarray, w: np.ndarray) -> dict[str, float] | None:
-    """Phase margin (deg) at the highest gain crossover |L| = 1."""
+    """Phase margin at the highest gain crossover |L| = 1.
+
+    Parameters
+    ----------
+    loop : numpy.ndarray
+        L(jw) at the frequencies ``w``, complex.
+    w : numpy.ndarray
+        Frequencies, rad/s, increasing.
+
+    Returns
+    -------
+    dict or None
+        ``omega`` (rad/s, the grid point before the crossing) and ``phase_margin_deg``;
+        None if |L| never falls through 1.
+    """
     mag = np.abs(loop)
     cross = np.flatnonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))
     if cross.size == 0:
@@ -77,5 +149,20 @@ def phase_margin(loop: np.ndarray, w: np.ndarray) -> dict[str, float] | None:
 
 
 def frequency_grid(control_rate: float | None = None, n: int = 20000) -> np.ndarray:
+    """A logarithmic frequency grid from 0.1 rad/s up to the Nyquist frequency.
+
+    Parameters
+    ----------
+    control_rate : float, optional
+        Sampling rate, Hz: the grid ends just below its Nyquist frequency (0.999 pi rate
+        rad/s); None (default) for a continuous loop: up to 1e5 rad/s.
+    n : int
+        Points (default 20000).
+
+    Returns
+    -------
+    numpy.ndarray
+        Frequencies, rad/s, shape (n,).
+    """
     top = 1e5 if control_rate is None else 0.999 * math.pi * control_rate
     return np.logspace(-1, math.log10(top), n)

@@ -50,7 +50,17 @@ RENDER_MODES = ("rgb_array",)
 
 
 class KneeEnv(DmControlCompatibilityV0):
-    """shimmy's wrapper, with ``reset(seed=...)`` reseeding the task and a true frame rate."""
+    """shimmy's wrapper, with ``reset(seed=...)`` reseeding the task and a true frame rate.
+
+    Parameters
+    ----------
+    env : dm_control.rl.control.Environment
+        The knee's environment (``knee_testbed.load``).
+    render_mode : str or None
+        None or ``"rgb_array"``.
+    render_kwargs : dict
+        Passed to ``physics.render`` (``width``, ``height``, ``camera_id``).
+    """
 
     def __init__(self, env: Any, render_mode: str | None, render_kwargs: dict[str, Any]) -> None:
         super().__init__(env, render_mode=render_mode, render_kwargs=render_kwargs)
@@ -67,13 +77,39 @@ class KneeEnv(DmControlCompatibilityV0):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
+        """Starts an episode; a seed reseeds the task's own random state.
+
+        Parameters
+        ----------
+        seed : int, optional
+            The episode's seed: the same seed gives the same episode (the play hinges'
+            start, the mesh gap's drift).
+        options : dict, optional
+            Passed to shimmy's ``reset``.
+
+        Returns
+        -------
+        tuple
+            (observation, info), as gymnasium's ``Env.reset``.
+        """
         if seed is not None:
             self._env.task.random.seed(seed)
         return super().reset(seed=seed, options=options)
 
 
 def spaces_order(spaces: dict[str, Any]) -> list[str]:
-    """The observation keys in ``OBSERVATION_KEYS`` order (any others after them)."""
+    """The observation keys in ``OBSERVATION_KEYS`` order (any others after them).
+
+    Parameters
+    ----------
+    spaces : dict of str to gymnasium.Space
+        An observation's spaces, by key.
+
+    Returns
+    -------
+    list of str
+        The keys, reordered.
+    """
     return [k for k in OBSERVATION_KEYS if k in spaces] + [
         k for k in spaces if k not in OBSERVATION_KEYS
     ]
@@ -91,7 +127,38 @@ def make_env(
     flatten: bool = True,
     **task_kwargs: Any,
 ) -> gymnasium.Env:
-    """A gymnasium environment of ``task`` on the knee (what ``gymnasium.make`` calls)."""
+    """A gymnasium environment of ``task`` on the knee (what ``gymnasium.make`` calls).
+
+    Parameters
+    ----------
+    task : str
+        One of ``knee_testbed.TASKS`` (default ``track_sine``).
+    fidelity : str or Fidelity
+        A fidelity level's name or the level itself (default ``full``).
+    params : KneeParams, optional
+        The plant's parameters (default: nominal).
+    seed : int, optional
+        The task's seed (``reset(seed=...)`` reseeds it).
+    render_mode : str, optional
+        None (default) or ``"rgb_array"``: frames of the ``side`` camera.
+    width, height : int
+        The frames' size, pixels (default 640 x 480).
+    flatten : bool
+        One float64 vector in ``OBSERVATION_KEYS`` order (default) instead of a Dict.
+    **task_kwargs : float
+        The task's own arguments (e.g. ``amplitude_deg`` for track_sine).
+
+    Returns
+    -------
+    gymnasium.Env
+        A ``KneeEnv``, wrapped in ``FlattenObservation`` when ``flatten``.
+
+    Raises
+    ------
+    ValueError
+        If ``render_mode`` is not supported, or as ``knee_testbed.load`` (an unknown
+        task or fidelity, a bad task argument).
+    """
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ValueError(
             f"render_mode: {render_mode!r} is not supported; use None or 'rgb_array'"
@@ -104,7 +171,20 @@ def make_env(
 
 
 def observation_dict(env: gymnasium.Env, observation: Any) -> dict[str, Any]:
-    """A flattened observation back as the Dict the controllers read."""
+    """A flattened observation back as the Dict the controllers read.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        The environment that gave it (``make_env``).
+    observation : numpy.ndarray
+        A flattened observation.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``OBSERVATION_KEYS`` -> a shape (1,) array each.
+    """
     return gymnasium.spaces.unflatten(env.unwrapped.observation_space, observation)
 
 

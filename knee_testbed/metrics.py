@@ -39,8 +39,19 @@ from knee_testbed.step_metrics import step_metrics
 
 @dataclasses.dataclass(frozen=True)
 class Metric:
-    """One metrics.json key: its unit, whether it is an angle (reports show it in degrees)
-    and whether a lower value is better (reports mark the best run)."""
+    """One metrics.json key: its unit, whether it is an angle and whether lower is better.
+
+    Parameters
+    ----------
+    key : str
+        The key in metrics.json.
+    unit : str
+        Its unit (``""`` for a count or a share).
+    is_angle : bool
+        In radians; reports show it in degrees too (default False).
+    lower_is_better : bool
+        Reports mark the run with the lowest value as the best (default False).
+    """
 
     key: str
     unit: str
@@ -108,7 +119,18 @@ def _clean(value: Any) -> Any:
 
 
 def gap_crossings(contact: np.ndarray) -> int:
-    """How many times the hinge went from one gap end to the other (zeros in between skipped)."""
+    """How many times the hinge went from one gap end to the other (zeros in between skipped).
+
+    Parameters
+    ----------
+    contact : numpy.ndarray
+        The contact state per sample: -1 lower end, 0 inside the gap, +1 upper end.
+
+    Returns
+    -------
+    int
+        The number of changes of end.
+    """
     ends = contact[contact != 0]
     if ends.size < 2:
         return 0
@@ -146,7 +168,19 @@ def dead_zone_traversals(
 
 
 def jerks(series: Mapping[str, np.ndarray]) -> list[tuple[float, float]]:
-    """The traversals of the whole dead zone faster than ``JERK_SECONDS`` in a timeseries."""
+    """The traversals of the whole dead zone faster than ``JERK_SECONDS`` in a timeseries.
+
+    Parameters
+    ----------
+    series : mapping of str to numpy.ndarray
+        The timeseries, with ``t``, ``knee_angle``, ``motor_angle``, ``gap_low`` and
+        ``gap_high``.
+
+    Returns
+    -------
+    list of (float, float)
+        (departure, arrival) times, s, in time order.
+    """
     play = np.asarray(series["knee_angle"], dtype=float) - np.asarray(
         series["motor_angle"], dtype=float
     )
@@ -160,7 +194,21 @@ def jerks(series: Mapping[str, np.ndarray]) -> list[tuple[float, float]]:
 
 
 def oscillation_rms(t: np.ndarray, error: np.ndarray) -> float | None:
-    """RMS of ``error`` above ``OSCILLATION_CUTOFF_HZ`` over the second half of the samples."""
+    """RMS of ``error`` above ``OSCILLATION_CUTOFF_HZ`` over the second half of the samples.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Times, s, evenly spaced.
+    error : numpy.ndarray
+        The tracking error at those times, rad.
+
+    Returns
+    -------
+    float or None
+        rad (zero-phase 2nd-order Butterworth high-pass); None if the second half lasts
+        less than ``MIN_OSCILLATION_WINDOW``.
+    """
     from scipy.signal import butter, sosfiltfilt
 
     half = error[error.size // 2 :]
@@ -172,7 +220,20 @@ def oscillation_rms(t: np.ndarray, error: np.ndarray) -> float | None:
 
 
 def impact_speeds(contact: np.ndarray, play_velocity: np.ndarray) -> np.ndarray:
-    """|velocity| of the play hinge at the last sample inside the gap before each contact."""
+    """|velocity| of the play hinge at the last sample inside the gap before each contact.
+
+    Parameters
+    ----------
+    contact : numpy.ndarray
+        The contact state per sample (-1, 0, +1).
+    play_velocity : numpy.ndarray
+        The play hinge's velocity per sample, rad/s.
+
+    Returns
+    -------
+    numpy.ndarray
+        One speed per arrival at a gap end, rad/s.
+    """
     arrivals = np.flatnonzero((contact[1:] != 0) & (contact[:-1] == 0))
     return np.abs(play_velocity[arrivals])
 
@@ -183,7 +244,23 @@ def tracking_metrics(
     command_limit: float,
     play_velocity: np.ndarray | None = None,
 ) -> dict[str, Any]:
-    """The tracking, effort and gap metrics of a timeseries (see the module docstring)."""
+    """The tracking, effort and gap metrics of a timeseries (see the module docstring).
+
+    Parameters
+    ----------
+    series : mapping of str to numpy.ndarray
+        The run's timeseries (``knee_testbed.timeseries.COLUMNS``).
+    command_limit : float
+        The command limit, V (saturation is |u| within ``SATURATION_TOLERANCE`` of it).
+    play_velocity : numpy.ndarray, optional
+        The mount play hinge's velocity per sample, rad/s (default: backward differences
+        of ``play_angle``).
+
+    Returns
+    -------
+    dict of str to object
+        ``TRACKING_KEYS`` -> value (None where undefined; all None for an empty series).
+    """
     t = np.asarray(series["t"], dtype=float)
     error = np.asarray(series["reference"], dtype=float) - np.asarray(
         series["knee_angle"], dtype=float
@@ -214,7 +291,23 @@ def tracking_metrics(
 def step_response_metrics(
     series: Mapping[str, np.ndarray], target: float, step_time: float
 ) -> dict[str, Any]:
-    """Overshoot, rise and settling time, steady-state error, limit cycle of the knee angle."""
+    """Overshoot, rise and settling time, steady-state error, limit cycle of the knee angle.
+
+    Parameters
+    ----------
+    series : mapping of str to numpy.ndarray
+        The run's timeseries (``knee_testbed.timeseries.COLUMNS``).
+    target : float
+        The step's target, rad.
+    step_time : float
+        When the reference steps, s.
+
+    Returns
+    -------
+    dict of str to object
+        ``STEP_KEYS`` -> value (None where undefined; all None with fewer than 4 samples
+        from the step on, or a knee already at the target).
+    """
     t = np.asarray(series["t"], dtype=float)
     y = np.asarray(series["knee_angle"], dtype=float)
     after = t >= step_time
@@ -242,7 +335,29 @@ def compute_metrics(
     command_limit: float,
     play_velocity: np.ndarray | None = None,
 ) -> dict[str, Any]:
-    """All metrics.json keys of a completed run; ``step`` = (target, step_time) for step tasks."""
+    """All metrics.json keys of a completed run.
+
+    Parameters
+    ----------
+    series : mapping of str to numpy.ndarray
+        The run's timeseries (``knee_testbed.timeseries.COLUMNS``).
+    sim_time : float
+        Simulated time, s.
+    wall_time : float
+        Wall-clock time of the simulation (controller and physics), s.
+    step : tuple of float, optional
+        (target rad, step_time s) for a step-like task: adds the step metrics.
+    command_limit : float
+        The command limit, V.
+    play_velocity : numpy.ndarray, optional
+        The mount play hinge's velocity per sample, rad/s (as ``tracking_metrics``).
+
+    Returns
+    -------
+    dict of str to object
+        The tracking and timing keys, and ``STEP_KEYS`` when ``step`` is given; None
+        where undefined.
+    """
     metrics = tracking_metrics(series, command_limit=command_limit, play_velocity=play_velocity)
     metrics.update(
         sim_time=_clean(sim_time),

@@ -79,6 +79,13 @@ def built_for(path: Path | None = None) -> int:
 def check_version(built: int, running: int) -> None:
     """Refuses a library built for another MuJoCo than the one running.
 
+    Parameters
+    ----------
+    built : int
+        The version the library was compiled against (``built_for``).
+    running : int
+        The running MuJoCo's ``mj_version()``.
+
     Raises
     ------
     PlantLibraryError

@@ -16,7 +16,20 @@ import numpy as np
 
 
 def spread(results: Sequence[Any]) -> dict[str, dict[str, Any]]:
-    """Controller -> {"runs", "diverged", metric: (mean, std)} over its runs (``Result``s)."""
+    """The mean and spread of each metric per controller, over its runs.
+
+    Parameters
+    ----------
+    results : sequence of Result
+        Runs of a comparison (anything with ``controller``, ``diverged`` and ``metrics``).
+
+    Returns
+    -------
+    dict of str to dict
+        Controller -> {"runs": count, "diverged": count, metric: (mean, std)}, over the
+        runs that did not diverge; std is NaN for a single run, and a metric with no
+        finite value in any run is left out.
+    """
     by_controller: dict[str, list[Any]] = {}
     for result in results:
         by_controller.setdefault(result.controller, []).append(result)
@@ -35,7 +48,18 @@ def spread(results: Sequence[Any]) -> dict[str, dict[str, Any]]:
 
 
 def mean_metrics(row: dict[str, Any]) -> dict[str, Any]:
-    """The means of a ``spread`` row as a metrics mapping (for a verdict on the mean run)."""
+    """The means of a ``spread`` row as a metrics mapping (for a verdict on the mean run).
+
+    Parameters
+    ----------
+    row : dict
+        One controller's row of ``spread``.
+
+    Returns
+    -------
+    dict
+        Metric -> its mean; with ``diverged=True`` (at "every seed") if every run diverged.
+    """
     metrics: dict[str, Any] = {k: v[0] for k, v in row.items() if isinstance(v, tuple)}
     if row["diverged"] == row["runs"]:
         metrics.update(diverged=True, diverged_at="every seed")

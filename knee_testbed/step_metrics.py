@@ -53,6 +53,41 @@ def step_metrics(
     """Metrics of the response ``y(t)`` to a step from ``initial`` (default y[0]) to ``target``.
 
     ``step_time`` (default t[0]) is when the reference steps; samples before it are ignored.
+
+    Parameters
+    ----------
+    t : array_like
+        Times, s, 1-D.
+    y : array_like
+        The response, same shape as ``t`` (rad for the knee).
+    target : float
+        The step's target, in y's unit.
+    initial : float, optional
+        Where the step starts (default the first kept y).
+    step_time : float, optional
+        When the reference steps, s (default t[0]).
+    settling_band : float
+        The settling band, a share of the step size (default 0.02).
+
+    Returns
+    -------
+    dict of str to float
+        ``METRIC_KEYS`` -> value (module docstring); NaN where undefined.
+
+    Raises
+    ------
+    ValueError
+        If ``t`` and ``y`` are not 1-D of the same length with at least 4 samples (after
+        ``step_time``), or ``target`` equals the initial value.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from knee_testbed.step_metrics import step_metrics
+    >>> t = np.linspace(0.0, 10.0, 1001)
+    >>> m = step_metrics(t, 1.0 - np.exp(-t), 1.0)  # a first-order lag, tau = 1 s
+    >>> round(m["rise_time"], 3), round(m["settling_time"], 2), m["overshoot_pct"]
+    (2.197, 3.92, 0.0)
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)

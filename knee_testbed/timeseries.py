@@ -20,7 +20,17 @@ import numpy as np
 
 @dataclasses.dataclass(frozen=True)
 class Column:
-    """One timeseries column: its name, unit and meaning."""
+    """One timeseries column: its name, unit and meaning.
+
+    Parameters
+    ----------
+    name : str
+        The column's header in timeseries.csv (and its key in the .npz).
+    unit : str
+        Its unit (``"1"`` for a dimensionless value).
+    doc : str
+        What it holds.
+    """
 
     name: str
     unit: str
@@ -79,7 +89,21 @@ _CSV_BLOCK_ROWS = 1 << 15
 
 
 class Recorder:
-    """The table of one run, ``len(COLUMNS)`` x ``n_rows`` float64, filled row by row."""
+    """The table of one run, ``len(COLUMNS)`` x ``n_rows`` float64, filled row by row.
+
+    Parameters
+    ----------
+    n_rows : int
+        The rows the run will record at most (at least 1 is allocated).
+    folder : pathlib.Path, optional
+        A staging folder: the table is then file-backed (``.timeseries.f64`` there);
+        None (default) keeps it in memory.
+
+    Raises
+    ------
+    ValueError
+        If the table would exceed ``MAX_IN_MEMORY_BYTES`` without a folder.
+    """
 
     def __init__(self, n_rows: int, folder: Path | None = None) -> None:
         shape = (len(COLUMNS), max(int(n_rows), 1))
@@ -100,7 +124,13 @@ class Recorder:
         self._pending: list[tuple[float, ...]] = []
 
     def add(self, values: tuple[float, ...]) -> None:
-        """Records the next row (values in ``COLUMNS`` order)."""
+        """Records the next row.
+
+        Parameters
+        ----------
+        values : tuple of float
+            One value per column, in ``COLUMNS`` order.
+        """
         # Rows gather in a list and go into the column-major table in blocks: a tuple
         # appended costs a twentieth of a strided column write.
         self._pending.append(values)
@@ -138,7 +168,13 @@ class Recorder:
         self._released = self.rows
 
     def columns(self) -> dict[str, np.ndarray]:
-        """The recorded rows, a view of each column (``contact`` as integers)."""
+        """The recorded rows, a view of each column (``contact`` as integers).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``COLUMNS`` -> its recorded values (``contact`` is a copy, int64).
+        """
         self._store()
         series = {name: self.table[i, : self.rows] for i, name in enumerate(COLUMNS)}
         series["contact"] = series["contact"].astype(np.int64)
@@ -154,7 +190,27 @@ class Recorder:
 
 
 def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> Path:
-    """``timeseries.csv`` or ``timeseries.npz`` of ``series`` in ``folder``; its path."""
+    """Writes ``timeseries.csv`` or ``timeseries.npz`` of ``series`` in ``folder``.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The run's folder (existing).
+    series : mapping of str to numpy.ndarray
+        Every column of ``COLUMNS``, equal lengths.
+    fmt : str
+        One of ``FORMATS``: ``"csv"`` (default, 10 significant digits) or ``"npz"``.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        If ``fmt`` is not one of ``FORMATS``.
+    """
     if fmt == "npz":
         path = folder / "timeseries.npz"
         np.savez(path, **{name: np.asarray(series[name]) for name in COLUMNS})
@@ -175,7 +231,23 @@ def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> P
 
 
 def find(folder: str | Path) -> Path:
-    """The timeseries file of a run folder (CSV or NPZ); ValueError if it has none."""
+    """The timeseries file of a run folder (CSV or NPZ).
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        A run's folder.
+
+    Returns
+    -------
+    pathlib.Path
+        Its ``timeseries.csv``, else its ``timeseries.npz``.
+
+    Raises
+    ------
+    ValueError
+        If the folder has neither.
+    """
     folder = Path(folder)
     for name in ("timeseries.csv", "timeseries.npz"):
         if (folder / name).is_file():
@@ -184,8 +256,27 @@ def find(folder: str | Path) -> Path:
 
 
 def read(path: str | Path) -> dict[str, np.ndarray]:
-    """A timeseries file back as a dict of arrays, by its header: every column it holds
-    (a folder written before a column existed simply lacks it)."""
+    """A timeseries file back as a dict of arrays, by its header.
+
+    Every column the file holds is read (a folder written before a column existed simply
+    lacks it).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``timeseries.csv`` or ``timeseries.npz`` (by its suffix).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Column -> values (``contact`` as int64).
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read or parsed, or a CSV row's length differs from its
+        header's.
+    """
     path = Path(path)
     if path.suffix == ".npz":
         try:

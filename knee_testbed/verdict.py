@@ -39,8 +39,22 @@ BASELINE = "zero"
 def verdict(
     metrics: Mapping[str, Any], *, reference_peak: float, baseline_rms: float | None
 ) -> tuple[str, str]:
-    """(verdict, the numbers behind it) of a run's ``metrics``; ``reference_peak`` is the
-    largest |reference| (rad), ``baseline_rms`` the zero command's RMS error (rad)."""
+    """The verdict on one run, by the criteria of the module docstring, in their order.
+
+    Parameters
+    ----------
+    metrics : mapping of str to object
+        The run's metrics (``knee_testbed.metrics``).
+    reference_peak : float
+        The largest |reference|, rad.
+    baseline_rms : float or None
+        The zero command's RMS error, rad; None skips the ``no better than 0 V`` check.
+
+    Returns
+    -------
+    tuple of str
+        (verdict, the numbers behind it).
+    """
     if metrics.get("diverged"):
         return "diverged", f"at t = {metrics.get('diverged_at')} s"
     rms = metrics.get("rms_error")
@@ -67,9 +81,24 @@ def verdict(
 def verdicts(
     results: Sequence[Any], across: Mapping[str, Mapping[str, Any]] | None = None
 ) -> dict[str, tuple[str, str]]:
-    """Controller name -> (verdict, reason) for the runs of one comparison (``Result``s),
-    each measured against the comparison's zero-command run when it has one; with
-    ``across`` (``spread.spread`` over seeds) each verdict is on the mean over the seeds."""
+    """The verdicts of the runs of one comparison.
+
+    Each run is measured against the comparison's zero-command run when it has one (and
+    that run did not diverge); the zero command itself is not.
+
+    Parameters
+    ----------
+    results : sequence of Result
+        The comparison's runs (``controller``, ``metrics`` and ``timeseries``'s
+        ``reference``).
+    across : mapping, optional
+        ``spread.spread`` over seeds: each verdict is then on the mean over the seeds.
+
+    Returns
+    -------
+    dict of str to tuple of str
+        Controller name -> (verdict, reason).
+    """
     from knee_testbed.spread import mean_metrics
 
     def metrics_of(result: Any) -> Mapping[str, Any]:
