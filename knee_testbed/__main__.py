@@ -1,5 +1,8 @@
+"""``python -m knee_testbed``: the ``knee-testbed`` command line."""
+
 import sys
 
 from knee_testbed.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":
+    sys.exit(main())
