@@ -6,12 +6,12 @@ STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test bench lint format clean venv
+.PHONY: demo test docs bench lint format clean venv
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test,dask,gym]"
+	$(BIN)/python -m pip install --quiet -e ".[test,dask,gym,docs]"
 	touch $(STAMP)
 
 venv: $(STAMP)
@@ -23,7 +23,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check knee_testbed controllers tests
 	$(BIN)/ruff format --check knee_testbed controllers tests
+	$(MAKE) --no-print-directory docs
 	$(BIN)/python -m pytest -q -n auto  # one process per core (xdist): about 10 min on 2 cores from a fresh clone (2026-12-17)
+
+# The API reference and the guides, as HTML in docs/_build/html; any warning (a public
+# function without its Parameters or Returns section, a broken reference) fails it.
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -E -W --keep-going -q -b html docs docs/_build/html
 
 bench: $(STAMP)
 	$(BIN)/knee-testbed bench
@@ -36,4 +42,4 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix knee_testbed controllers tests
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info docs/_build docs/_autosummary
