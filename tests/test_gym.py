@@ -16,7 +16,7 @@ import knee_testbed  # noqa: E402
 import knee_testbed.gym  # noqa: E402
 from knee_testbed.tasks import OBSERVATION_KEYS  # noqa: E402
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+GUIDE = Path(__file__).resolve().parents[1] / "docs" / "gymnasium.md"
 
 
 def test_every_task_is_registered():
@@ -84,10 +84,10 @@ def test_rgb_array_frames():
         gymnasium.make("knee_testbed/Hold-v0", render_mode="human")
 
 
-def test_the_readme_example_runs():
-    text = README.read_text()
+def test_the_guides_example_runs():
+    text = GUIDE.read_text()
     example = re.search(r"```python\n(import gymnasium.*?)```", text, re.S)
-    assert example, "README has a gymnasium example"
+    assert example, "docs/gymnasium.md has a gymnasium example"
     namespace: dict = {}
-    exec(compile(example.group(1), "README gymnasium example", "exec"), namespace)
+    exec(compile(example.group(1), "docs/gymnasium.md example", "exec"), namespace)
     assert namespace["returns"]["pid"] > namespace["returns"]["random"]
