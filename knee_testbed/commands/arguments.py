@@ -31,13 +31,48 @@ def add_options(parser: Any, options: Mapping[str, Mapping[str, Any]]) -> None:
 
 
 def positive_option(kind: type, option: str, default: Any, help: str) -> dict[str, Any]:
-    """The ``add_argument`` keywords of an option that takes a positive ``kind``."""
+    """The ``add_argument`` keywords of an option that takes a positive ``kind``.
+
+    Parameters
+    ----------
+    kind : type
+        ``int`` or ``float``: the option's value type.
+    option : str
+        The flag (``"--duration"``), named by the refusal of a bad value.
+    default : object
+        The option's default (not checked).
+    help : str
+        The option's help text.
+
+    Returns
+    -------
+    dict of str to object
+        ``type`` (a :func:`positive_number` parser), ``default`` and ``help``.
+    """
     return {"type": positive_number(kind, option), "default": default, "help": help}
 
 
 def assignment_options(set_help: str, gain_help: str, gain_metavar: str, task_help: str):
     """``--set``, ``--gain`` and ``--task-arg`` (each repeatable ``NAME=VALUE``) as an
-    ``add_options`` table."""
+    ``add_options`` table.
+
+    Parameters
+    ----------
+    set_help : str
+        The help of ``--set`` (a model parameter).
+    gain_help : str
+        The help of ``--gain`` (a controller gain).
+    gain_metavar : str
+        How ``--gain``'s value is shown (``"NAME=VALUE"``, ``"[CTRL.]GAIN=VALUE"``).
+    task_help : str
+        The help of ``--task-arg`` (a task argument).
+
+    Returns
+    -------
+    dict of str to dict
+        Option -> its ``add_argument`` keywords (``action="append"``, so each value is a
+        list of ``NAME=VALUE`` strings, or None when not given).
+    """
     return {
         "--set": {"action": "append", "metavar": "PARAM=VALUE", "help": set_help},
         "--gain": {"action": "append", "metavar": gain_metavar, "help": gain_help},
@@ -46,7 +81,24 @@ def assignment_options(set_help: str, gain_help: str, gain_metavar: str, task_he
 
 
 def positive_number(kind: type, name: str, at_least: float = 0.0):
-    """An argparse ``type``: a finite positive ``kind`` (int or float), at least ``at_least``."""
+    """An argparse ``type``: a finite positive ``kind`` (int or float), at least ``at_least``.
+
+    Parameters
+    ----------
+    kind : type
+        ``int`` or ``float``: what the text is converted to.
+    name : str
+        The flag, named by the refusal.
+    at_least : float, default 0.0
+        The smallest value accepted; at 0 any positive value is.
+
+    Returns
+    -------
+    callable
+        ``parse(text) -> kind``, which raises ``argparse.ArgumentTypeError`` (argparse's
+        one-line usage error) for text that is not a number, not finite, not positive or
+        below ``at_least``.
+    """
 
     def parse(text: str):
         try:
@@ -62,7 +114,23 @@ def positive_number(kind: type, name: str, at_least: float = 0.0):
 
 
 def seed_number(text: str) -> int:
-    """An argparse ``type`` for ``--seed``: an integer numpy's RandomState accepts."""
+    """An argparse ``type`` for ``--seed``: an integer numpy's RandomState accepts.
+
+    Parameters
+    ----------
+    text : str
+        The option's value as typed.
+
+    Returns
+    -------
+    int
+        The seed, in [0, ``knee_testbed.run_inputs.MAX_SEED``].
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        If ``text`` is not an integer, or one out of range (argparse shows the reason).
+    """
     from knee_testbed.run_inputs import validate_seed
 
     try:
@@ -77,7 +145,27 @@ def seed_number(text: str) -> int:
 
 
 def split_assignment(item: str, option: str, shape: str) -> tuple[str, str]:
-    """``"name=value"`` -> (name, value text), stripped; UsageError naming the option if malformed."""
+    """``"name=value"`` -> (name, value text), stripped.
+
+    Parameters
+    ----------
+    item : str
+        One value of a repeatable option.
+    option : str
+        The flag, named by the refusal.
+    shape : str
+        The expected form, shown in the refusal (``"name=value"``).
+
+    Returns
+    -------
+    tuple of str
+        (name, value text), each stripped of surrounding blanks.
+
+    Raises
+    ------
+    UsageError
+        If ``item`` has no ``=``, or an empty name or value.
+    """
     name, sep, text = item.partition("=")
     name, text = name.strip(), text.strip()
     if not sep or not name or not text:
@@ -86,7 +174,25 @@ def split_assignment(item: str, option: str, shape: str) -> tuple[str, str]:
 
 
 def text_assignments(items: Sequence[str] | None, option: str) -> dict[str, str]:
-    """``["NAME=VALUE", ...]`` -> {name: value text}, each name once (the sweep's options)."""
+    """``["NAME=VALUE", ...]`` -> {name: value text}, each name once (the sweep's options).
+
+    Parameters
+    ----------
+    items : sequence of str or None
+        The option's values (None when it was not given).
+    option : str
+        The flag, named by the refusal.
+
+    Returns
+    -------
+    dict of str to str
+        Name -> value text, in the order given; empty for None.
+
+    Raises
+    ------
+    UsageError
+        If an item is malformed (:func:`split_assignment`) or a name is given twice.
+    """
     values: dict[str, str] = {}
     for item in items or ():
         name, text = split_assignment(item, option, "NAME=VALUE")
@@ -97,7 +203,26 @@ def text_assignments(items: Sequence[str] | None, option: str) -> dict[str, str]
 
 
 def parse_assignments(items: Sequence[str] | None, option: str) -> dict[str, float]:
-    """``["name=value", ...]`` -> {name: float(value)}; UsageError naming the option if malformed."""
+    """``["name=value", ...]`` -> {name: float(value)}.
+
+    Parameters
+    ----------
+    items : sequence of str or None
+        The option's values (None when it was not given).
+    option : str
+        The flag, named by the refusal.
+
+    Returns
+    -------
+    dict of str to float
+        Name -> value; empty for None. A name given twice keeps its last value.
+
+    Raises
+    ------
+    UsageError
+        If an item is malformed (:func:`split_assignment`), or its value is not a finite
+        number.
+    """
     values: dict[str, float] = {}
     for item in items or ():
         name, text = split_assignment(item, option, "name=value")
@@ -114,7 +239,25 @@ def parse_assignments(items: Sequence[str] | None, option: str) -> dict[str, flo
 def video_settings(args: argparse.Namespace) -> Any:
     """VideoSettings from --fps / --video-size / --msaa / --shadows, or False for --no-video.
 
-    The options are checked with or without --no-video: a bad value is never ignored."""
+    The options are checked with or without --no-video: a bad value is never ignored.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments holding ``fps``, ``video_size`` (``"WxH"`` or None: 640x480),
+        ``msaa``, ``shadows`` and ``no_video`` (:func:`add_common_arguments`).
+
+    Returns
+    -------
+    VideoSettings or bool
+        The settings, or False with ``--no-video``.
+
+    Raises
+    ------
+    InvalidInputError
+        If a setting is out of range (argument ``fps``, ``width``, ``height``,
+        ``multisample`` or ``size``; the command line shows its flag).
+    """
     from knee_testbed.video.settings import VideoSettings, parse_size
 
     width, height = parse_size(args.video_size) if args.video_size else (640, 480)
@@ -126,7 +269,17 @@ def video_settings(args: argparse.Namespace) -> Any:
 
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options shared by ``run`` and ``compare``."""
+    """Options shared by ``run`` and ``compare``.
+
+    ``--task``, ``--duration``, ``--fidelity``, ``--seed``, ``--set``, ``--gain``,
+    ``--task-arg``, ``--out``, ``--no-video``, ``--timeseries``, the video options
+    (``--fps``, ``--video-size``, ``--msaa``, ``--shadows``) and ``--quiet``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--task", default="track_sine", help=f"one of {', '.join(TASKS)} (default track_sine)"
     )

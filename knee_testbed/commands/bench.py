@@ -19,6 +19,13 @@ SECTIONS: dict[str, Callable[[argparse.Namespace], dict[str, float]]] = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--duration`` (simulated seconds) and ``--only`` (the sections to run).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--duration", type=float, default=100.0, help="simulated seconds (default 100)"
     )
@@ -30,6 +37,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs the chosen sections of ``SECTIONS`` and prints each measurement.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    UsageError
+        If ``--duration`` is not a positive number or ``--only`` names an unknown
+        section.
+    """
     if not np.isfinite(args.duration) or args.duration <= 0:
         raise UsageError(f"--duration: must be positive, got {args.duration}")
     names = [name for name in args.only.split(",") if name]

@@ -25,6 +25,14 @@ from knee_testbed.commands.arguments import (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--controllers``, ``--jobs``, ``--seeds`` and the options of ``run``
+    (:func:`~knee_testbed.commands.arguments.add_common_arguments`).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--controllers",
         default="all",
@@ -68,8 +76,20 @@ def print_table(
     verdicts: Mapping[str, tuple[str, str]],
     across: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> None:
-    """The comparison as a person reads it: degrees, units in the headers, the verdicts;
-    with several seeds, each metric's mean (and the RMS error's standard deviation)."""
+    """Prints the comparison as a person reads it: degrees, units in the headers, the
+    verdicts; with several seeds, each metric's mean (and the RMS error's standard
+    deviation).
+
+    Parameters
+    ----------
+    results : sequence of Result
+        One run per controller, in the table's order.
+    verdicts : mapping of str to tuple of str
+        Controller -> (verdict, reason).
+    across : mapping, optional
+        With several seeds, controller -> {metric: (mean, std)}
+        (``knee_testbed.spread.spread``); the cells then show the means.
+    """
     headers = "".join(f"{h:>15}" for _, h, _ in TERMINAL_COLUMNS)
     print(f"  {'controller':<17}{headers}  verdict")
     for result in results:
@@ -88,6 +108,28 @@ def print_table(
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs the comparison into ``--out`` (default ``renders/compare-<task>-<time>``) and
+    prints its table (unless ``--quiet``) and its report's path.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    UsageError
+        If a ``--set``, ``--gain`` or ``--task-arg`` value is malformed.
+    KneeTestbedError
+        The library's refusals, shown as one line naming the flag (exit status 2):
+        ``InvalidInputError`` on bad input, ``UnsafeOutputError`` when ``--out`` may not
+        be written.
+    """
     from knee_testbed.comparison import compare
     from knee_testbed.experiment import format_path
     from knee_testbed.run_inputs import default_out

@@ -14,6 +14,13 @@ from knee_testbed.params import FIDELITIES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``DIR``, ``--motor-only``, ``--excite``, and ``--excite``'s ``--fidelity`` and ``--seed``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "folder", metavar="DIR", help="a run folder (with --excite: the new folder)"
     )
@@ -34,6 +41,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Identifies the gap from ``DIR``'s log (or from a sweep run now into it, with
+    ``--excite``) and prints the estimate, and the true width where the log holds it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    KneeTestbedError
+        The library's refusals, shown as one line naming the flag (exit status 2):
+        ``InvalidInputError`` on a log that does not identify the gap,
+        ``InvalidRunFolderError`` on an unreadable folder, ``UnsafeOutputError`` when the
+        files may not be written.
+    """
     from knee_testbed.experiment import format_path
     from knee_testbed.identify import excite, identify
 

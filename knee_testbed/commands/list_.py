@@ -10,12 +10,20 @@ from knee_testbed.task_registry import TASKS, task_info
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--columns``: the timeseries columns and metrics instead.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--columns", action="store_true", help="the timeseries columns and metrics, with units"
     )
 
 
 def list_columns() -> None:
+    """Prints the timeseries columns (name, unit, meaning) and the metrics (key, unit)."""
     from knee_testbed.metrics import METRICS
     from knee_testbed.timeseries import COLUMN_TABLE
 
@@ -28,6 +36,20 @@ def list_columns() -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Prints the tasks with their arguments, the controllers with their default gains,
+    the fidelity levels and the model parameters (or, with ``--columns``,
+    :func:`list_columns`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     if args.columns:
         list_columns()
         return 0

@@ -31,6 +31,13 @@ MARKER = "<!-- written by knee-testbed model; sha256 of the rest: "
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--xml OUT.xml`` or ``--check FILE.xml`` (one of them), ``--fidelity`` and ``--set``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     target = parser.add_mutually_exclusive_group(required=True)
     target.add_argument("--xml", metavar="OUT.xml", help="the file to write")
     target.add_argument("--check", metavar="FILE.xml", help="an MJCF file to load and describe")
@@ -41,7 +48,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def header(fidelity: str) -> str:
-    """The comment that says where the file comes from and what it needs to load."""
+    """The comment that says where the file comes from and what it needs to load.
+
+    Parameters
+    ----------
+    fidelity : str
+        The fidelity level's name, stated in the comment.
+
+    Returns
+    -------
+    str
+        An XML comment (``<!-- ... -->``) ending in a newline, naming the plugin library's
+        path on this machine.
+    """
     from knee_testbed import plant_library
 
     lines = [
@@ -57,7 +76,19 @@ def header(fidelity: str) -> str:
 
 
 def replaceable(path: Path) -> bool:
-    """Whether ``path`` is absent, or a file this command wrote that nobody changed."""
+    """Whether ``path`` is absent, or a file this command wrote that nobody changed.
+
+    Parameters
+    ----------
+    path : Path
+        The file ``--xml`` names.
+
+    Returns
+    -------
+    bool
+        True when nothing is there, or a regular file (not a symbolic link) whose first
+        line is ``MARKER`` with the SHA-256 of the rest, and the rest still has it.
+    """
     if not path.exists() and not path.is_symlink():
         return True
     if path.is_symlink() or not path.is_file():
@@ -71,6 +102,28 @@ def replaceable(path: Path) -> bool:
 
 
 def write(args: argparse.Namespace) -> int:
+    """Writes the MJCF of ``--fidelity`` and ``--set`` to ``--xml``, atomically.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments; ``args.xml`` is the file to write.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    UsageError
+        If the path is empty, is not :func:`replaceable`, or its folder cannot be written;
+        or a ``--set`` value is malformed.
+    KneeTestbedError
+        ``InvalidInputError`` for an unknown fidelity or parameter, a value out of
+        range, or a time step that cannot carry the springs (one line naming the flag,
+        exit status 2).
+    """
     from knee_testbed.model import build_spec, compile_model
     from knee_testbed.params import fidelity_features
     from knee_testbed.run_inputs import resolve_params
@@ -106,6 +159,25 @@ def write(args: argparse.Namespace) -> int:
 
 
 def check(args: argparse.Namespace) -> int:
+    """Loads ``--check``'s MJCF with the plugin and prints its gaps, gap ends and plugin config.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments; ``args.check`` is the file to load.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    KneeTestbedError
+        ``ModelFileError`` if the file does not load as the knee's plant,
+        ``PlantLibraryError`` if the plugin library does not load (one line, exit
+        status 2).
+    """
     from knee_testbed.model import describe_plant, load_mjcf
 
     plant = describe_plant(load_mjcf(Path(args.check).expanduser()))
@@ -118,4 +190,16 @@ def check(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs :func:`write` with ``--xml``, else :func:`check`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: that of :func:`write` or :func:`check` (0).
+    """
     return write(args) if args.xml is not None else check(args)

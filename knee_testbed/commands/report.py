@@ -13,6 +13,13 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``DIR...`` (the folders to read), ``--out`` and ``--metric``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument("folders", nargs="+", metavar="DIR", help="run, compare or sweep folders")
     parser.add_argument("--out", default=None, metavar="DIR", help="the report folder")
     parser.add_argument(
@@ -24,6 +31,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Writes the report folder (default ``renders/report-<time>``) and prints its path, each
+    sweep's report page and the report page.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    KneeTestbedError
+        The library's refusals, shown as one line naming the flag (exit status 2):
+        ``InvalidRunFolderError`` for a folder the testbed did not write,
+        ``UnsafeOutputError`` when ``--out`` may not be written.
+    """
     from knee_testbed.experiment import format_path
     from knee_testbed.redraw import report
     from knee_testbed.run_inputs import default_out

@@ -15,6 +15,13 @@ import numpy as np
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``DIR`` (the run folder), ``--out``, ``--no-video`` and ``--quiet``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument("folder", metavar="DIR", help="a run folder (it holds config.json)")
     parser.add_argument("--out", default=None, metavar="NEW", help="where the rerun is written")
     parser.add_argument("--no-video", action="store_true", help="skip the rerun's video")
@@ -22,7 +29,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def first_difference(old: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> str | None:
-    """Where two timeseries first differ (column, row, time, values), or None if identical."""
+    """Where two timeseries first differ (column, row, time, values), or None if identical.
+
+    Parameters
+    ----------
+    old, new : dict of str to numpy.ndarray
+        The timeseries before and now, column -> values (each holds ``"t"``, s). Only
+        the columns of ``old`` that ``new`` also holds are compared; NaN equals NaN.
+
+    Returns
+    -------
+    str or None
+        The row counts when they differ, else the first column that differs with its
+        first row, time, both values and how many rows differ; None when identical.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> old = {"t": np.array([0.0, 0.01]), "u": np.array([1.0, np.nan])}
+    >>> print(first_difference(old, {"t": old["t"], "u": np.array([1.0, np.nan])}))
+    None
+    >>> first_difference(old, {"t": old["t"], "u": np.array([1.5, np.nan])})
+    'u at row 0 (t = 0 s): np.float64(1.0) before, np.float64(1.5) now (1 rows differ)'
+    """
     if len(old["t"]) != len(new["t"]):
         return f"{len(old['t'])} rows before, {len(new['t'])} now"
     for name in old:
@@ -41,6 +70,27 @@ def first_difference(old: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> 
 
 
 def run(args: argparse.Namespace) -> int:
+    """Reruns ``DIR`` into ``--out`` (default ``renders/<DIR's name>-rerun-<time>``) and
+    prints whether the stored trajectories are bit-identical, or where they first differ.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0 when the trajectories are identical, 1 when they differ.
+
+    Raises
+    ------
+    KneeTestbedError
+        The library's refusals, shown as one line naming the flag (exit status 2):
+        ``InvalidRunFolderError`` for an unreadable run folder,
+        ``InvalidInputError`` for a run of a Python policy, ``UnsafeOutputError`` when
+        ``--out`` may not be written.
+    """
     from knee_testbed import timeseries
     from knee_testbed.experiment import format_path, load_result, rerun
     from knee_testbed.run_inputs import default_out

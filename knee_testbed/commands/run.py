@@ -8,6 +8,14 @@ from knee_testbed.commands.arguments import add_common_arguments, parse_assignme
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--controller``, ``--controller-set`` and the options shared with ``compare``
+    (:func:`~knee_testbed.commands.arguments.add_common_arguments`).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--controller",
         default="pid",
@@ -24,6 +32,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs the experiment into ``--out`` (default
+    ``renders/<controller>-<task>-seed<N>-<time>``) and prints its status, its metrics
+    (unless ``--quiet``) and its folder.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    UsageError
+        If a ``--set``, ``--gain``, ``--controller-set`` or ``--task-arg`` value is
+        malformed.
+    KneeTestbedError
+        The library's refusals, shown as one line naming the flag (exit status 2):
+        ``InvalidInputError`` on bad input, ``UnsafeOutputError`` when ``--out`` may not
+        be written.
+    """
     from knee_testbed.experiment import format_path, run_experiment
     from knee_testbed.run_inputs import default_out
 

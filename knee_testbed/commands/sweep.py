@@ -31,6 +31,15 @@ from knee_testbed.tasks import TASKS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``SPEC.toml`` and the options that override it, in two groups: what to run (the
+    controllers, tasks, fidelities, seeds, fixed and swept values) and where and how (the
+    folder, the local workers or Dask scheduler, resuming, ``--dry-run``, ``--max-runs``).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "spec",
         nargs="?",
@@ -146,7 +155,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def spec_from_args(args: argparse.Namespace) -> Any:
-    """The SweepSpec of the TOML file (if any) overridden by the command-line options."""
+    """The SweepSpec of the TOML file (if any) overridden by the command-line options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    SweepSpec
+        The sweep, checked: the file's options, each given option replacing its value
+        (``--set``, ``--gain``, ``--task-arg`` and ``--grid`` adding to the file's names;
+        ``--grid-gain NAME`` is ``--grid gain.NAME``).
+
+    Raises
+    ------
+    UsageError
+        If a ``NAME=VALUE`` option is malformed or gives a name twice.
+    InvalidInputError
+        If the file is unreadable or the spec is not a valid sweep.
+    """
     from knee_testbed.sweep.toml_file import read_toml, spec_from_options
 
     options: dict[str, Any] = read_toml(args.spec) if args.spec else {"grid": {}}
@@ -178,6 +207,31 @@ def spec_from_args(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Plans the sweep (with ``--dry-run``: prints its first 20 runs and stops), runs it, and
+    prints its summary and its results file.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    UsageError
+        If a ``NAME=VALUE`` option is malformed or gives a name twice.
+    KneeTestbedError
+        The library's refusals, shown as one line naming the flag (exit status 2):
+        ``InvalidInputError`` on a bad spec, ``UnsafeOutputError`` when the folder holds
+        another sweep or files that are not a sweep, ``InvalidRunFolderError`` when its
+        results.csv cannot be read.
+    KeyboardInterrupt
+        Re-raised after saying where the finished runs are (the same command resumes).
+    """
     from knee_testbed.experiment import format_path
     from knee_testbed.sweep.study import plan_sweep, run_sweep
 

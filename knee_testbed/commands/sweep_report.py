@@ -8,6 +8,13 @@ from knee_testbed.commands.flags import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``DIR`` (the sweep folder), ``--metric``, ``--axes``, ``--out`` and ``--quiet``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument("folder", metavar="DIR", help="a sweep folder (holds sweep.json)")
     parser.add_argument(
         "--metric",
@@ -28,6 +35,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Writes the sweep's report (default ``DIR/report``) and prints its robustness table
+    (unless ``--quiet``) and the report page's path.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    UsageError
+        If ``--metric`` names no metric or ``DIR`` is not a folder.
+    ValueError
+        If a metric is not in results.csv, ``--axes`` are not two swept axes, or the
+        folder is not a readable sweep folder (one line, exit status 2).
+    """
     from pathlib import Path
 
     from knee_testbed.experiment import format_path

@@ -23,6 +23,13 @@ CHAPTERS: dict[str, tuple[str, str]] = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """One sub-parser per chapter of ``CHAPTERS``, filled by its module's ``add_arguments``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     sub = parser.add_subparsers(
         dest="chapter", metavar="CHAPTER", required=True, parser_class=type(parser)
     )
@@ -34,4 +41,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs the chosen chapter's command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: that of the chapter's ``run``.
+    """
     return args._chapter_module.run(args)

@@ -12,6 +12,14 @@ from knee_testbed.thesis.ch3.cases import DEFAULT_OUT
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--out``, ``--no-study`` and the positive ``--duration``, ``--rate``, ``--step``,
+    ``--study-duration`` and ``--jobs``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help=f"output folder (default {DEFAULT_OUT})"
     )
@@ -37,6 +45,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``knee_testbed.thesis.chapter3`` into ``--out``; prints each finding's verdict
+    (on stderr) and the folder.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     # Imported here: the parser is built without matplotlib (it writes to $HOME on import).
     from knee_testbed.thesis import chapter3
 

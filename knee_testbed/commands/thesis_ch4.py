@@ -13,6 +13,13 @@ from knee_testbed.thesis.ch4.runs import DEFAULT_DURATION, DEFAULT_OUT
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--out`` and :func:`add_chapter_run_arguments`.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help=f"output folder (default {DEFAULT_OUT})"
     )
@@ -20,7 +27,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_chapter_run_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--duration``, ``--workers`` and ``--quiet``, shared by the chapter-4 commands."""
+    """``--duration``, ``--workers`` and ``--quiet``, shared by the chapter-4 commands.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, filled in place.
+    """
     parser.add_argument(
         "--duration",
         type=positive_number(float, "--duration", at_least=0.1),
@@ -37,6 +50,19 @@ def add_chapter_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``knee_testbed.thesis.chapter4`` into ``--out``; prints the findings' verdicts
+    (on stderr, unless ``--quiet``), the runs that raised, and the folder.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 1 if a run raised.
+    """
     # Imported here: the parser is built without matplotlib (it writes to $HOME on import).
     from knee_testbed.thesis import chapter4
 

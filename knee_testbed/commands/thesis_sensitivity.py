@@ -12,6 +12,14 @@ from knee_testbed.thesis.ch4.sensitivity_plan import DEFAULT_OUT, DEFAULT_POINTS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--out``, ``--points``, ``--seeds`` and
+    :func:`~knee_testbed.commands.thesis_ch4.add_chapter_run_arguments`.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help=f"sweep folder (default {DEFAULT_OUT})"
     )
@@ -31,6 +39,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``knee_testbed.thesis.sensitivity`` into ``--out``; prints its sensitivity
+    table and the folder.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     from knee_testbed.thesis import sensitivity
 
     result = sensitivity(

@@ -21,6 +21,14 @@ from knee_testbed.tasks import TASKS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--controller``, ``--task``, ``--fidelity``, ``--duration``, ``--seed``, ``--set``,
+    ``--gain`` and ``--speed``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser, filled in place.
+    """
     parser.add_argument("--controller", default="pid", help="registry name (default pid)")
     parser.add_argument("--task", default="track_sine", help=f"one of {', '.join(TASKS)}")
     parser.add_argument(
@@ -44,10 +52,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def has_display() -> bool:
+    """Whether a window can be opened: ``DISPLAY`` or ``WAYLAND_DISPLAY`` is set.
+
+    Returns
+    -------
+    bool
+        True when either variable is set and not empty.
+    """
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def run(args: argparse.Namespace) -> int:
+    """Steps the run in the viewer window until ``--duration`` or the window closes.
+
+    Every input is checked before the window opens.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        Never returns: after printing what was viewed, the process ends with exit status
+        0 (``os._exit``), since the passive viewer's teardown may crash or hang.
+
+    Raises
+    ------
+    UsageError
+        If there is no display, or a ``--set`` or ``--gain`` value is malformed.
+    KneeTestbedError
+        ``InvalidInputError`` on an unknown controller, task, fidelity, parameter or gain,
+        or a value out of range (one line naming the flag, exit status 2).
+    """
     import controllers
     from knee_testbed.run_inputs import resolve_duration, resolve_params, validate_seed
     from knee_testbed.tasks import load
