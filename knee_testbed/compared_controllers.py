@@ -11,7 +11,18 @@ from knee_testbed.errors import InvalidInputError
 
 
 def controller_label(controller: Any) -> str:
-    """A compared controller's name: the string given, or a policy object's name."""
+    """A compared controller's name: the string given, or a policy object's name.
+
+    Parameters
+    ----------
+    controller : str or callable
+        A registry name or reference, or a policy object.
+
+    Returns
+    -------
+    str
+        The string stripped, or ``user_controllers.policy_name`` of the object.
+    """
     from knee_testbed.user_controllers import policy_name
 
     return controller.strip() if isinstance(controller, str) else policy_name(controller)

@@ -61,7 +61,26 @@ ABSURD_SPEED = 1.0e3
 
 @dataclasses.dataclass
 class Result:
-    """A run: its metrics, its timeseries (``knee_testbed.timeseries.COLUMNS``), its config and folder."""
+    """A run: its metrics, its timeseries, its config and its folder.
+
+    Parameters
+    ----------
+    metrics : dict of str to object
+        The run's metrics.json: ``knee_testbed.metrics.METRICS`` (angles in rad), the
+        simulated and wall time (s), ``diverged`` and ``diverged_at`` (s or None); a
+        diverged run has None for its tracking numbers and a ``divergence`` reason.
+    timeseries : dict of str to numpy.ndarray
+        Column -> values, one row per control step (shape ``(n,)``, a diverged run's
+        cut where it stopped); units as ``knee_testbed.timeseries.COLUMN_TABLE`` gives.
+    config : dict of str to object
+        The run's config.json: what reruns it (controller, gains, task, duration,
+        fidelity, seed, every parameter, video settings) and its provenance.
+    path : Path or None, default None
+        The run folder, when it was written or read back.
+    gap_ends : tuple of float, default (0.0, 0.0)
+        The mount play hinge's gap ends (low, high), rad: the nominal ones of the run's
+        model; NaN for a folder whose config does not build a model of this version.
+    """
 
     metrics: dict[str, Any]
     timeseries: dict[str, np.ndarray]
@@ -71,20 +90,30 @@ class Result:
 
     @property
     def diverged(self) -> bool:
+        """Whether the run diverged (its metrics say ``"diverged": true``)."""
         return bool(self.metrics.get("diverged"))
 
     @property
     def controller(self) -> str:
+        """The controller's name, as the config records it."""
         return str(self.config["controller"])
 
     @property
     def video_path(self) -> Path | None:
+        """The run folder's ``video.mp4``, or None when there is no such file."""
         if self.path is None or not (self.path / "video.mp4").is_file():
             return None
         return self.path / "video.mp4"
 
     def summary(self) -> str:
-        """The metrics as aligned ``key value`` lines."""
+        """The metrics as aligned ``key value`` lines.
+
+        Returns
+        -------
+        str
+            One line per metric, indented two spaces: floats to 6 significant digits,
+            anything else as JSON (``null``, ``true``).
+        """
         lines = []
         for key, value in self.metrics.items():
             text = f"{value:.6g}" if isinstance(value, float) else json.dumps(value)
@@ -137,15 +166,51 @@ def run_experiment(
     """Runs ``controller`` (a registry name, a ``package.module:name`` reference or a
     policy, see ``knee_testbed.user_controllers``) on ``task`` and measures it.
 
-    ``duration`` defaults to the task's; ``params`` is a ``KneeParams`` or a mapping of
-    overrides of the defaults; ``gains`` override the controller's defaults;
-    ``controller_params`` are the nominal parameters a named controller is designed for
-    (default: the plant's own, ``params``): a robustness study gives the nominal ones
-    here and the perturbed plant in ``params``. With
-    ``out`` the run folder is written there (with ``video.mp4`` unless ``video`` is
-    False; a ``VideoSettings`` sets fps, size and quality) and the timeseries as
-    ``timeseries.csv`` or, with ``timeseries="npz"``, ``timeseries.npz``. ``fidelity`` is
-    a level's name or a ``Fidelity``; the config records its name.
+    Every input is checked before anything is simulated. A robustness study gives the
+    nominal parameters in ``controller_params`` and the perturbed plant in ``params``.
+
+    Parameters
+    ----------
+    controller : str or callable, default "pid"
+        A registry name (``controllers.REGISTRY``), a ``package.module:name`` reference,
+        a ``controllers.Controller`` subclass, or a policy (a callable from a
+        ``TimeStep`` to an action, optionally with ``reset()``).
+    task : str, default "track_sine"
+        One of ``knee_testbed.TASKS``.
+    duration : float, optional
+        Simulated seconds (default: the task's); at least one control period, at most
+        100000 s.
+    fidelity : str or Fidelity, default "full"
+        A level of ``knee_testbed.FIDELITIES`` or a ``Fidelity``; the config records its
+        name.
+    params : KneeParams or mapping of str to float, optional
+        The plant's parameters, or overrides of the defaults.
+    seed : int, default 0
+        The task's random seed, in [0, 2**32 - 1].
+    gains : mapping of str to float, optional
+        Overrides of a controller class's default gains (none for a policy object).
+    controller_params : KneeParams or mapping of str to float, optional
+        The nominal parameters a controller class is designed for (default: the plant's
+        own, ``params``).
+    task_kwargs : mapping of str to float, optional
+        The task's arguments (``amplitude_deg=10``), checked against its declared ones.
+    out : str or Path, optional
+        The run folder to write (complete or absent); without it nothing is written.
+    video : bool or VideoSettings, default True
+        With ``out``: ``video.mp4`` with the default settings, none (False), or with
+        these (fps, size, quality).
+    timeseries : {"csv", "npz"}, default "csv"
+        With ``out``: ``timeseries.csv``, or ``timeseries.npz`` (exact float64).
+    progress : bool, default False
+        Show a progress bar in simulated seconds.
+    on_progress : callable, optional
+        Called with the simulated time (s) after each simulated second.
+
+    Returns
+    -------
+    Result
+        The metrics, timeseries and config; ``path`` is the folder (absolute) when
+        ``out`` was given. A run that diverged is returned too (``Result.diverged``).
 
     Raises
     ------
@@ -154,6 +219,36 @@ def run_experiment(
         ``task_kwargs``...), before anything is simulated or written.
     UnsafeOutputError
         If ``out`` is a folder the testbed did not write.
+    GLUnavailableError
+        If a video is asked for and no OpenGL library renders
+        (``knee_testbed.video.gl``).
+
+    Examples
+    --------
+    A short run, not written (the simulations are skipped when the examples are tested):
+
+    >>> import knee_testbed
+    >>> result = knee_testbed.run_experiment("pid", duration=0.5)  # doctest: +SKIP
+    >>> result.controller, result.diverged, result.path  # doctest: +SKIP
+    ('pid', False, None)
+    >>> print(f"RMS error {result.metrics['rms_error']:.4f} rad")  # doctest: +SKIP
+    RMS error 0.0063 rad
+
+    Written as a run folder, without its video:
+
+    >>> result = knee_testbed.run_experiment(  # doctest: +SKIP
+    ...     "pid", duration=0.5, out="renders/pid-demo", video=False
+    ... )
+    >>> sorted(p.name for p in result.path.iterdir())  # doctest: +SKIP
+    ['config.json', 'manifest.json', 'metrics.json', 'plot.png', 'timeseries.csv']
+
+    A policy of one's own, here a plain function:
+
+    >>> import numpy as np
+    >>> def hold(time_step):
+    ...     return np.zeros(1)
+    >>> knee_testbed.run_experiment(hold, duration=0.5).controller  # doctest: +SKIP
+    'hold'
     """
     from knee_testbed.tasks import load, validate_task
 
@@ -384,7 +479,35 @@ def _write_folder(result: Result, folder: Path, timeseries: str) -> None:
 
 
 def load_result(folder: str | Path) -> Result:
-    """A run folder read back (config, metrics, timeseries: CSV or NPZ)."""
+    """A run folder read back (config, metrics, timeseries: CSV or NPZ).
+
+    Parameters
+    ----------
+    folder : str or Path
+        A run folder the testbed wrote.
+
+    Returns
+    -------
+    Result
+        Its metrics, timeseries (at the stored precision) and config; ``path`` is
+        ``folder`` as given, and ``gap_ends`` those of the model its config builds.
+
+    Raises
+    ------
+    InvalidRunFolderError
+        If config.json or metrics.json is missing or not JSON, or the timeseries file
+        is missing or unreadable.
+
+    Examples
+    --------
+    The folder written in :func:`run_experiment`'s example:
+
+    >>> import knee_testbed
+    >>> result = knee_testbed.load_result("renders/pid-demo")  # doctest: +SKIP
+    >>> config = result.config  # doctest: +SKIP
+    >>> config["controller"], config["seed"], result.timeseries["t"].shape  # doctest: +SKIP
+    ('pid', 0, (500,))
+    """
     folder = Path(folder)
     try:
         config = json.loads((folder / CONFIG_FILE).read_text())
@@ -422,6 +545,49 @@ def rerun(
     """Repeats a run from its config.json (or folder): same parameters, gains, seed.
 
     A run of a Python policy (not a registry name) needs that policy again as ``controller``.
+
+    Parameters
+    ----------
+    config : str or Path or mapping
+        A run folder, its config.json, or that file's contents.
+    controller : str or callable, optional
+        The controller to run instead of the recorded name (required for a run of a
+        Python policy); a policy object gets no recorded gains.
+    out : str or Path, optional
+        Where the rerun is written; without it nothing is written.
+    video : bool or VideoSettings, optional
+        As for :func:`run_experiment`; default: the original's video settings (no video
+        if it had none).
+    progress : bool, default False
+        Show a progress bar.
+
+    Returns
+    -------
+    Result
+        The new run.
+
+    Raises
+    ------
+    InvalidRunFolderError
+        If there is no readable config.json, or it is not a run's (``argument="config"``).
+    InvalidInputError
+        If the run was of a Python policy and ``controller`` is not given
+        (``argument="controller"``), or the config holds a value out of range.
+    UnsafeOutputError
+        If ``out`` is a folder the testbed did not write.
+
+    Examples
+    --------
+    The folder written in :func:`run_experiment`'s example, run again: a run is
+    repeatable bit for bit.
+
+    >>> import knee_testbed
+    >>> before = knee_testbed.load_result("renders/pid-demo")  # doctest: +SKIP
+    >>> again = knee_testbed.rerun(  # doctest: +SKIP
+    ...     "renders/pid-demo", out="renders/pid-demo-again"
+    ... )
+    >>> again.metrics["rms_error"] == before.metrics["rms_error"]  # doctest: +SKIP
+    True
     """
     if not isinstance(config, Mapping):
         path = Path(config)
@@ -460,7 +626,27 @@ def rerun(
 
 
 def format_path(path: Path) -> str:
-    """``path`` relative to the current folder when inside it, else absolute."""
+    """``path`` relative to the current folder when inside it, else as given.
+
+    Parameters
+    ----------
+    path : Path
+        A path, absolute or relative.
+
+    Returns
+    -------
+    str
+        ``path`` relative to the current folder when it is an absolute path inside it,
+        else ``str(path)``.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> format_path(Path.cwd() / "renders" / "run")
+    'renders/run'
+    >>> format_path(Path("renders") / "run")
+    'renders/run'
+    """
     try:
         return str(path.relative_to(Path.cwd()))
     except ValueError:

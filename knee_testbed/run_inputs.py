@@ -19,7 +19,26 @@ from knee_testbed.video.settings import VideoSettings
 
 
 def resolve_params(params: KneeParams | Mapping[str, Any] | None) -> KneeParams:
-    """KneeParams from None (the defaults), a KneeParams, or a mapping of overrides."""
+    """KneeParams from None (the defaults), a KneeParams, or a mapping of overrides.
+
+    Parameters
+    ----------
+    params : KneeParams or mapping of str to float or None
+        The plant's parameters, or overrides of the defaults (field -> value, in the
+        field's unit).
+
+    Returns
+    -------
+    KneeParams
+        ``params`` itself, the defaults for None, or the defaults with the overrides
+        applied and checked.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``params`` is of another type (``argument="params"``), or an override names an
+        unknown field or a value out of range (``KneeParams.replace``).
+    """
     if params is None:
         return KneeParams()
     if isinstance(params, KneeParams):
@@ -101,7 +120,40 @@ def make_controller(
     controller: Any, params: KneeParams, gains: Mapping[str, Any] | None
 ) -> tuple[Any, str, dict[str, float], dict[str, float]]:
     """(policy, name, all gains, overridden gains) from a registry name, a
-    ``package.module:name`` reference or a policy object (``knee_testbed.user_controllers``)."""
+    ``package.module:name`` reference or a policy object (``knee_testbed.user_controllers``).
+
+    A name or reference of a :class:`controllers.Controller` subclass, or the subclass
+    itself, is built with ``params`` and ``gains``; a policy object is used as it is.
+
+    Parameters
+    ----------
+    controller : str or callable
+        A registry name, a ``package.module:name`` reference, a ``Controller`` subclass,
+        or a policy (a callable from a ``TimeStep`` to an action).
+    params : KneeParams
+        The nominal parameters a controller class is designed for.
+    gains : mapping of str to float or None
+        Overrides of the class's default gains; must be empty for a policy object.
+
+    Returns
+    -------
+    policy : callable
+        The policy to step.
+    name : str
+        Its name in results: the string given, or the policy's name
+        (``user_controllers.policy_name``).
+    all_gains : dict of str to float
+        Every gain of the policy (a policy object's ``gains`` attribute, or empty).
+    gain_overrides : dict of str to float
+        The gains given (empty for a policy object).
+
+    Raises
+    ------
+    InvalidInputError
+        If the name is neither registered nor importable (``argument="controller"``), a
+        gain is unknown, not a number or out of range (naming the gain), or gains are
+        given to a policy object (``argument="gains"``).
+    """
     import controllers
     from knee_testbed.user_controllers import controller_class, import_reference, policy_name
 
@@ -174,7 +226,18 @@ def validate_seed(seed: Any, name: str = "seed") -> int:
 def default_out(*parts: str) -> Path:
     """``renders/<parts joined by ->-<date>-<time to the millisecond>`` under the current
     folder, with a counter appended while that name (or a folder being written under it)
-    exists: two runs started together never share a default folder."""
+    exists: two runs started together never share a default folder.
+
+    Parameters
+    ----------
+    *parts : str
+        The name's leading words (``"pid", "track_sine", "seed0"``).
+
+    Returns
+    -------
+    Path
+        A relative path ``renders/<name>``, not created.
+    """
     now = datetime.datetime.now()
     stem = "-".join([*parts, now.strftime("%Y%m%d-%H%M%S-") + f"{now.microsecond // 1000:03d}"])
     renders = Path("renders")
@@ -187,6 +250,18 @@ def default_out(*parts: str) -> Path:
 
 
 def param_overrides(params: KneeParams) -> dict[str, float]:
+    """The fields of ``params`` that differ from the defaults.
+
+    Parameters
+    ----------
+    params : KneeParams
+        The parameters.
+
+    Returns
+    -------
+    dict of str to float
+        Field -> value, for each field whose value is not the default's.
+    """
     defaults = dataclasses.asdict(KneeParams())
     return {
         key: value for key, value in dataclasses.asdict(params).items() if defaults[key] != value
@@ -194,6 +269,24 @@ def param_overrides(params: KneeParams) -> dict[str, float]:
 
 
 def video_settings(video: bool | VideoSettings | None) -> VideoSettings | None:
+    """The video settings a run's ``video`` argument asks for, or None for no video.
+
+    Parameters
+    ----------
+    video : bool or VideoSettings or None
+        True for the default ``VideoSettings()``, False or None for no video, or the
+        settings themselves.
+
+    Returns
+    -------
+    VideoSettings or None
+        The settings, or None.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``video`` is anything else (``argument="video"``).
+    """
     if video is None or video is False:
         return None
     if video is True:

@@ -40,7 +40,20 @@ def is_reference(text: str) -> bool:
 
 
 def unknown_controller(text: str, argument: str) -> InvalidInputError:
-    """The refusal of a controller that is neither registered nor importable."""
+    """The refusal of a controller that is neither registered nor importable.
+
+    Parameters
+    ----------
+    text : str
+        The controller as given.
+    argument : str
+        The Python argument it came in (``"controller"``, ``"controllers"``).
+
+    Returns
+    -------
+    InvalidInputError
+        The error (not raised), listing the registry's names and the reference form.
+    """
     import controllers
 
     return InvalidInputError(
@@ -122,7 +135,26 @@ def check_controller_name(text: str, argument: str = "controller") -> str:
 
 def controller_class(controller: Any) -> type | None:
     """The :class:`controllers.Controller` subclass a controller is built from, if any: a
-    registry name's class, a reference's or the class itself; None for a policy object."""
+    registry name's class, a reference's or the class itself; None for a policy object.
+
+    Parameters
+    ----------
+    controller : str or callable
+        A registry name, a ``package.module:name`` reference (imported now), a class or a
+        policy object.
+
+    Returns
+    -------
+    type or None
+        The ``Controller`` subclass, or None when ``controller`` is (or names) anything
+        else.
+
+    Raises
+    ------
+    InvalidInputError
+        If a string is neither registered nor an importable reference
+        (:func:`import_reference`).
+    """
     import controllers
 
     if isinstance(controller, str):
@@ -135,14 +167,41 @@ def controller_class(controller: Any) -> type | None:
 
 
 def gain_names(controller: Any) -> tuple[str, ...]:
-    """The gains a controller takes: its class's ``GAINS``; none for a policy object."""
+    """The gains a controller takes: its class's ``GAINS``; none for a policy object.
+
+    Parameters
+    ----------
+    controller : str or callable
+        As for :func:`controller_class`.
+
+    Returns
+    -------
+    tuple of str
+        The gains' names, in the class's order; empty for a policy object.
+
+    Raises
+    ------
+    InvalidInputError
+        If a string is neither registered nor an importable reference.
+    """
     cls = controller_class(controller)
     return tuple(cls.GAINS) if cls is not None else ()
 
 
 def policy_name(policy: Any) -> str:
     """What a policy object is called in results: its ``name``, else its ``__name__``
-    (a function's), else its type's name."""
+    (a function's), else its type's name.
+
+    Parameters
+    ----------
+    policy : object
+        A policy object.
+
+    Returns
+    -------
+    str
+        The first of these that is not empty.
+    """
     return str(
         getattr(policy, "name", "") or getattr(policy, "__name__", "") or type(policy).__name__
     )
@@ -150,7 +209,19 @@ def policy_name(policy: Any) -> str:
 
 def origin(policy: Any) -> str:
     """Where a policy object comes from: ``module.qualified name`` of a function or class,
-    of its type for an instance."""
+    of its type for an instance.
+
+    Parameters
+    ----------
+    policy : object
+        A function, a class or an instance.
+
+    Returns
+    -------
+    str
+        ``"package.module.Qualified.name"``, as recorded in a config that cannot be
+        rerun from the command line.
+    """
     source = policy if hasattr(policy, "__qualname__") else type(policy)
     return f"{source.__module__}.{source.__qualname__}"
 
