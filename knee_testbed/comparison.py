@@ -32,19 +32,20 @@ from knee_testbed.video.settings import VideoSettings
 class Comparison:
     """What ``compare`` ran and judged.
 
-    Attributes
+    Parameters
     ----------
     results : list of Result
         One run per controller, of the first seed (the one with plots and videos).
-    verdicts : dict
-        Controller -> (verdict, the numbers behind it).
+    verdicts : dict of str to tuple of str
+        Controller -> (verdict, the numbers behind it), by ``knee_testbed.verdict``.
     runs : list of Result
         Every run, each controller's seeds in order.
     spread : dict or None
-        With several seeds, controller -> {"runs", "diverged", metric: (mean, std)}.
-    config : dict
+        With several seeds, controller -> {"runs", "diverged", metric: (mean, std)}
+        (``knee_testbed.spread.spread``); None with one seed.
+    config : dict of str to object
         The comparison's config.json.
-    path : Path or None
+    path : Path or None, default None
         The comparison folder, when ``out`` was given.
     """
 
@@ -61,14 +62,32 @@ class Comparison:
         return [result.controller for result in self.results]
 
     def rows(self) -> list[dict[str, Any]]:
-        """The rows of summary.csv: controller, verdict, reason and every metric."""
+        """The rows of summary.csv: controller, verdict, reason and every metric.
+
+        Returns
+        -------
+        list of dict
+            One row per controller (``results``), its columns in order
+            (``knee_testbed.comparison_folder.summary_rows``).
+        """
         from knee_testbed.comparison_folder import summary_rows
 
         return summary_rows(self.results, self.verdicts)
 
 
 def default_jobs(n_runs: int) -> int:
-    """Parallel runs by default: the cores, at most 2, at most the runs."""
+    """Parallel runs by default: the cores, at most 2, at most the runs.
+
+    Parameters
+    ----------
+    n_runs : int
+        The runs to make.
+
+    Returns
+    -------
+    int
+        ``min(2, cores, n_runs)``, at least 1.
+    """
     return max(1, min(2, os.cpu_count() or 1, n_runs))
 
 
@@ -83,7 +102,28 @@ def _run_one(kwargs: dict[str, Any]) -> Result:
 
 
 def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Result]:
-    """Runs the experiments (on the testbed's process pool when n_jobs > 1), in input order."""
+    """Runs the experiments (on the testbed's process pool when n_jobs > 1), in input order.
+
+    Parameters
+    ----------
+    jobs : list of dict
+        The keyword arguments of each ``run_experiment`` call (each with ``controller``,
+        ``seed`` and ``duration``).
+    n_jobs : int
+        Processes of the pool; at most 1 runs them in this process.
+    progress : bool
+        Show one progress bar of the simulated seconds done over all runs.
+
+    Returns
+    -------
+    list of Result
+        One per job, in the order of ``jobs``.
+
+    Raises
+    ------
+    Exception
+        The first error a run raised (``KneeTestbedError`` for its bad input).
+    """
     from tqdm import tqdm
 
     from knee_testbed.executors import map_ordered
@@ -180,6 +220,31 @@ def compare(
         On bad input, before anything is run or written.
     UnsafeOutputError
         When ``out`` is not a folder the testbed may replace.
+
+    Examples
+    --------
+    Two laws and the zero command (added), one short run each, not written (the
+    simulations are skipped when the examples are tested):
+
+    >>> import knee_testbed
+    >>> comparison = knee_testbed.compare("pid,robust", duration=1.0)  # doctest: +SKIP
+    >>> comparison.controllers  # doctest: +SKIP
+    ['pid', 'robust', 'zero']
+    >>> for name, (verdict, reason) in comparison.verdicts.items():  # doctest: +SKIP
+    ...     print(f"{name:<7} {verdict}: {reason}")
+    pid     poor tracking: RMS 0.45 deg > 0.31 deg acceptable
+    robust  poor tracking: RMS 0.65 deg > 0.31 deg acceptable
+    zero    poor tracking: RMS 1.81 deg > 0.31 deg acceptable
+
+    Two seeds each, written as a comparison folder without videos:
+
+    >>> comparison = knee_testbed.compare(  # doctest: +SKIP
+    ...     ["pid", "zero"], duration=1.0, seeds=2, out="renders/pid-vs-zero", video=False
+    ... )
+    >>> len(comparison.runs), comparison.spread["pid"]["runs"]  # doctest: +SKIP
+    (4, 2)
+    >>> print(*sorted(p.name for p in comparison.path.iterdir()))  # doctest: +SKIP
+    comparison.png config.json manifest.json report.html runs summary.csv summary_seeds.csv
     """
     from knee_testbed import timeseries as timeseries_module
     from knee_testbed.output import check_out, provenance, staged_folder

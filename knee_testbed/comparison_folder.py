@@ -77,7 +77,19 @@ def write_summary(path: Path, results: Sequence[Any], verdicts: Verdicts) -> Non
 
 
 def write_spread(path: Path, across: Mapping[str, Mapping[str, Any]], verdicts: Verdicts) -> None:
-    """summary_seeds.csv: per controller, runs, diverged, verdict, each metric's mean and std."""
+    """summary_seeds.csv: per controller, runs, diverged, verdict, each metric's mean and std.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    across : mapping
+        Controller -> {"runs", "diverged", metric: (mean, std)}
+        (``knee_testbed.spread.spread``); a metric's columns are ``<metric>_mean`` and
+        ``<metric>_std``, empty where undefined.
+    verdicts : mapping
+        Controller -> (verdict, reason).
+    """
     keys: list[str] = []
     for row in across.values():
         keys += [k for k, v in row.items() if isinstance(v, tuple) and k not in keys]
@@ -96,7 +108,19 @@ def write_spread(path: Path, across: Mapping[str, Mapping[str, Any]], verdicts: 
 
 
 def grid_label(result: Any) -> str:
-    """A run's panel label in the grid video: its RMS error, or when it diverged."""
+    """A run's panel label in the grid video: its RMS error, or when it diverged.
+
+    Parameters
+    ----------
+    result : Result
+        The run.
+
+    Returns
+    -------
+    str
+        ``"pid: RMS error 0.45 deg"``, ``"<controller>: diverged at <t> s"``, or the
+        controller's name alone when the run has no RMS error.
+    """
     if result.diverged:
         return f"{result.controller}: diverged at {result.metrics['diverged_at']:.2f} s"
     rms = result.metrics.get("rms_error")

@@ -24,16 +24,16 @@ from knee_testbed.experiment import Result
 class Report:
     """What ``report`` read and judged.
 
-    Attributes
+    Parameters
     ----------
     results : list of Result
         Every run of the run and compare folders, its controller renamed
         ``name [folder]`` where names repeat.
-    verdicts : dict
+    verdicts : dict of str to tuple of str
         Controller -> (verdict, reason), each folder judged against its own zero run.
     sweeps : list of Path
         The sweep folders among the sources.
-    path : Path or None
+    path : Path or None, default None
         The report folder, when ``out`` was given.
     """
 
@@ -43,7 +43,14 @@ class Report:
     path: Path | None = None
 
     def rows(self) -> list[dict[str, Any]]:
-        """The rows of summary.csv: controller, verdict, reason and every metric."""
+        """The rows of summary.csv: controller, verdict, reason and every metric.
+
+        Returns
+        -------
+        list of dict
+            One row per run of ``results``, its columns in order
+            (``knee_testbed.comparison_folder.summary_rows``).
+        """
         from knee_testbed.comparison_folder import summary_rows
 
         return summary_rows(self.results, self.verdicts)
@@ -87,7 +94,27 @@ def kind_of(folder: Path) -> str:
 
 
 def collect(folders: Sequence[Path]) -> tuple[list[tuple[str, list[Result]]], list[Path]]:
-    """([(source name, its runs as Results)], sweep folders), every folder checked first."""
+    """([(source name, its runs as Results)], sweep folders), every folder checked first.
+
+    Parameters
+    ----------
+    folders : sequence of Path
+        Run, compare and sweep folders, in order.
+
+    Returns
+    -------
+    groups : list of tuple
+        (folder name, its runs) for each run and compare folder: a run folder's one run,
+        a compare folder's runs under ``runs/`` sorted by name.
+    sweeps : list of Path
+        The sweep folders.
+
+    Raises
+    ------
+    InvalidRunFolderError
+        If a folder does not exist, is none of the three (:func:`kind_of`), or a run
+        folder in it is unreadable (``argument="folders"`` for the first two).
+    """
     from knee_testbed.experiment import load_result
 
     groups: list[tuple[str, list[Result]]] = []
@@ -107,7 +134,19 @@ def collect(folders: Sequence[Path]) -> tuple[list[tuple[str, list[Result]]], li
 
 
 def labelled(groups: list[tuple[str, list[Result]]]) -> list[Result]:
-    """Every run once, its controller renamed ``name [source]`` where names repeat."""
+    """Every run once, its controller renamed ``name [source]`` where names repeat.
+
+    Parameters
+    ----------
+    groups : list of tuple
+        (source name, its runs), as :func:`collect` gives.
+
+    Returns
+    -------
+    list of Result
+        The runs in order; a run whose controller's name occurs more than once is a copy
+        whose config names it ``"<controller> [<source>]"``.
+    """
     counts: dict[str, int] = {}
     for _, results in groups:
         for result in results:
@@ -152,6 +191,22 @@ def report(
         When a folder is not one the testbed wrote.
     UnsafeOutputError
         When ``out`` is not a folder the testbed may replace.
+
+    Examples
+    --------
+    The run folder written in ``run_experiment``'s example and its rerun (see
+    ``knee_testbed.rerun``), side by side in a report folder:
+
+    >>> import knee_testbed
+    >>> made = knee_testbed.report(  # doctest: +SKIP
+    ...     ["renders/pid-demo", "renders/pid-demo-again"], out="renders/pid-report"
+    ... )
+    >>> [result.controller for result in made.results]  # doctest: +SKIP
+    ['pid [pid-demo]', 'pid [pid-demo-again]']
+    >>> made.verdicts["pid [pid-demo]"]  # doctest: +SKIP
+    ('poor tracking', 'RMS 0.36 deg > 0.16 deg acceptable')
+    >>> print(*sorted(p.name for p in made.path.iterdir()))  # doctest: +SKIP
+    comparison.png config.json manifest.json plots report.html summary.csv
     """
     from knee_testbed.verdict import verdicts
 

@@ -15,6 +15,8 @@ from knee_testbed.task_registry import TASK_INFO
 EXAMPLE_MODULES = (
     "controllers",
     "knee_testbed.backlash",
+    "knee_testbed.commands.rerun",
+    "knee_testbed.experiment",
     "knee_testbed.physics",
     "knee_testbed.step_metrics",
     "knee_testbed.task_registry",
