@@ -552,7 +552,8 @@ def rerun(
         A run folder, its config.json, or that file's contents.
     controller : str or callable, optional
         The controller to run instead of the recorded name (required for a run of a
-        Python policy); a policy object gets no recorded gains.
+        Python policy); one given as an object gets none of the recorded gains (a
+        ``Controller`` subclass is built with its defaults).
     out : str or Path, optional
         Where the rerun is written; without it nothing is written.
     video : bool or VideoSettings, optional

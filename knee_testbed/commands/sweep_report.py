@@ -52,9 +52,11 @@ def run(args: argparse.Namespace) -> int:
     ------
     UsageError
         If ``--metric`` names no metric or ``DIR`` is not a folder.
-    ValueError
-        If a metric is not in results.csv, ``--axes`` are not two swept axes, or the
-        folder is not a readable sweep folder (one line, exit status 2).
+    KneeTestbedError
+        The library's refusals, shown as one line naming the flag (exit status 2):
+        ``InvalidInputError`` if a metric is not in results.csv or ``--axes`` are not two
+        swept axes, ``InvalidRunFolderError`` if the folder is not a readable sweep
+        folder, ``UnsafeOutputError`` when ``--out`` may not be written.
     """
     from pathlib import Path
 
