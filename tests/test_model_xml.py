@@ -112,3 +112,24 @@ def test_the_model_file_states_the_nominal_parameters():
         '<config key="clamp_torque" value="1.5"/>', '<config key="clamp_torque" value="2.5"/>'
     )
     assert [d[0] for d in _disagreements(edited)] == ["mount_clamp_torque"]
+
+
+def test_write_model_xml_from_python_replaces_only_its_own_file(tmp_path):
+    from knee_testbed.errors import UnsafeOutputError
+    from knee_testbed.model_file import write_model_xml
+
+    path = write_model_xml(tmp_path / "knee.xml", {"mesh_gap_deg": 3.0}, "sandwiched")
+    model = mujoco.MjModel.from_xml_path(str(path))
+    built = build_model(KneeParams(mesh_gap_deg=3.0), "sandwiched")
+    assert model.nq == built.nq and np.array_equal(model.jnt_range, built.jnt_range)
+    assert write_model_xml(path, {"mesh_gap_deg": 3.0}, "sandwiched") == path  # its own: replaced
+    mine = tmp_path / "mine.xml"
+    mine.write_text("<mujoco/>")
+    with pytest.raises(UnsafeOutputError, match="not an unchanged file"):
+        write_model_xml(mine)
+    assert mine.read_text() == "<mujoco/>"
+    edited = path.read_text().replace("knee", "knee ", 1)
+    path.write_text(edited)
+    with pytest.raises(UnsafeOutputError):
+        write_model_xml(path)
+    assert path.read_text() == edited

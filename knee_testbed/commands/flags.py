@@ -61,6 +61,7 @@ COMMAND_FLAGS: Mapping[str, Mapping[str, str]] = {
     # The sweep's controller_params chooses the design ("nominal" or "plant"); a run's is
     # the parameters the controller is designed for (--controller-set).
     "sweep": {"controller_params": "--controller-params"},
+    "model": {"out": "--xml"},
 }
 """Sub-command -> the arguments whose flag differs there from ``FLAGS``."""
 

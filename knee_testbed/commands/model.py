@@ -18,16 +18,10 @@ out of range is a one-line refusal naming it.
 from __future__ import annotations
 
 import argparse
-import hashlib
-import os
-import tempfile
 from pathlib import Path
 
 from knee_testbed.commands.arguments import parse_assignments
-from knee_testbed.commands.flags import UsageError
 from knee_testbed.params import FIDELITIES
-
-MARKER = "<!-- written by knee-testbed model; sha256 of the rest: "
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,67 +34,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", metavar="PARAM=VALUE", help="model parameter")
 
 
-def header(fidelity: str) -> str:
-    """The comment that says where the file comes from and what it needs to load."""
-    from knee_testbed import plant_library
-
-    lines = [
-        f"knee-testbed model, fidelity {fidelity}; every parameter's value and source:"
-        " models/README.md of knee-testbed.",
-        "The gap ends (Modelica's ElastoBacklash), the mount's load-dependent dry friction and"
-        " the mesh gap's drift are the knee_testbed.drive_train engine plugin's (its config"
-        " below): load its library with mj_loadPluginLibrary before this file, e.g."
-        f" {plant_library.library_path()}.",
-    ]
-    body = "\n       ".join(lines)
-    return f"<!-- {body} -->\n"
-
-
-def replaceable(path: Path) -> bool:
-    """Whether ``path`` is absent, or a file this command wrote that nobody changed."""
-    if not path.exists() and not path.is_symlink():
-        return True
-    if path.is_symlink() or not path.is_file():
-        return False
-    text = path.read_text(errors="replace")
-    first, _, rest = text.partition("\n")
-    if not first.startswith(MARKER):
-        return False
-    digest = first[len(MARKER) :].removesuffix(" -->")
-    return hashlib.sha256(rest.encode()).hexdigest() == digest
-
-
 def write(args: argparse.Namespace) -> int:
-    from knee_testbed.model import build_spec, compile_model
+    from knee_testbed.model_file import write_model_xml
     from knee_testbed.params import fidelity_features
-    from knee_testbed.run_inputs import resolve_params
 
-    params = resolve_params(parse_assignments(args.set, "--set"))
     fidelity = fidelity_features(args.fidelity)
-    path = Path(args.xml).expanduser()
-    if str(args.xml).strip() == "":
-        raise UsageError("--xml: the path is empty")
-    if not replaceable(path):
-        raise UsageError(
-            f"--xml: {str(path)!r} exists and is not an unchanged file of `knee-testbed model`;"
-            " nothing was touched, choose a new path"
-        )
-    spec = build_spec(params, fidelity)
-    compile_model(spec, params, fidelity)  # the stability check, and what to_xml writes
-    rest = header(fidelity.name) + spec.to_xml()
-    text = f"{MARKER}{hashlib.sha256(rest.encode()).hexdigest()} -->\n{rest}"
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    except OSError as error:
-        raise UsageError(f"--xml: cannot write {str(path)!r}: {error.strerror or error}") from None
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    path = write_model_xml(args.xml, parse_assignments(args.set, "--set"), fidelity)
     print(f"wrote {path} ({fidelity})")
     return 0
 
