@@ -105,7 +105,8 @@ def collect(folders: Sequence[Path]) -> tuple[list[tuple[str, list[Result]]], li
     -------
     groups : list of tuple
         (folder name, its runs) for each run and compare folder: a run folder's one run,
-        a compare folder's runs under ``runs/`` sorted by name.
+        a compare folder's runs under ``runs/`` sorted by name (with several seeds, each
+        controller's first seed).
     sweeps : list of Path
         The sweep folders.
 
@@ -127,10 +128,30 @@ def collect(folders: Sequence[Path]) -> tuple[list[tuple[str, list[Result]]], li
             sweeps.append(folder)
         elif kind == "compare":
             runs = sorted(p for p in (folder / "runs").iterdir() if p.is_dir())
-            groups.append((folder.name, [load_result(run) for run in runs]))
+            groups.append((folder.name, [load_result(first_seed(run)) for run in runs]))
         else:
             groups.append((folder.name, [load_result(folder)]))
     return groups, sweeps
+
+
+def first_seed(folder: Path) -> Path:
+    """A compared controller's run folder: itself, or with several seeds its first seed's
+    (``seed<N>/``, the lowest N: the one with plots and videos).
+
+    Parameters
+    ----------
+    folder : Path
+        ``runs/<controller>/`` of a compare folder.
+
+    Returns
+    -------
+    Path
+        The run folder to report.
+    """
+    seeds = [p for p in folder.glob("seed*") if p.is_dir() and p.name[4:].isdigit()]
+    if (folder / "config.json").is_file() or not seeds:
+        return folder
+    return min(seeds, key=lambda p: int(p.name[4:]))
 
 
 def labelled(groups: list[tuple[str, list[Result]]]) -> list[Result]:

@@ -271,3 +271,12 @@ def test_the_new_names_are_exported_lazily():
     for name in ("compare", "Comparison", "run_sweep", "plan_sweep", "report", "Report"):
         assert name in knee_testbed.__all__
     assert Path(knee_testbed.__file__).parent.name == "knee_testbed"
+
+
+def test_report_reads_a_comparison_of_several_seeds(tmp_path):
+    source = knee_testbed.compare("pid", seeds=2, out=tmp_path / "cmp", **QUICK)
+    assert (source.path / "runs" / "pid" / "seed1").is_dir()
+    judged = knee_testbed.report([source.path])
+    assert [r.config["seed"] for r in judged.results] == [0, 0]  # each controller's first seed
+    first = {r.controller: r.metrics["rms_error"] for r in source.results}
+    assert {r.controller: r.metrics["rms_error"] for r in judged.results} == first
