@@ -39,6 +39,23 @@ def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
 
     The loops take turns ``rounds`` times; each keeps its fastest round (other load on the
     machine only ever slows a round down), and the ratios compare those.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time of each loop, s.
+    rounds : int, default 3
+        How many times the four loops take turns.
+
+    Returns
+    -------
+    dict of str to float
+        ``simulated_s``, ``rounds_best_of``, ``physics_steps_per_control_step``; for each
+        loop ``<loop>_realtime_factor`` (simulated over wall time) and
+        ``<loop>_us_per_control_step`` (microseconds); the ratios
+        ``env_over_bare_replay``, ``run_over_bare_replay``, ``env_over_bare_pid``,
+        ``run_over_bare_pid``; and ``replay_bit_identical`` (1.0 when the replay ends in
+        the environment loop's final ``qpos``, else 0.0).
     """
     import controllers
     from knee_testbed.experiment import run_experiment
@@ -165,6 +182,22 @@ def bench_batch(duration: float = 10.0, seeds: int = 8) -> dict[str, float]:
     ``compare --seeds`` run), on a ``Batch`` of all episodes with 2 threads (the laws in
     turn, then one ``step`` of every simulation), and one after another in this process.
     End to end, set-up included; whether all three end in the same states.
+
+    Parameters
+    ----------
+    duration : float, default 10.0
+        Simulated time of each episode, s.
+    seeds : int, default 8
+        The number of episodes (seeds 0 to ``seeds - 1``).
+
+    Returns
+    -------
+    dict of str to float
+        ``episodes``, ``simulated_s_each``; the wall times ``serial_wall_s``,
+        ``pool2_wall_s``, ``batch2_wall_s`` (s); the speed-ups
+        ``pool2_speedup_over_serial``, ``batch2_speedup_over_serial`` and the ratio
+        ``batch2_over_pool2_time``; and ``same_final_states`` (1.0 when every episode's
+        final ``qpos`` is the same all three ways, else 0.0).
     """
     from mujoco.batch import Batch
 
@@ -223,6 +256,20 @@ def frame_times(
 
     All renderers live in one process and take turns, ``rounds`` times; the best round
     counts, so that other load on the machine biases no variant against another.
+
+    Parameters
+    ----------
+    variants : dict of str to VideoSettings
+        The settings to compare, by name.
+    frames : int, default 15
+        Frames each renderer draws per round.
+    rounds : int, default 8
+        How many times the renderers take turns (after one warm-up frame each).
+
+    Returns
+    -------
+    dict of str to float
+        The best round's seconds per frame, by variant name.
     """
     from knee_testbed.tasks import load
     from knee_testbed.video.frames import FrameInfo, FrameRenderer
@@ -257,6 +304,21 @@ def bench_render(duration: float = 100.0) -> dict[str, float]:
 
     The run is PID on track_sine for ``duration`` simulated seconds, with and without
     its video (default settings), written to a temporary folder.
+
+    Parameters
+    ----------
+    duration : float, default 100.0
+        Simulated time of the run, s.
+
+    Returns
+    -------
+    dict of str to float
+        For each variant of ``frame_times`` (default, msaa4, shadows, skybox,
+        no_inset_no_ghost, 320x240, 960x720): ``fps_<variant>_<W>x<H>`` and
+        ``ms_per_frame_<variant>``; and for the run: ``run_simulated_s``,
+        ``run_wall_s_without_video``, ``run_wall_s_with_video``, ``video_frames``,
+        ``video_wall_s`` (the difference of the two walls, s) and
+        ``video_fps_achieved``.
     """
     from knee_testbed.experiment import run_experiment
 
@@ -296,11 +358,37 @@ def bench_render(duration: float = 100.0) -> dict[str, float]:
 def bench_sweep(
     duration: float = 100.0, *, dask: bool = True, repeats: int = 2
 ) -> dict[str, float]:
-    """Wall time of one sweep of 8 full-fidelity runs of ``0.4 * duration`` simulated
-    seconds each (pid on track_sine, mesh gap x leg length) on a local pool of 1 and of 2
-    workers and on a Dask LocalCluster of 2, end to end (workers' start-up included),
-    the best of ``repeats`` interleaved rounds (other load on the machine only slows a
-    round down); and whether all of them gave the same rows."""
+    """Wall time of one sweep on local pools of 1 and 2 workers and on a Dask LocalCluster.
+
+    The sweep is 8 full-fidelity runs of ``0.4 * duration`` simulated seconds each (at
+    least 0.5 s; pid on track_sine, mesh gap x leg length), end to end (workers' start-up
+    included), the best of ``repeats`` interleaved rounds (other load on the machine only
+    slows a round down); and whether all of them gave the same rows.
+
+    Parameters
+    ----------
+    duration : float, default 100.0
+        Scales each run's simulated time, s.
+    dask : bool, default True
+        Also time a Dask LocalCluster of 2 worker processes (skipped when Dask is not
+        installed).
+    repeats : int, default 2
+        Rounds over the executors (at least 1).
+
+    Returns
+    -------
+    dict of str to float
+        ``runs``, ``run_simulated_s``, ``rounds``, ``load_average_1min_before``;
+        ``pool1_wall_s``, ``pool2_wall_s`` (s) and ``speedup_2_over_1``; with Dask
+        ``dask_local2_wall_s`` and ``dask_local2_speedup_over_1``; then
+        ``same_rows_all_executors`` (1.0 or 0.0) and ``rows_differing`` (the most rows by
+        which one sweep's results differ from the first's).
+
+    Raises
+    ------
+    RuntimeError
+        If a run of the sweep did not end ``ok``.
+    """
     from knee_testbed.executors import DaskExecutor, LocalPool
     from knee_testbed.sweep.axes import parse_axis
     from knee_testbed.sweep.results import comparable_rows, read_results

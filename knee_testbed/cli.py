@@ -73,6 +73,16 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``knee-testbed`` argument parser, one sub-parser per entry of ``COMMANDS``.
+
+    Each sub-command's module is imported and adds its own arguments; the parsed
+    namespace carries the module as ``_module``, whose ``run(args)`` executes it.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A parser whose errors raise ``UsageError`` (one line, exit 2) instead of exiting.
+    """
     parser = _Parser(
         prog="knee-testbed", description="MuJoCo testbed for backlash control on the NUSBIP-I knee."
     )

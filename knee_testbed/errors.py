@@ -46,26 +46,71 @@ class InvalidInputError(KneeTestbedError, ValueError):
     """A value given to the testbed is out of its range, of the wrong type or unknown.
 
     Also a :class:`ValueError`, so that ``except ValueError`` keeps working.
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong with the value (``"expected a positive integer, got 0"``).
+    argument : str, optional
+        The argument holding it (``"workers"``, ``'gains["kp"]'``, see
+        ``argument_item``), if the error is about one.
     """
 
 
 class UnsafeOutputError(KneeTestbedError, ValueError):
-    """An output folder or file the testbed must not write (it is not the testbed's own,
-    or holds a user's files)."""
+    """An output folder or file the testbed must not write.
+
+    It is not the testbed's own, or holds a user's files; nothing was touched. Also a
+    :class:`ValueError`.
+
+    Parameters
+    ----------
+    reason : str
+        Why the target may not be written, naming the path.
+    argument : str, optional
+        The argument naming the target (usually ``"out"``).
+    """
 
 
 class InvalidRunFolderError(KneeTestbedError, ValueError):
-    """A run, comparison or sweep folder (or one of its files) that the testbed cannot read
-    as one it wrote."""
+    """A run, comparison or sweep folder (or one of its files) the testbed cannot read.
+
+    The folder is missing, is not one the testbed wrote, or one of its files is damaged
+    or of another format. Also a :class:`ValueError`.
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong, usually beginning with the folder or file's path.
+    argument : str, optional
+        The argument naming the folder, if any.
+    """
 
 
 class PlantLibraryError(KneeTestbedError):
-    """The drive-train plugin library is missing, or was built for another MuJoCo."""
+    """The drive-train plugin library is missing, or was built for another MuJoCo.
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong with the library (and, when it cannot be read, how to build it).
+    argument : str, optional
+        Not used for this error; kept from the base class.
+    """
 
 
 class ModelFileError(KneeTestbedError):
-    """An MJCF file that does not load as the knee's plant (unreadable, bad XML, a plugin
-    config out of range)."""
+    """An MJCF file that does not load as the knee's plant.
+
+    Unreadable, bad XML, a plugin config out of range.
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong, beginning with the file's path.
+    argument : str, optional
+        The argument naming the file, if any.
+    """
 
 
 def argument_item(argument: str, key: str) -> str:

@@ -43,12 +43,30 @@ IN_FLIGHT_PER_WORKER = 2
 
 
 class WorkerLostError(KneeTestbedError, RuntimeError):
-    """A run whose worker process died before returning (the machine's failure, not the run's:
-    a :class:`~knee_testbed.errors.KneeTestbedError`, and as before a :class:`RuntimeError`)."""
+    """A run whose worker process died before returning.
+
+    The machine's failure, not the run's: a :class:`~knee_testbed.errors.KneeTestbedError`,
+    and as before a :class:`RuntimeError`. ``LocalPool.map_unordered`` yields one (it does
+    not raise it) for a run that broke the pool twice.
+
+    Parameters
+    ----------
+    reason : str
+        What happened (``"the worker process died during the run"``).
+    argument : str, optional
+        Unused by the pool; kept from the base class.
+    """
 
 
 def default_workers() -> int:
-    """The cores this process may use."""
+    """The cores this process may use.
+
+    Returns
+    -------
+    int
+        The number of CPUs in this process's affinity mask (``os.cpu_count()`` where
+        there is none), at least 1.
+    """
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
@@ -73,8 +91,18 @@ _progress: Any = None
 
 
 def report_progress(message: Any) -> None:
-    """Tells the process that started the work how a payload is getting on (a picklable
-    message; nothing happens when nobody listens)."""
+    """Tells the process that started the work how a payload is getting on.
+
+    In a ``LocalPool`` worker the message goes through a queue to the pool's ``progress``
+    callback in the parent; run inline (``map_ordered`` with one worker) it goes to that
+    callback directly. Nothing happens when nobody listens (no callback, a Dask worker).
+
+    Parameters
+    ----------
+    message : object
+        Anything picklable; its meaning is agreed between the payload's function and the
+        callback.
+    """
     if _progress is None:
         return
     if callable(_progress):
@@ -112,7 +140,26 @@ class Executor(abc.ABC):
     @abc.abstractmethod
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[tuple[str, Any]]
-    ) -> Iterator[tuple[str, Any]]: ...
+    ) -> Iterator[tuple[str, Any]]:
+        """Runs ``fn`` on each payload and yields the results as they finish.
+
+        Parameters
+        ----------
+        fn : callable
+            A picklable function of one payload (a module-level function: workers
+            import it by name).
+        items : sequence of (str, object)
+            ``(key, payload)`` pairs; keys are unique.
+
+        Yields
+        ------
+        key : str
+            The key of a finished payload, each key once, in order of completion.
+        result : object
+            ``fn(payload)``, or the exception ``fn`` raised, or one the infrastructure
+            raised when it lost the run (``WorkerLostError``, Dask's ``KilledWorker``).
+            Exceptions are yielded, never raised.
+        """
 
     def close(self) -> None:  # noqa: B027 - nothing to release by default
         """Releases workers and connections."""
@@ -133,6 +180,22 @@ class InlineExecutor(Executor):
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[tuple[str, Any]]
     ) -> Iterator[tuple[str, Any]]:
+        """Runs ``fn`` on each payload here, in the order of ``items``.
+
+        Parameters
+        ----------
+        fn : callable
+            A function of one payload.
+        items : sequence of (str, object)
+            ``(key, payload)`` pairs.
+
+        Yields
+        ------
+        key : str
+            The payload's key.
+        result : object
+            ``fn(payload)``, or the exception it raised.
+        """
         for key, payload in items:
             try:
                 result = fn(payload)
@@ -142,7 +205,25 @@ class InlineExecutor(Executor):
 
 
 class LocalPool(Executor):
-    """A pool of ``workers`` spawned processes on this machine."""
+    """A pool of ``workers`` spawned processes on this machine.
+
+    The pool starts on the first ``map_unordered`` and is reused by the next ones. Used as
+    a context manager, it waits for its workers on a normal exit and terminates them on
+    an exception (a ``KeyboardInterrupt`` included).
+
+    Parameters
+    ----------
+    workers : int, optional
+        The number of worker processes, at least 1. Default: ``default_workers()``.
+    progress : callable, optional
+        Called in this process, from a reader thread, with each message the workers send
+        with ``report_progress``. Its exceptions are ignored.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``workers`` is not a positive integer.
+    """
 
     def __init__(
         self, workers: int | None = None, progress: Callable[[Any], None] | None = None
@@ -173,6 +254,26 @@ class LocalPool(Executor):
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[tuple[str, Any]]
     ) -> Iterator[tuple[str, Any]]:
+        """Runs ``fn`` on each payload in the worker processes, a few per worker at a time.
+
+        When a worker dies mid-run the pool is rebuilt and the runs in flight are
+        resubmitted; a run in flight on two broken pools is given up.
+
+        Parameters
+        ----------
+        fn : callable
+            A picklable, module-level function of one payload.
+        items : sequence of (str, object)
+            ``(key, payload)`` pairs with unique keys; payloads must be picklable.
+
+        Yields
+        ------
+        key : str
+            The key of a finished payload, in order of completion.
+        result : object
+            ``fn(payload)``, the exception ``fn`` raised, or a ``WorkerLostError`` for a
+            run given up.
+        """
         pending = list(reversed(items))  # pop() takes them in order
         payloads = dict(items)
         strikes: dict[str, int] = {}
@@ -217,6 +318,7 @@ class LocalPool(Executor):
                 future.cancel()
 
     def close(self) -> None:
+        """Waits for the runs in flight, then stops the workers and the progress reader."""
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
@@ -242,6 +344,25 @@ class LocalPool(Executor):
 
 
 def key_payload(key: str, payloads: dict[str, Any]) -> tuple[str, Any]:
+    """One ``(key, payload)`` item of ``map_unordered`` again, from the payloads by key.
+
+    Parameters
+    ----------
+    key : str
+        The item's key.
+    payloads : dict of str to object
+        The payloads by key.
+
+    Returns
+    -------
+    tuple of (str, object)
+        ``(key, payloads[key])``.
+
+    Raises
+    ------
+    KeyError
+        If ``key`` is not in ``payloads``.
+    """
     return key, payloads[key]
 
 
@@ -260,7 +381,34 @@ def _probe() -> dict[str, str]:
 
 
 class DaskExecutor(Executor):
-    """Runs on a Dask distributed cluster: a scheduler's address, or a LocalCluster."""
+    """Runs on a Dask distributed cluster: a scheduler's address, or a LocalCluster.
+
+    The constructor connects (or starts the cluster), waits for a worker and checks that
+    every worker can import knee_testbed. ``workers`` is then the cluster's total of
+    worker threads.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        A running scheduler's address, ``HOST:PORT`` or ``tcp://HOST:PORT`` (see
+        ``scheduler_address``).
+    local_workers : int, optional
+        Instead of ``scheduler``: start a ``distributed.LocalCluster`` of this many
+        single-threaded workers (at least 1).
+    processes : bool, default True
+        With ``local_workers``: workers as processes (False: threads of this process).
+    timeout : float, default 5.0
+        Seconds to wait for the scheduler to answer and for its first worker.
+
+    Raises
+    ------
+    InvalidInputError
+        If both or neither of ``scheduler`` and ``local_workers`` are given, if the
+        address is malformed, if the scheduler cannot be reached or has no worker
+        within ``timeout``, or if ``local_workers`` is not a positive integer.
+    KneeTestbedError
+        If Dask is not installed, or if a worker cannot import knee_testbed.
+    """
 
     def __init__(
         self,
@@ -337,6 +485,23 @@ class DaskExecutor(Executor):
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[tuple[str, Any]]
     ) -> Iterator[tuple[str, Any]]:
+        """Submits ``fn`` on each payload to the cluster, a few per worker at a time.
+
+        Parameters
+        ----------
+        fn : callable
+            A picklable function of one payload, importable on the workers.
+        items : sequence of (str, object)
+            ``(key, payload)`` pairs with unique keys; payloads must be picklable.
+
+        Yields
+        ------
+        key : str
+            The key of a finished payload, in order of completion.
+        result : object
+            ``fn(payload)``, or the exception it raised or the cluster raised
+            (``KilledWorker``, a lost connection).
+        """
         import distributed
 
         pending = list(reversed(items))
@@ -371,6 +536,7 @@ class DaskExecutor(Executor):
                     future.cancel()
 
     def close(self) -> None:
+        """Closes the client (and the LocalCluster this executor started); logs restored."""
         with contextlib.suppress(Exception):
             self.client.close()
         if self._cluster is not None:
@@ -396,8 +562,27 @@ class _QuietLogs:
 
 
 def scheduler_address(text: str) -> str:
-    """``tcp://HOST:PORT`` from ``HOST:PORT`` or a full address; ValueError on anything else
-    (before any connection is tried: a malformed address would wait out the timeout)."""
+    """``tcp://HOST:PORT`` from ``HOST:PORT`` or a full address.
+
+    Checked before any connection is tried: a malformed address would wait out the
+    timeout.
+
+    Parameters
+    ----------
+    text : str
+        ``HOST:PORT``, or ``SCHEME://HOST:PORT`` with scheme tcp, tls, ws or wss.
+
+    Returns
+    -------
+    str
+        The address with its scheme (``tcp://`` when ``text`` had none), stripped.
+
+    Raises
+    ------
+    InvalidInputError
+        If the scheme is another, or the host or the port is missing or malformed
+        (``argument="scheduler"``).
+    """
     from urllib.parse import urlsplit
 
     address = text.strip() if "://" in text else f"tcp://{text.strip()}"
@@ -425,7 +610,37 @@ def make_executor(
     dask_processes: bool = True,
     timeout: float = 5.0,
 ) -> Executor:
-    """The executor the sweep options ask for (ValueError on contradictions)."""
+    """The executor the sweep options ask for.
+
+    Parameters
+    ----------
+    workers : int, optional
+        A ``LocalPool`` of this many processes (the default when no option is given:
+        ``default_workers()``).
+    scheduler : str, optional
+        A ``DaskExecutor`` on the scheduler at this address.
+    dask_local : int, optional
+        A ``DaskExecutor`` on a LocalCluster of this many workers.
+    dask_processes : bool, default True
+        With ``dask_local``: workers as processes (False: threads).
+    timeout : float, default 5.0
+        Seconds a ``DaskExecutor`` waits for its scheduler and first worker.
+
+    Returns
+    -------
+    Executor
+        A ``LocalPool`` or a ``DaskExecutor``, connected; close it (or use it as a
+        context manager).
+
+    Raises
+    ------
+    InvalidInputError
+        If more than one of ``workers``, ``scheduler`` and ``dask_local`` is given, or
+        as ``LocalPool`` and ``DaskExecutor`` raise.
+    KneeTestbedError
+        As ``DaskExecutor`` raises (Dask missing, workers that cannot import
+        knee_testbed).
+    """
     chosen = [
         name
         for name, value in (
@@ -466,9 +681,34 @@ def map_ordered(
     done: Callable[[int, Any], None] | None = None,
     progress: Callable[[Any], None] | None = None,
 ) -> list[Any]:
-    """``fn`` over ``payloads``, here (``workers`` <= 1) or on a ``LocalPool``; the results
-    in input order, the first failure raised; ``done(index, result)`` as each finishes;
-    ``progress(message)`` for each ``report_progress(message)`` the runs make."""
+    """``fn`` over ``payloads``, here or on a ``LocalPool``, the results in input order.
+
+    Parameters
+    ----------
+    fn : callable
+        A picklable, module-level function of one payload.
+    payloads : sequence
+        The payloads (picklable when run on a pool).
+    workers : int
+        Processes to use: at most 1 (or a single payload) runs here, in this process;
+        more starts a ``LocalPool`` of ``min(workers, len(payloads))``.
+    done : callable, optional
+        Called as ``done(index, result)`` in this process as each payload finishes
+        (in order of completion).
+    progress : callable, optional
+        Called with each message the runs send with ``report_progress``.
+
+    Returns
+    -------
+    list
+        ``fn(payload)`` for each payload, in the order of ``payloads``.
+
+    Raises
+    ------
+    Exception
+        The first exception a run raised, or a ``WorkerLostError``, as it arrives
+        (the pool is terminated, the other runs abandoned).
+    """
     global _progress
     items = [(str(index), payload) for index, payload in enumerate(payloads)]
     if workers <= 1 or len(items) <= 1:

@@ -8,7 +8,7 @@ is ``manifest.json``: every file the testbed put in the folder, with its size an
 An existing target is replaced only when it is empty, or when its manifest is the
 testbed's and lists every file and folder in it, each unchanged since it was written. A
 folder with anything else in it (a user's file, a foreign ``config.json``, an edited plot)
-is refused with a one-line ``ValueError`` and left untouched.
+is refused with an ``UnsafeOutputError`` (a ``ValueError``) and left untouched.
 
 While a folder is being written, its hidden staging folder is locked (``flock``) by the
 writing process. A second process writing the same target is refused; staging folders
@@ -52,7 +52,20 @@ WRITER = "knee-testbed"
 
 
 def to_jsonable(value: Any) -> Any:
-    """NaN and infinities become null; numpy scalars and arrays become Python values."""
+    """``value`` with NaN and infinities as None, numpy scalars and arrays as Python values.
+
+    Parameters
+    ----------
+    value : object
+        A value to write as JSON: dicts, lists, tuples and arrays are converted item by
+        item (dict keys become str); other values are returned as they are.
+
+    Returns
+    -------
+    object
+        The converted value: dicts, lists, bool, int, float (finite) or None in place of
+        their numpy counterparts.
+    """
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple, np.ndarray)):
@@ -67,7 +80,20 @@ def to_jsonable(value: Any) -> Any:
 
 
 def write_json(path: Path, data: Any) -> None:
-    """``data`` as indented JSON; NaN and infinities are written as null."""
+    """Writes ``data`` to ``path`` as indented JSON; NaN and infinities are written as null.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (replaced if it exists).
+    data : object
+        Anything ``to_jsonable`` turns into JSON.
+
+    Raises
+    ------
+    TypeError
+        If ``data`` holds a value JSON cannot encode.
+    """
     path.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
@@ -76,7 +102,18 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def file_digest(path: Path) -> str:
-    """The SHA-256 of a file, as manifests record it."""
+    """The SHA-256 of a file, as manifests record it.
+
+    Parameters
+    ----------
+    path : Path
+        The file, read in blocks of 1 MiB.
+
+    Returns
+    -------
+    str
+        The digest as 64 lower-case hexadecimal digits.
+    """
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
@@ -111,7 +148,14 @@ def _walk(folder: Path) -> tuple[list[str], list[str], list[str]]:
 
 
 def write_manifest(folder: Path) -> None:
-    """``folder/manifest.json``: every file under ``folder`` with its size and SHA-256."""
+    """Writes ``folder/manifest.json``: every file under ``folder`` with its size and SHA-256.
+
+    Parameters
+    ----------
+    folder : Path
+        The finished output folder. Links and special files are not listed (they make
+        the folder foreign to ``foreign_entry``).
+    """
     files, _, _ = _walk(folder)
     entries = {
         rel: {"bytes": (folder / rel).stat().st_size, "sha256": file_digest(folder / rel)}
@@ -124,7 +168,20 @@ def write_manifest(folder: Path) -> None:
 
 
 def read_manifest(folder: Path) -> dict[str, Any] | None:
-    """``folder``'s manifest if it is the testbed's (with its ``files`` table), else None."""
+    """``folder``'s manifest if it is the testbed's (with its ``files`` table), else None.
+
+    Parameters
+    ----------
+    folder : Path
+        An output folder.
+
+    Returns
+    -------
+    dict or None
+        The manifest (``written_by``, ``format``, ``files``: relative POSIX path ->
+        ``{"bytes", "sha256"}``), or None when it is missing, unreadable, not JSON, not
+        written by the testbed or has no ``files`` table.
+    """
     try:
         manifest = json.loads((folder / MANIFEST_FILE).read_text())
     except (OSError, ValueError):
@@ -135,7 +192,28 @@ def read_manifest(folder: Path) -> dict[str, Any] | None:
 
 
 def foreign_entry(folder: Path) -> str | None:
-    """Why ``folder`` may not be replaced, or None when the testbed wrote all of it."""
+    """Why ``folder`` may not be replaced, or None when the testbed wrote all of it.
+
+    The testbed wrote all of it when the folder is empty, or when its manifest is the
+    testbed's, lists every file (same size and SHA-256) and every sub-folder holds a
+    listed file, and there is no link or special file.
+
+    Parameters
+    ----------
+    folder : Path
+        An existing folder.
+
+    Returns
+    -------
+    str or None
+        The first reason found, naming the entry (``"'notes.txt' is not a file the
+        testbed wrote"``), or None.
+
+    Raises
+    ------
+    OSError
+        If the folder or one of its files cannot be read.
+    """
     files, folders, others = _walk(folder)
     if not files and not folders and not others:
         return None
@@ -162,8 +240,27 @@ def foreign_entry(folder: Path) -> str | None:
 
 
 def check_out(out: str | Path) -> Path:
-    """The target folder as an absolute path, if it may be written: new, empty, or a folder
-    the testbed wrote and nobody changed (it will be replaced). ValueError otherwise."""
+    """The target folder as an absolute path, if it may be written.
+
+    It may be written when it is new, empty, or a folder the testbed wrote and nobody
+    changed (it will then be replaced). Nothing is written or created.
+
+    Parameters
+    ----------
+    out : str or Path
+        The target folder (``~`` is expanded).
+
+    Returns
+    -------
+    Path
+        ``out`` as an absolute path.
+
+    Raises
+    ------
+    UnsafeOutputError
+        If ``out`` is empty, a symbolic link, an existing file, an unreadable folder, or
+        a folder holding anything the testbed did not write (``argument="out"``).
+    """
     if str(out).strip() == "":
         raise UnsafeOutputError("the path is empty", argument="out")
     target = Path(out).expanduser()
@@ -257,8 +354,28 @@ def staged_folder(out: str | Path) -> Iterator[Path]:
     """A locked temporary folder beside ``out``, renamed to ``out`` when the block completes.
 
     Everything is checked before the block runs: the target may be replaced (``check_out``),
-    its parent is writable, no other process is writing it. On any error the temporary
-    folder (and any parent folders created for it) is removed and ``out`` is untouched.
+    its parent is writable, no other process is writing it. Staging folders of writers
+    that died are removed. When the block completes, ``manifest.json`` is written last and
+    the folder renamed to ``out`` (an existing testbed folder there is replaced). On any
+    error the temporary folder (and any parent folders created for it) is removed and
+    ``out`` is untouched.
+
+    Parameters
+    ----------
+    out : str or Path
+        The target folder.
+
+    Yields
+    ------
+    Path
+        The staging folder to write into.
+
+    Raises
+    ------
+    UnsafeOutputError
+        If ``check_out`` refuses ``out`` (before the block, or at the rename if the target
+        changed meanwhile), if its parent cannot be created or written, or if another
+        process started writing the same target first.
     """
     target = check_out(out)
     created: list[Path] = []
@@ -320,7 +437,14 @@ PACKAGES: tuple[str, ...] = (
 
 
 def package_versions() -> dict[str, str | None]:
-    """Python, platform and the installed versions of the packages a run depends on."""
+    """Python, platform and the installed versions of the packages a run depends on.
+
+    Returns
+    -------
+    dict of str to str or None
+        ``python``, each distribution of ``PACKAGES`` (None when not installed),
+        ``mujoco_library`` (the loaded MuJoCo library's version) and ``platform``.
+    """
     versions: dict[str, str | None] = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -333,7 +457,14 @@ def package_versions() -> dict[str, str | None]:
 
 
 def source_revision() -> dict[str, Any] | None:
-    """The git commit of the source tree this package runs from, and whether it is modified."""
+    """The git commit of the source tree this package runs from, and whether it is modified.
+
+    Returns
+    -------
+    dict or None
+        ``{"commit": str, "modified": bool}`` (modified: tracked files differ from the
+        commit), or None when the package does not run from a git checkout or git fails.
+    """
     root = Path(__file__).resolve().parent.parent
     if not (root / ".git").exists():
         return None
@@ -358,8 +489,20 @@ def source_revision() -> dict[str, Any] | None:
 
 
 def provenance(kind: str) -> dict[str, Any]:
-    """What every config.json and sweep.json records of where it came from: the output's
-    kind, the package versions, the source revision and the creation time (UTC)."""
+    """What every config.json and sweep.json records of where it came from.
+
+    Parameters
+    ----------
+    kind : str
+        The output's kind (``"run"``, ``"sweep"``), stored as it is.
+
+    Returns
+    -------
+    dict
+        ``kind``, ``versions`` (``package_versions()``), ``source``
+        (``source_revision()``) and ``created`` (the time now, UTC, ISO 8601 to the
+        second).
+    """
     return {
         "kind": kind,
         "versions": package_versions(),

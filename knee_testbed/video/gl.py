@@ -19,6 +19,13 @@ class GLUnavailableError(KneeTestbedError, RuntimeError):
 
     A :class:`~knee_testbed.errors.KneeTestbedError` (the machine lacks a library, which
     the user can install) and, as before, a :class:`RuntimeError`.
+
+    Parameters
+    ----------
+    reason : str
+        What failed and which system packages to install (``GL_PACKAGES``).
+    argument : str, optional
+        Not used by ``gl_context``; kept from the base class.
     """
 
 

@@ -111,7 +111,24 @@ class VideoSettings:
 
 
 def parse_size(size: str) -> tuple[int, int]:
-    """``"640x480"`` -> (640, 480); raises ValueError on anything else."""
+    """``"640x480"`` -> (640, 480).
+
+    Parameters
+    ----------
+    size : str
+        ``WIDTHxHEIGHT`` in decimal digits, ``x`` or ``X`` between them; spaces around
+        are allowed.
+
+    Returns
+    -------
+    tuple of (int, int)
+        ``(width, height)``, px (not checked for range here).
+
+    Raises
+    ------
+    InvalidInputError
+        On anything else (``argument="size"``).
+    """
     match = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", size)
     if match is None:  # [0-9], not \d: int() refuses other scripts' digits, such as "²"
         raise InvalidInputError(
