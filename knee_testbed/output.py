@@ -88,11 +88,6 @@ def write_json(path: Path, data: Any) -> None:
         The file to write (replaced if it exists).
     data : object
         Anything ``to_jsonable`` turns into JSON.
-
-    Raises
-    ------
-    TypeError
-        If ``data`` holds a value JSON cannot encode.
     """
     path.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
 
@@ -312,7 +307,7 @@ def _lock(folder: Path) -> int | None:
 
 
 def _claim(target: Path, staging: Path) -> None:
-    """Removes staging folders of dead writers to ``target``; ValueError if a live writer
+    """Removes staging folders of dead writers to ``target``; UnsafeOutputError if a live writer
     started before this one."""
     partial = _staging_pattern(target.name, "partial")
     old = _staging_pattern(target.name, "old")

@@ -15,8 +15,10 @@ from knee_testbed.task_registry import TASK_INFO
 EXAMPLE_MODULES = (
     "controllers",
     "knee_testbed.backlash",
+    "knee_testbed.errors",
     "knee_testbed.physics",
     "knee_testbed.step_metrics",
+    "knee_testbed.sweep.study",
     "knee_testbed.task_registry",
     "knee_testbed.tasks",
 )

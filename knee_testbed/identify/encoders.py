@@ -304,7 +304,7 @@ def fit_ends(
 def _check_strikes_reach_the_extremes(
     psi: np.ndarray, strikes: list[Strike], lower: float, upper: float
 ) -> None:
-    """ValueError if psi runs past an end further than its strikes do (module docstring)."""
+    """NotReachedError if psi runs past an end further than its strikes do (module docstring)."""
     top, bottom = np.quantile(psi, [0.999, 0.001])
     for name, side, end, extreme in (("upper", 1, upper, top), ("lower", -1, lower, bottom)):
         depth = max(strike.depth for strike in strikes if strike.side == side)
@@ -389,7 +389,7 @@ def swings(psi: np.ndarray) -> int:
 
 
 def _check_reaches_the_extremes(psi: np.ndarray, high: float, low: float, band: float) -> None:
-    """ValueError if the steadiest psi at an end lies well inside the range psi covers:
+    """OnlyStruckError if the steadiest psi at an end lies well inside the range psi covers:
     that end is only struck, and what rests there is the socket's friction holding the
     shank inside the gap."""
     top, bottom = np.quantile(psi, [0.999, 0.001])

@@ -305,7 +305,7 @@ def save_excitation(result: Excitation, out: str | Path) -> Path:
 
     Raises
     ------
-    ValueError
+    UnsafeOutputError
         If ``out`` may not be replaced or cannot be written (``output.check_out``).
     """
     with staged_folder(out) as folder:

@@ -26,10 +26,31 @@ SUBSTEP_S = 1e-4
 class ImpactChain:
     """The drive train a strike compresses (kg m^2, N m/rad, N m s/rad).
 
-    ``motor_inertia``: the motor side of the gaps; ``between_inertia``: the parts between
-    the last gap and the shank flex; ``shank_inertia``: the shank beyond the flex (or all
-    of the load side without one); the gap ends in series (``contact_*``); the shank
-    flex (``flex_stiffness`` 0: none); ``rigid``: the gap ends are rigid stops.
+    Usually made by ``ImpactChain.of`` from the model's parameters and fidelity.
+
+    Parameters
+    ----------
+    motor_inertia : float
+        The motor side of the gaps, kg m^2 (J_m in ``knee_testbed.identify.strikes``).
+    between_inertia : float
+        The parts between the last gap and the shank flex, kg m^2 (J_b).
+    shank_inertia : float
+        The shank beyond the flex (or all of the load side without one), kg m^2 (J_s).
+    contact_stiffness : float
+        The gap ends in series, N m/rad.
+    contact_damping : float
+        The gap ends' damping in series, N m s/rad.
+    flex_stiffness : float
+        The shank flex, N m/rad (k_f; 0: no flex).
+    flex_damping : float
+        The shank flex's damping, N m s/rad (d_f).
+    rigid : bool
+        The gap ends are rigid stops (the contact fields are then unused).
+    flex_seen : float, default 0.0
+        Share of the flex's deflection in the psi the strikes are measured on: 0 for the
+        knee encoder, which sits at the joint before the flex (thesis sec. 4.2); the knee
+        reconstructed from the drive train's momentum (``knee_testbed.identify.shank``)
+        is the load side's inertia-weighted angle, and sees the shank's share of it.
     """
 
     motor_inertia: float
@@ -41,15 +62,29 @@ class ImpactChain:
     flex_damping: float
     rigid: bool
     flex_seen: float = 0.0
-    """Share of the flex's deflection in the psi the strikes are measured on: 0 for the
-    knee encoder, which sits at the joint before the flex (thesis sec. 4.2); the knee
-    reconstructed from the drive train's momentum (``knee_testbed.identify.shank``) is the
-    load side's inertia-weighted angle, and sees the shank's share of it."""
 
     @classmethod
     def of(cls, params: KneeParams, fidelity: Fidelity, flex_seen: float = 0.0) -> ImpactChain:
-        """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``, its
-        strikes seen with ``flex_seen`` of the flex's deflection."""
+        """The chain of the model ``build_spec`` makes of ``params`` at ``fidelity``.
+
+        The gap ends' stiffness and damping are divided among the fidelity's gap stages
+        in series; the flex is kept only where the fidelity has one (``shank_flex``).
+
+        Parameters
+        ----------
+        params : KneeParams
+            The plant's parameters (inertias, contact and shank stiffness and damping).
+        fidelity : Fidelity
+            Which parts the model has (gap stages, elastic gap ends, shank flex).
+        flex_seen : float, default 0.0
+            Share of the flex's deflection in the psi the strikes are measured on
+            (0 without a flex, whatever is given).
+
+        Returns
+        -------
+        ImpactChain
+            The chain, its strikes seen with ``flex_seen`` of the flex's deflection.
+        """
         stages = max(1, len(fidelity_gaps(params, fidelity)))
         motor, between, shank = chain_inertias(params, fidelity)
         return cls(
@@ -65,7 +100,16 @@ class ImpactChain:
         )
 
     def contact_time(self) -> float:
-        """Half a period of the contact's oscillation (s); 0 for rigid ends."""
+        """Half a period of the contact's oscillation; 0 for rigid ends.
+
+        The gap ends (in series with the flex, if any) between the motor and the whole
+        load side, undamped.
+
+        Returns
+        -------
+        float
+            pi / sqrt(k (1 / J_m + 1 / (J_b + J_s))), s.
+        """
         if self.rigid:
             return 0.0
         stiffness = self.contact_stiffness
@@ -76,7 +120,18 @@ class ImpactChain:
 
 
 def steps_per_sample(h: float) -> int:
-    """Integration steps per log sample h apart (s): at most ``SUBSTEP_S`` each."""
+    """Integration steps per log sample: each at most ``SUBSTEP_S``.
+
+    Parameters
+    ----------
+    h : float
+        The log's sample interval, s.
+
+    Returns
+    -------
+    int
+        ceil(h / SUBSTEP_S), at least 1.
+    """
     return max(1, math.ceil(h / SUBSTEP_S - 1e-9))
 
 
@@ -90,9 +145,40 @@ def simulate(
     g1: float,
     chain: ImpactChain,
 ) -> tuple[np.ndarray, bool]:
-    """s psi - c at ``samples`` samples h apart of the chain (module docstring), started
-    free with the flex relaxed, semi-implicit Euler at h / steps_per_sample(h); and whether it ran
-    into the end. ``drive`` holds over each sample interval."""
+    """s psi - c of the chain at ``samples`` samples h apart, and whether it ran into the end.
+
+    The equations are those of ``knee_testbed.identify.strikes``'s docstring, started
+    with the flex relaxed, integrated by semi-implicit Euler at h / steps_per_sample(h).
+
+    Parameters
+    ----------
+    samples : int
+        Samples to return, the first the initial state.
+    h : float
+        The sample interval, s.
+    drive : numpy.ndarray
+        f, s drive(t), rad/s^2, shape (at least ``samples - 1``,): held over each
+        sample interval.
+    y0 : float
+        y = s psi - c at the start, rad (negative: inside the gap).
+    v0 : float
+        y' at the start, rad/s.
+    g0 : float
+        g at the start, rad/s^2: what gravity gives the shank relative to the parts
+        between.
+    g1 : float
+        g's slope in time from the start, rad/s^3.
+    chain : ImpactChain
+        The drive train: rigid stops, one spring, or the spring and the flex.
+
+    Returns
+    -------
+    y : numpy.ndarray
+        y at each sample, rad, shape (samples,); with a flex, plus ``chain.flex_seen``
+        of its deflection.
+    struck : bool
+        Whether y went from <= 0 to > 0 (into the end) at some step.
+    """
     substeps = steps_per_sample(h)
     dt = h / substeps
     # Python floats throughout: numpy scalars (what indexing an array or the fit's

@@ -23,27 +23,54 @@ take gigabytes before the run count (``max_runs``) could be checked."""
 
 
 def clean_float(value: float) -> float:
+    """``value`` rounded to 12 significant digits, so that grid values print and hash cleanly.
+
+    Parameters
+    ----------
+    value : float
+        Any real number (or what ``float`` accepts).
+
+    Returns
+    -------
+    float
+        The rounded value (0.39999999999999997 -> 0.4).
+    """
     return float(f"{float(value):.{_FLOAT_DIGITS}g}")
 
 
 @dataclasses.dataclass(frozen=True)
 class Axis:
-    """One swept quantity: its name, what it is, and its values (grid) or range (sample)."""
+    """One swept quantity: its name, what it is, and its values (grid) or range (sample).
+
+    Made by ``parse_axis``, which checks the name and the values. Values are in the unit
+    of the parameter, gain or task argument (``mesh_gap_deg`` in deg, ``leg_length`` in m).
+
+    Parameters
+    ----------
+    name : str
+        As given: ``mesh_gap_deg``, ``gain.kp``, ``pid.kp``, ``task.amplitude_deg``.
+    kind : str
+        ``"param"``, ``"gain"`` or ``"task"``.
+    key : str
+        The parameter, gain or task-argument name.
+    owner : str, optional
+        For a gain of one controller (``pid.kp``), that controller.
+    values : tuple of float, optional
+        Grid values, or a list to draw from when sampling; None for a sampled range.
+    low, high : float, optional
+        A sampled range [low, high] (when ``values`` is None).
+    log : bool, default False
+        The sampled range is drawn log-uniformly.
+    """
 
     name: str
-    """As given: ``mesh_gap_deg``, ``gain.kp``, ``pid.kp``, ``task.amplitude_deg``."""
     kind: str
-    """``param``, ``gain`` or ``task``."""
     key: str
-    """The parameter, gain or task-argument name."""
     owner: str | None = None
-    """For a gain of one controller (``pid.kp``), that controller."""
     values: tuple[float, ...] | None = None
-    """Grid values, or a list to draw from when sampling."""
     low: float | None = None
     high: float | None = None
     log: bool = False
-    """A sampled range [low, high], log-uniform when ``log``."""
 
     @property
     def column(self) -> str:
@@ -51,6 +78,14 @@ class Axis:
         return self.key if self.kind == "param" else f"{self.kind}.{self.key}"
 
     def to_dict(self) -> dict[str, Any]:
+        """The axis as sweep.json stores it (``parse_axis`` reads it back).
+
+        Returns
+        -------
+        dict
+            ``{"name", "values"}`` for values, ``{"name", "low", "high", "log"}`` for a
+            range.
+        """
         data: dict[str, Any] = {"name": self.name}
         if self.values is not None:
             data["values"] = list(self.values)
@@ -59,6 +94,13 @@ class Axis:
         return data
 
     def bounds(self) -> tuple[float, float]:
+        """The smallest and largest value the axis can take.
+
+        Returns
+        -------
+        tuple of (float, float)
+            ``(min(values), max(values))``, or ``(low, high)`` for a range.
+        """
         if self.values is not None:
             return min(self.values), max(self.values)
         assert self.low is not None and self.high is not None
@@ -66,8 +108,33 @@ class Axis:
 
 
 def resolve_name(name: str, argument: str = "grid") -> tuple[str, str, str | None]:
-    """(kind, key, owner) of an axis or fixed-value name, an item of ``argument``;
-    InvalidInputError if unknown."""
+    """What an axis or fixed-value name means: a parameter, a gain or a task argument.
+
+    Parameters
+    ----------
+    name : str
+        ``mesh_gap_deg`` (a ``KneeParams`` field), ``gain.kp`` (a gain of every
+        controller that has it), ``pid.kp`` (of one registered controller) or
+        ``task.amplitude_deg``; spaces around are ignored.
+    argument : str, default "grid"
+        The mapping ``name`` is a key of, named by the errors (``grid["name"]``).
+
+    Returns
+    -------
+    kind : str
+        ``"param"``, ``"gain"`` or ``"task"``.
+    key : str
+        The parameter, gain or task-argument name.
+    owner : str or None
+        The controller of a ``CONTROLLER.NAME`` gain, else None.
+
+    Raises
+    ------
+    InvalidInputError
+        If the prefix is not ``gain``, ``task`` or a registered controller, the name
+        after the dot is missing, or a plain name is not a ``KneeParams`` field. Gain and
+        task-argument names are checked later (``build_spec``).
+    """
     import controllers
 
     name = name.strip()
@@ -237,7 +304,27 @@ def _range_axis(
 
 
 def parse_seeds(value: Any, where: str = "seeds") -> tuple[int, ...]:
-    """Seeds from ``N`` (0..N-1), ``"a:b"`` (a..b-1), ``"a,b,c"`` or a list."""
+    """Seeds from ``N`` (0..N-1), ``"a:b"`` (a..b-1), ``"a,b,c"`` or a list.
+
+    Parameters
+    ----------
+    value : int, str or sequence
+        The count ``N`` (a number or its text), ``"a:b"``, ``"a,b,c"``, or a list of
+        seeds.
+    where : str, default "seeds"
+        The argument named by the errors.
+
+    Returns
+    -------
+    tuple of int
+        The seeds, in the order given, each in [0, ``MAX_SEED``].
+
+    Raises
+    ------
+    InvalidInputError
+        If a seed is not an integer in [0, ``MAX_SEED``], the text is malformed, there
+        are no seeds, more than ``MAX_AXIS_POINTS``, or duplicates.
+    """
 
     def seed(item: Any) -> int:
         number = parse_number(item, where)
@@ -285,6 +372,30 @@ def _check_seed_count(count: int, where: str) -> None:
 def parse_names(
     value: Any, where: str, choices: Sequence[str], *, allow_all: bool
 ) -> tuple[str, ...]:
+    """Names from ``"a,b"`` or a list, each one of ``choices``.
+
+    Parameters
+    ----------
+    value : str or sequence of str
+        The names; empty items are skipped and repeats kept once.
+    where : str
+        The argument named by the errors (``"controllers"``, ``"tasks"``).
+    choices : sequence of str
+        The valid names, in the order ``"all"`` gives them.
+    allow_all : bool
+        Whether ``"all"`` stands for every choice not already given.
+
+    Returns
+    -------
+    tuple of str
+        The names, in the order given.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``value`` is neither a string nor a list, a name is not among ``choices``, or
+        no name is given.
+    """
     if isinstance(value, str):
         items = [p.strip() for p in value.split(",")]
     elif isinstance(value, (list, tuple)):

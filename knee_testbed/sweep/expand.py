@@ -21,14 +21,42 @@ if TYPE_CHECKING:
 
 
 def task_arguments(task: str) -> tuple[str, ...]:
-    """The arguments a task declares (none for a name that is not a task's: the spec
-    refuses unknown tasks by name)."""
+    """The arguments a task declares.
+
+    Parameters
+    ----------
+    task : str
+        A task's name.
+
+    Returns
+    -------
+    tuple of str
+        The argument names (``amplitude_deg``, ...); empty for a name that is not a
+        task's (the spec refuses unknown tasks by name).
+    """
     info = TASK_INFO.get(task)
     return info.argument_names if info is not None else ()
 
 
 def gain_names(controller: str) -> tuple[str, ...]:
-    """The gains of a registry name's or a ``package.module:name`` reference's law."""
+    """The gains of a registry name's or a ``package.module:name`` reference's law.
+
+    Parameters
+    ----------
+    controller : str
+        A registry name or a ``package.module:name`` reference (imported now).
+
+    Returns
+    -------
+    tuple of str
+        The names of the law's ``GAINS``; empty for a policy that is not a
+        ``controllers.Controller`` subclass.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``controller`` is neither registered nor an importable reference.
+    """
     from knee_testbed.user_controllers import gain_names as names_of
 
     return names_of(controller)
@@ -88,8 +116,20 @@ full-fidelity runs on two cores)."""
 
 
 def count_runs(spec: SweepSpec) -> int:
-    """How many runs ``expand`` gives at most, computed without expanding (a sample's
-    repeats, run once, are counted as drawn)."""
+    """How many runs ``expand`` gives at most, computed without expanding.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+
+    Returns
+    -------
+    int
+        The sum over controllers and tasks of points x fidelities x seeds, where a grid's
+        points are the product of the axes that apply; a sample's repeats, run once, are
+        counted as drawn.
+    """
     total = 0
     for controller in spec.controllers:
         gain_axes = [
@@ -117,13 +157,14 @@ def expand(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
     ----------
     spec : SweepSpec
         The sweep.
-    max_runs : int
-        Runs at most.
+    max_runs : int, default DEFAULT_MAX_RUNS
+        Runs at most (counted by ``count_runs`` before any run is made).
 
     Returns
     -------
     list of RunSpec
-        The runs.
+        The runs, in order: controller, task, fidelity, point (last axis fastest), seed;
+        ``index`` numbers them from 0.
 
     Raises
     ------

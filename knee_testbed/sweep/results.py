@@ -37,7 +37,21 @@ comparing the rows of two executors."""
 
 
 def columns_for(spec: SweepSpec) -> list[str]:
-    """results.csv's header for ``spec``: ids, the run's spec, its metrics, wall times."""
+    """results.csv's header for ``spec``: ids, the run's spec, its metrics, wall times.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+
+    Returns
+    -------
+    list of str
+        ``run_id``, ``index``, ``status``, ``error``, the run's names, duration and seed;
+        the fixed and swept parameters (by name), gains (``gain.NAME``) and task
+        arguments (``task.NAME``), each once; the tracking metrics and ``sim_time``; the
+        metrics the sweep's tasks add; ``diverged_at``, ``run_dir`` and ``WALL_COLUMNS``.
+    """
     from knee_testbed.metrics import METRICS, TRACKING_KEYS
 
     names = ["run_id", "index", "status", "error", "controller", "task", "fidelity"]
@@ -72,13 +86,48 @@ def _cell(value: Any) -> str:
 
 
 def one_line(text: str, limit: int = 400) -> str:
-    """``text`` on one line, at most ``limit`` characters."""
+    """``text`` on one line, at most ``limit`` characters.
+
+    Parameters
+    ----------
+    text : str
+        Any text (converted with ``str``); runs of white space become one space.
+    limit : int, default 400
+        Characters at most.
+
+    Returns
+    -------
+    str
+        The line, cut to ``limit - 3`` characters and ``"..."`` when longer.
+    """
     line = " ".join(str(text).split())
     return line if len(line) <= limit else line[: limit - 3] + "..."
 
 
 def make_row(run: RunSpec, outcome: Mapping[str, Any], columns: Sequence[str]) -> dict[str, str]:
-    """The results.csv row of a finished run (``outcome`` from ``execute_run`` or a folder)."""
+    """The results.csv row of a finished run.
+
+    Parameters
+    ----------
+    run : RunSpec
+        The run.
+    outcome : mapping
+        From ``execute_run`` or read from the run's folder: ``status`` (required),
+        ``error``, ``metrics`` and ``elapsed`` (s).
+    columns : sequence of str
+        The header (``columns_for``).
+
+    Returns
+    -------
+    dict of str to str
+        One cell per column: the run's spec, then its metrics; empty for None, NaN and
+        infinities; ``run_dir`` empty for a run that raised.
+
+    Raises
+    ------
+    KeyError
+        If ``outcome`` has no ``status``.
+    """
     metrics = outcome.get("metrics") or {}
     values: dict[str, Any] = {
         "run_id": run.run_id,
@@ -103,12 +152,33 @@ def make_row(run: RunSpec, outcome: Mapping[str, Any], columns: Sequence[str]) -
 
 
 def format_line(row: Mapping[str, str], columns: Sequence[str]) -> str:
+    """One CSV line of ``row``'s cells in the order of ``columns``.
+
+    Parameters
+    ----------
+    row : mapping of str to str
+        Cells by column; a missing column is empty.
+    columns : sequence of str
+        The header.
+
+    Returns
+    -------
+    str
+        The line, quoted as the csv module does, ending in ``"\\n"``.
+    """
     buffer = io.StringIO()
     csv.writer(buffer, lineterminator="\n").writerow([row.get(key, "") for key in columns])
     return buffer.getvalue()
 
 
 def fsync_dir(folder: Path) -> None:
+    """Flushes a folder's entries to disk, so that a rename in it survives a crash.
+
+    Parameters
+    ----------
+    folder : Path
+        The folder; an ``OSError`` (a file system that refuses) is ignored.
+    """
     with contextlib.suppress(OSError):
         fd = os.open(folder, os.O_RDONLY)
         try:
@@ -118,7 +188,18 @@ def fsync_dir(folder: Path) -> None:
 
 
 def atomic_write(path: Path, text: str) -> None:
-    """Writes ``text`` to ``path`` through a temporary file, fsync and rename."""
+    """Writes ``text`` to ``path`` through a temporary file, fsync and rename.
+
+    A reader sees the old file or the new one, never a part; the temporary file is removed
+    on any error.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write or replace (mode 0o644).
+    text : str
+        Its new content, encoded in the locale's preferred encoding.
+    """
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", newline="") as handle:
@@ -136,7 +217,24 @@ def atomic_write(path: Path, text: str) -> None:
 
 class ResultsFile:
     """results.csv: read back tolerating a truncated last line; appended one fsync'ed line
-    at a time (a single ``write`` on an ``O_APPEND`` descriptor)."""
+    at a time (a single ``write`` on an ``O_APPEND`` descriptor).
+
+    Call ``load`` before ``append``; ``close`` releases the descriptor.
+
+    Parameters
+    ----------
+    path : Path
+        The sweep folder's results.csv.
+    columns : sequence of str
+        The header (``columns_for``).
+
+    Attributes
+    ----------
+    rows : dict of str to dict
+        The rows read or appended, by run id.
+    repaired : int
+        Lines ``load`` dropped (and rewrote the file without).
+    """
 
     def __init__(self, path: Path, columns: Sequence[str]) -> None:
         self.path = path
@@ -146,7 +244,22 @@ class ResultsFile:
         self._fd: int | None = None
 
     def load(self, valid_ids: Iterable[str]) -> None:
-        """Reads the existing rows (creating the file with its header if absent)."""
+        """Reads the existing rows (creating the file with its header if absent).
+
+        A line is dropped, and the file then rewritten atomically without it, when it is
+        cut short (a kill mid-write), has the wrong number of cells, an unknown status,
+        a run id not in ``valid_ids`` or one already read; ``repaired`` counts them.
+
+        Parameters
+        ----------
+        valid_ids : iterable of str
+            The run ids of this sweep.
+
+        Raises
+        ------
+        InvalidRunFolderError
+            If the file has no complete header line, or its columns are not ``columns``.
+        """
         header = format_line(dict(zip(self.columns, self.columns, strict=True)), self.columns)
         if not self.path.exists():
             atomic_write(self.path, header)
@@ -188,7 +301,13 @@ class ResultsFile:
             atomic_write(self.path, "".join(kept))
 
     def remove(self, run_ids: Iterable[str]) -> None:
-        """Drops rows (to retry their runs), rewriting the file atomically."""
+        """Drops rows (to retry their runs), rewriting the file atomically.
+
+        Parameters
+        ----------
+        run_ids : iterable of str
+            The runs whose rows to drop; ids without a row are ignored.
+        """
         drop = set(run_ids) & set(self.rows)
         if not drop:
             return
@@ -199,7 +318,20 @@ class ResultsFile:
         atomic_write(self.path, "".join(lines))
 
     def append(self, row: Mapping[str, str]) -> None:
-        """Appends one complete row, durably."""
+        """Appends one complete row, durably (written in one call, then fsync'ed).
+
+        Parameters
+        ----------
+        row : mapping of str to str
+            The row (``make_row``), with its ``run_id``.
+
+        Raises
+        ------
+        RuntimeError
+            If the run already has a row (a bug of the caller).
+        OSError
+            If the file cannot be opened or written.
+        """
         if row["run_id"] in self.rows:
             raise RuntimeError(f"results.csv: run {row['run_id']} written twice")
         if self._fd is None:
@@ -212,13 +344,32 @@ class ResultsFile:
         self.rows[row["run_id"]] = dict(row)
 
     def close(self) -> None:
+        """Closes the file's descriptor, if ``append`` opened it."""
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
 
 
 def read_results(folder: str | Path) -> tuple[list[str], list[dict[str, str]]]:
-    """(columns, rows) of a sweep folder's results.csv, without a truncated last line."""
+    """(columns, rows) of a sweep folder's results.csv, without a truncated last line.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The sweep folder.
+
+    Returns
+    -------
+    columns : list of str
+        The header (empty for an empty file).
+    rows : list of dict of str to str
+        The complete rows in file order; a line with another number of cells is skipped.
+
+    Raises
+    ------
+    InvalidRunFolderError
+        If ``folder`` holds no results.csv (``argument="folder"``).
+    """
     path = Path(folder) / RESULTS_FILE
     if not path.is_file():
         raise InvalidRunFolderError(
@@ -237,5 +388,16 @@ def read_results(folder: str | Path) -> tuple[list[str], list[dict[str, str]]]:
 
 
 def comparable_rows(rows: Iterable[Mapping[str, str]]) -> set[tuple[tuple[str, str], ...]]:
-    """The rows as a set, without the wall-time columns (same on any executor)."""
+    """The rows as a set, without the wall-time columns (same on any executor).
+
+    Parameters
+    ----------
+    rows : iterable of mapping of str to str
+        Rows of results.csv (``read_results``).
+
+    Returns
+    -------
+    set of tuple
+        Each row as a sorted tuple of ``(column, cell)``, ``WALL_COLUMNS`` left out.
+    """
     return {tuple(sorted((k, v) for k, v in row.items() if k not in WALL_COLUMNS)) for row in rows}

@@ -36,7 +36,29 @@ LOCK_FILE = ".sweep.lock"
 
 @dataclasses.dataclass
 class SweepSummary:
-    """What a ``run_sweep`` call did."""
+    """What a ``run_sweep`` call did.
+
+    Parameters
+    ----------
+    folder : Path
+        The sweep folder, absolute.
+    total : int
+        The sweep's runs.
+    already_done : int
+        Runs that had a row in results.csv at the start (after ``retry_failed`` dropped
+        the failed ones).
+    recovered : int
+        Runs whose folder was complete but whose row was missing: their row was written
+        from the folder, without running them.
+    ran : int
+        Runs executed by this call.
+    counts : dict of str to int
+        Rows of results.csv at the end, by status (``ok``, ``diverged``, ``error``).
+    wall_time : float
+        This call's wall time, s.
+    repaired_lines : int, default 0
+        Lines of results.csv dropped when it was read (a torn last line, a stray row).
+    """
 
     folder: Path
     total: int
@@ -48,6 +70,13 @@ class SweepSummary:
     repaired_lines: int = 0
 
     def line(self) -> str:
+        """The summary in one line.
+
+        Returns
+        -------
+        str
+            ``"8 of 8 runs done (7 ok, 1 diverged, 0 error); ran 3 now in 41.2 s"``.
+        """
         counts = ", ".join(f"{self.counts.get(s, 0)} {s}" for s in STATUSES)
         done = self.already_done + self.recovered + self.ran
         return (
@@ -57,13 +86,48 @@ class SweepSummary:
 
 
 def describe_spec_difference(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
+    """Which keys of two specs' ``to_dict`` differ, for the refusal of a different sweep.
+
+    Parameters
+    ----------
+    old : mapping
+        The spec stored in sweep.json.
+    new : mapping
+        The spec given now.
+
+    Returns
+    -------
+    str
+        The differing top-level keys, sorted and comma-separated (``"axes, seeds"``), or
+        ``"?"`` when none differs.
+    """
     keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
     return ", ".join(keys) or "?"
 
 
 def check_folder(out: Path, spec: SweepSpec) -> bool:
-    """Whether ``out`` holds this sweep already (resume); ValueError if it holds anything
-    else (another sweep, or files that are not a sweep)."""
+    """Whether ``out`` holds this sweep already (resume); nothing is written.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep folder; it may not exist yet.
+    spec : SweepSpec
+        The sweep to run in it.
+
+    Returns
+    -------
+    bool
+        True when ``out/sweep.json`` holds this spec (resume); False when ``out`` is
+        absent or empty (hidden files aside: the lock, a ``sweep.json`` being written when
+        a first start was killed).
+
+    Raises
+    ------
+    UnsafeOutputError
+        If ``out`` is a file, its sweep.json is unreadable or holds a different sweep, or
+        it holds other files and no sweep.json (``argument="out"``).
+    """
     if out.exists() and not out.is_dir():
         raise UnsafeOutputError(f"{str(out)!r} exists and is not a folder", argument="out")
     spec_file = out / SPEC_FILE
@@ -160,8 +224,35 @@ def _write_shipped(folder: Path, run: RunSpec, files: Mapping[str, bytes]) -> No
 def prepare(
     spec: SweepSpec, out: str | Path, max_runs: int = DEFAULT_MAX_RUNS
 ) -> tuple[Path, list[RunSpec], list[str], bool]:
-    """Validates everything that can be checked without running: (folder, runs, columns,
-    resuming). Nothing is written."""
+    """Validates everything that can be checked without running; nothing is written.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    out : str or Path
+        The sweep folder (``~`` is expanded).
+    max_runs : int, default DEFAULT_MAX_RUNS
+        Runs at most.
+
+    Returns
+    -------
+    folder : Path
+        ``out``, absolute.
+    runs : list of RunSpec
+        Every run, in order (``SweepSpec.expand``).
+    columns : list of str
+        results.csv's header (``columns_for``).
+    resuming : bool
+        Whether ``folder`` already holds this sweep (``check_folder``).
+
+    Raises
+    ------
+    UnsafeOutputError
+        If ``out`` is empty, or ``check_folder`` refuses it.
+    InvalidInputError
+        If the sweep has more than ``max_runs`` runs or a run's values are refused.
+    """
     if str(out).strip() == "":
         raise UnsafeOutputError("the path is empty", argument="out")
     runs = spec.expand(max_runs)
@@ -181,8 +272,49 @@ def run_sweep(
     on_row: Callable[[dict[str, str]], None] | None = None,
     prepared: tuple[Path, list[RunSpec], list[str], bool] | None = None,
 ) -> SweepSummary:
-    """Runs the sweep's remaining runs on ``executor`` (``knee_testbed.executors``) into
-    ``out``, appending results.csv as each finishes; returns what was done."""
+    """Runs the sweep's remaining runs on ``executor`` into ``out``, appending results.csv.
+
+    The folder is locked for the call. On a first start sweep.json is written; on every
+    start what a kill left half-written is removed, results.csv is read (a torn last
+    line dropped), rows are written for complete run folders that lack one, and only the
+    runs without a row are submitted. Each finished run's row is appended (its
+    traceback in ``errors/<id>.txt`` if it raised) as it arrives. ``knee_testbed.run_sweep``
+    (``knee_testbed.sweep.study``) chooses the executor for a caller.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    out : str or Path
+        The sweep folder: new, empty, or holding this sweep.
+    executor : Executor
+        Where the runs execute (``knee_testbed.executors``); not closed here.
+    retry_failed : bool, default False
+        Drop the rows of runs that raised or diverged and run them again.
+    progress : bool, default False
+        Show a tqdm progress bar on stderr.
+    command : str, default ""
+        The command that resumes the sweep, recorded in sweep.json on a first start.
+    on_row : callable, optional
+        Called with each row appended (recovered ones included), in this process.
+    prepared : tuple, optional
+        A ``prepare(spec, out)`` result, not to check the folder and expand twice.
+
+    Returns
+    -------
+    SweepSummary
+        What was done, and the folder.
+
+    Raises
+    ------
+    UnsafeOutputError
+        If ``prepare`` refuses ``out``, the folder cannot be created, another sweep is
+        running in it, or a shipped run folder cannot be written.
+    InvalidInputError
+        As ``prepare`` raises (too many runs, a run's values refused).
+    InvalidRunFolderError
+        If results.csv has no header or other columns than this sweep's.
+    """
     from tqdm import tqdm
 
     from knee_testbed.output import provenance, write_json

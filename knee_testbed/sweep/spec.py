@@ -31,7 +31,42 @@ CONTROLLER_PARAMS: tuple[str, ...] = ("nominal", "plant")
 
 @dataclasses.dataclass(frozen=True)
 class SweepSpec:
-    """A sweep: what to cross with what. ``expand()`` gives the runs, in a fixed order."""
+    """A sweep: what to cross with what. ``expand()`` gives the runs, in a fixed order.
+
+    Build one with ``build_spec`` (or ``from_dict``), which validates every field; the
+    constructor checks nothing. Values are in the units of the parameters, gains and task
+    arguments they set.
+
+    Parameters
+    ----------
+    controllers : tuple of str, default ("pid",)
+        Registry names or ``package.module:name`` references.
+    tasks : tuple of str, default ("track_sine",)
+        Task names.
+    fidelities : tuple of str, default ("full",)
+        Fidelity level names.
+    duration : float, optional
+        Simulated time of every run, s (default: each task's default duration).
+    seeds : tuple of int, default (0,)
+        The seeds every point runs with.
+    params : mapping of str to float, optional
+        ``KneeParams`` values fixed for every run (sweep.json's ``set``).
+    gains : mapping of str to float, optional
+        Gains fixed for every controller that has them (``kp``) or for one (``pid.kp``).
+    task_kwargs : mapping of str to float, optional
+        Task arguments fixed for every task that takes them.
+    axes : tuple of Axis, default ()
+        The swept quantities.
+    sample : int, optional
+        A number of random points instead of the grid.
+    sample_seed : int, default 0
+        The seed of ``sample``'s draws.
+    controller_params : str, default "nominal"
+        ``"nominal"``: controllers designed for ``params`` and the defaults, the plant
+        swept; ``"plant"``: designed for the swept values too.
+    video : bool, default False
+        Whether each run records its video.
+    """
 
     controllers: tuple[str, ...] = ("pid",)
     tasks: tuple[str, ...] = ("track_sine",)
@@ -48,7 +83,14 @@ class SweepSpec:
     video: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """The canonical spec, as sweep.json stores it (and compares it)."""
+        """The canonical spec, as sweep.json stores it (and compares it).
+
+        Returns
+        -------
+        dict
+            JSON-ready: the fields as lists and dicts, ``params`` under ``set``, the axes
+            as ``Axis.to_dict``; ``from_dict`` reads it back.
+        """
         return {
             "controllers": list(self.controllers),
             "tasks": list(self.tasks),
@@ -67,7 +109,25 @@ class SweepSpec:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SweepSpec:
-        """Back from ``to_dict`` (sweep.json), validated."""
+        """Back from ``to_dict`` (sweep.json), validated.
+
+        Parameters
+        ----------
+        data : mapping
+            A ``to_dict`` result; missing keys take ``build_spec``'s defaults.
+
+        Returns
+        -------
+        SweepSpec
+            The spec ``build_spec`` makes of it.
+
+        Raises
+        ------
+        InvalidInputError
+            As ``build_spec`` and ``parse_axis`` raise.
+        KeyError
+            If an axis has neither ``values`` nor ``low`` and ``high``, or no ``name``.
+        """
         sample = data.get("sample")
         axes = []
         for item in data.get("axes", []):
@@ -94,11 +154,28 @@ class SweepSpec:
 
     @property
     def spec_hash(self) -> str:
+        """8 hexadecimal digits of the hash of ``to_dict()``: which spec a folder holds."""
         return short_hash(self.to_dict(), 8)
 
     def expand(self, max_runs: int = DEFAULT_MAX_RUNS) -> list[RunSpec]:
-        """Every run, in order: controller, task, fidelity, point (last axis fastest), seed;
-        InvalidInputError if there are more than ``max_runs``."""
+        """Every run, in order: controller, task, fidelity, point (last axis fastest), seed.
+
+        Parameters
+        ----------
+        max_runs : int, default DEFAULT_MAX_RUNS
+            Runs at most.
+
+        Returns
+        -------
+        list of RunSpec
+            The runs (``knee_testbed.sweep.expand.expand``).
+
+        Raises
+        ------
+        InvalidInputError
+            If there are more than ``max_runs`` runs (``argument="max_runs"``), or a
+            run's values are refused or two runs are the same (``argument="spec"``).
+        """
         return expand(self, max_runs)
 
 
@@ -114,9 +191,27 @@ def _check_param_value(name: str, value: float, where: str) -> None:
 
 
 def sweepable_controllers(controllers: Any) -> Any:
-    """``controllers`` with each Python object replaced by its ``package.module:name``
-    reference, and each reference checked to import: a sweep's workers import a law by
-    name. A string or anything else is returned for ``parse_names`` to check."""
+    """``controllers`` with each Python object replaced by its ``package.module:name`` reference.
+
+    Each reference is checked to import: a sweep's workers import a law by name.
+
+    Parameters
+    ----------
+    controllers : str, sequence or object
+        ``"a,b"``, or a list of names, references, and controller classes or functions.
+
+    Returns
+    -------
+    tuple of str or object
+        The names and references, stripped, for a string or a list; anything else is
+        returned as it is, for ``parse_names`` to refuse.
+
+    Raises
+    ------
+    InvalidInputError
+        If a reference does not import, or an object could not be imported by name in
+        another process (a lambda, a closure, an instance, anything in ``__main__``).
+    """
     if isinstance(controllers, str):
         items: list[Any] = [part.strip() for part in controllers.split(",")]
     elif isinstance(controllers, (list, tuple)):

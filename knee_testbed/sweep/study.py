@@ -23,9 +23,9 @@ from knee_testbed.sweep.spec import SweepSpec
 
 @dataclasses.dataclass(frozen=True)
 class SweepPlan:
-    """A sweep checked and expanded, nothing written yet.
+    """A sweep checked and expanded, nothing written yet (made by ``plan_sweep``).
 
-    Attributes
+    Parameters
     ----------
     spec : SweepSpec
         The sweep.
@@ -72,6 +72,12 @@ def load_spec(spec: SweepSpec | Mapping[str, Any] | str | Path) -> SweepSpec:
     -------
     SweepSpec
         The sweep, validated.
+
+    Raises
+    ------
+    InvalidInputError
+        If the TOML file cannot be read or has an unknown key, or an option or axis is
+        invalid (naming it, e.g. ``grid["leg_length"]``).
     """
     from knee_testbed.sweep.toml_file import read_toml, spec_from_options
 
@@ -95,7 +101,7 @@ def plan_sweep(
         As ``load_spec`` takes it.
     out : str or Path, optional
         The sweep folder (default ``renders/sweep-<spec hash>``).
-    max_runs : int
+    max_runs : int, default DEFAULT_MAX_RUNS
         Refuse a sweep of more runs than this.
 
     Returns
@@ -106,7 +112,32 @@ def plan_sweep(
     Raises
     ------
     InvalidInputError
-        On a bad spec or ``max_runs``.
+        On a bad spec, a ``max_runs`` that is not a positive integer, a sweep of more
+        runs than ``max_runs``, or a run whose values are refused.
+    UnsafeOutputError
+        If ``out`` is empty, a file, or a folder holding another sweep or other files.
+
+    Examples
+    --------
+    Four mesh gaps (deg) and two seeds: eight runs, checked (their models and controllers
+    built) but not run.
+
+    >>> import pathlib, tempfile
+    >>> from knee_testbed.sweep.study import plan_sweep
+    >>> scratch = tempfile.TemporaryDirectory()
+    >>> plan = plan_sweep(
+    ...     {"controllers": "pid", "grid": {"mesh_gap_deg": "1.5:3.0:4"}, "seeds": 2},
+    ...     out=pathlib.Path(scratch.name) / "sweep",
+    ... )
+    >>> len(plan.runs), plan.resuming
+    (8, False)
+    >>> print(plan.runs[0].describe())
+    run 0 (pid, track_sine, full, seed 0, mesh_gap_deg=1.5)
+    >>> print(plan.runs[-1].describe())
+    run 7 (pid, track_sine, full, seed 1, mesh_gap_deg=3)
+    >>> print(plan.command)  # doctest: +ELLIPSIS
+    knee-testbed sweep --controllers pid ... --seeds 0:2 --grid mesh_gap_deg=1.5:3.0:4 --out .../sweep
+    >>> scratch.cleanup()
     """
     spec = load_spec(spec)
     if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
@@ -135,19 +166,21 @@ def run_sweep(
     ----------
     spec : SweepPlan, SweepSpec, mapping, str or Path
         A ``plan_sweep`` result, or a spec as ``load_spec`` takes it.
-    out, max_runs
-        As ``plan_sweep`` takes them (ignored with a SweepPlan).
+    out : str or Path, optional
+        The sweep folder, as ``plan_sweep`` takes it (ignored with a SweepPlan).
+    max_runs : int, default DEFAULT_MAX_RUNS
+        As ``plan_sweep`` takes it (ignored with a SweepPlan).
     workers : int, optional
         Local worker processes (default: the cores, at most the runs).
     scheduler : str, optional
         A Dask scheduler's address (``tcp://host:port``).
     dask_local : int, optional
         Start a Dask LocalCluster of this many workers.
-    connect_timeout : float
+    connect_timeout : float, default 5.0
         Seconds to reach the scheduler and its workers.
-    retry_failed : bool
+    retry_failed : bool, default False
         Run again the runs that raised or diverged.
-    progress : bool
+    progress : bool, default False
         Show a progress bar.
     on_start : callable, optional
         Called with the plan and the executor's description before the first run.
@@ -160,7 +193,30 @@ def run_sweep(
     Raises
     ------
     InvalidInputError
-        On a bad spec, a worker count below 1 or a timeout that is not positive.
+        On a bad spec, a worker count below 1, a timeout that is not positive, more than
+        one of ``workers``, ``scheduler`` and ``dask_local``, or a scheduler that cannot
+        be reached or has no workers.
+    UnsafeOutputError
+        If the folder holds another sweep or other files, cannot be written, or another
+        sweep is running in it.
+    InvalidRunFolderError
+        If the folder's results.csv has no header or another sweep's columns.
+    KneeTestbedError
+        If Dask is asked for and not installed, or its workers cannot import
+        knee_testbed.
+
+    Examples
+    --------
+    Two mesh gaps (deg), one second each, on one local worker; the same call again
+    finds both runs done and runs nothing.
+
+    >>> from knee_testbed.sweep.study import run_sweep
+    >>> spec = {"controllers": "pid", "grid": {"mesh_gap_deg": "1.5,3.0"}, "duration": 1.0}
+    >>> summary = run_sweep(spec, out="sweep-gap", workers=1)  # doctest: +SKIP
+    >>> print(summary.line())  # doctest: +SKIP
+    2 of 2 runs done (2 ok, 0 diverged, 0 error); ran 2 now in 6.1 s
+    >>> print(run_sweep(spec, out="sweep-gap", workers=1).line())  # doctest: +SKIP
+    2 of 2 runs done (2 ok, 0 diverged, 0 error); ran 0 now in 0.0 s
     """
     from knee_testbed.executors import default_workers, make_executor
     from knee_testbed.sweep.runner import run_sweep as run_remaining

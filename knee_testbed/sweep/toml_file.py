@@ -32,7 +32,28 @@ _TOML_KEYS = {
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """A TOML sweep file as keyword arguments of ``build_spec`` (axes unparsed)."""
+    """A TOML sweep file as keyword arguments of ``build_spec`` (axes unparsed).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file (UTF-8).
+
+    Returns
+    -------
+    dict
+        ``build_spec``'s keyword arguments (``set`` as ``params``, ``controller`` and
+        ``task`` as the plural names, ``[sample]``'s ``n`` and ``seed`` as ``sample`` and
+        ``sample_seed``) plus ``grid``: swept name -> value spec, with ``[grid.gain]``,
+        ``[grid.CONTROLLER]`` and ``[grid_gain]`` tables flattened to dotted names, for
+        ``spec_from_options``.
+
+    Raises
+    ------
+    InvalidInputError
+        If the file cannot be read, is not UTF-8 or not valid TOML, has an unknown key,
+        or ``[set]``, ``[gains]`` or ``[task_kwargs]`` is not a table.
+    """
     import tomllib
 
     path = Path(path)

@@ -20,9 +20,26 @@ ERRORS_DIR = "errors"
 
 
 def execute_run(payload: Mapping[str, Any]) -> dict[str, Any]:
-    """Runs one sweep run in a worker; never raises. Returns the outcome: status, error,
-    metrics, elapsed, and (when the sweep folder is not visible from this worker) the
-    run folder's files for the parent to write."""
+    """Runs one sweep run in a worker; never raises.
+
+    The run folder is written in place when the sweep folder is visible from this worker;
+    otherwise (a Dask worker on another machine) in a scratch folder whose files are
+    shipped back and then removed.
+
+    Parameters
+    ----------
+    payload : mapping
+        From ``run_payload``: ``run_id``, ``run`` (the run's spec as plain data),
+        ``folder``, ``sweep_dir`` and ``video``.
+
+    Returns
+    -------
+    dict
+        ``run_id``, ``host``, ``status`` (``"ok"``, ``"diverged"`` or ``"error"``),
+        ``error`` (one line; empty when ok), ``metrics``, ``elapsed`` (wall time, s);
+        ``traceback`` for a run that raised; ``files`` (relative POSIX path -> bytes)
+        when the run folder was shipped.
+    """
     os.environ.setdefault("MUJOCO_GL", "egl")
     os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
     start = time.perf_counter()
@@ -84,6 +101,23 @@ def execute_run(payload: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def run_payload(run: RunSpec, sweep_dir: Path, video: bool) -> dict[str, Any]:
+    """What ``execute_run`` needs of one run, as plain picklable data.
+
+    Parameters
+    ----------
+    run : RunSpec
+        The run.
+    sweep_dir : Path
+        The sweep folder (the run's folder is ``sweep_dir / run.folder``).
+    video : bool
+        Whether the run records its video.
+
+    Returns
+    -------
+    dict
+        ``run_id``, ``run`` (the run's spec without its index), ``folder``, ``sweep_dir``
+        (as str) and ``video``.
+    """
     return {
         "run_id": run.run_id,
         "run": {

@@ -134,7 +134,7 @@ def compose_grid(
 
     Raises
     ------
-    ValueError
+    InvalidInputError
         If there are no videos, the labels are not one per video, or the videos differ in
         size or frame rate.
     """

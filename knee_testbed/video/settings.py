@@ -51,8 +51,8 @@ class VideoSettings:
 
     Raises
     ------
-    ValueError
-        If a setting is out of its range or of the wrong type.
+    InvalidInputError
+        If a setting is out of its range or of the wrong type (naming the setting).
     """
 
     fps: float = DEFAULT_FPS
