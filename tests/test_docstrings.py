@@ -16,9 +16,11 @@ EXAMPLE_MODULES = (
     "controllers",
     "knee_testbed.backlash",
     "knee_testbed.commands.rerun",
+    "knee_testbed.errors",
     "knee_testbed.experiment",
     "knee_testbed.physics",
     "knee_testbed.step_metrics",
+    "knee_testbed.sweep.study",
     "knee_testbed.task_registry",
     "knee_testbed.tasks",
 )
