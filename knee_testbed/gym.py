@@ -1,12 +1,12 @@
 """Gymnasium environments of the knee: ``import knee_testbed.gym`` registers them.
 
-========================== ======== =================================================
-id                         task     episode
-========================== ======== =================================================
+============================= ========== ======================================
+id                            task       episode
+============================= ========== ======================================
 ``knee_testbed/TrackSine-v0`` track_sine 30 deg, 60 s period sine, 100 s
 ``knee_testbed/Step-v0``      step       a step of the knee angle
 ``knee_testbed/Hold-v0``      hold       hold an angle against gravity
-========================== ======== =================================================
+============================= ========== ======================================
 
 Keyword arguments of ``gymnasium.make``: ``fidelity`` (``ideal``, ``sandwiched``,
 ``full``), ``params`` (a ``KneeParams``), ``seed``, ``render_mode`` (``None`` or
