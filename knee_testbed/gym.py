@@ -1,12 +1,20 @@
 """Gymnasium environments of the knee: ``import knee_testbed.gym`` registers them.
 
-============================= ========== ======================================
-id                            task       episode
-============================= ========== ======================================
-``knee_testbed/TrackSine-v0`` track_sine 30 deg, 60 s period sine, 100 s
-``knee_testbed/Step-v0``      step       a step of the knee angle
-``knee_testbed/Hold-v0``      hold       hold an angle against gravity
-============================= ========== ======================================
+============================= ========== =================================== ==============
+id                            task       reference (defaults)                episode
+============================= ========== =================================== ==============
+``knee_testbed/TrackSine-v0`` track_sine 30 deg sine of period 60 s          10,000 steps
+``knee_testbed/Step-v0``      step       a step to 20 deg at 1 s             10,000 steps
+``knee_testbed/Hold-v0``      hold       30 deg, held against gravity        10,000 steps
+============================= ========== =================================== ==============
+
+Each id's ``max_episode_steps`` is ``EPISODE_STEPS`` (10,000 control steps: 10 s at the
+nominal 1 kHz control rate); gymnasium's ``TimeLimit`` ends the episode as ``truncated``
+(the knee tasks never terminate), and ``gymnasium.make(id, max_episode_steps=n)`` sets
+another length, the episode's only limit. The reward of a step is the task's
+(``knee_testbed.tasks.tracking_reward`` of e = knee angle - reference, the simulated
+knee joint's, not the encoder's): 1 while abs(e) <= 1 deg, else
+0.1 ** ((abs(e) - 1 deg) / 10 deg) ** 2 (0.1 at 11 deg, 0.0001 at 21 deg).
 
 Keyword arguments of ``gymnasium.make``: ``fidelity`` (``ideal``, ``sandwiched``,
 ``full``), ``params`` (a ``KneeParams``), ``seed``, ``render_mode`` (``None`` or
@@ -15,15 +23,16 @@ Keyword arguments of ``gymnasium.make``: ``fidelity`` (``ideal``, ``sandwiched``
 the task's own arguments (e.g. ``amplitude_deg`` for track_sine).
 
 The dm_control environment is wrapped with shimmy's ``DmControlCompatibilityV0``, which
-converts specs to spaces and time steps to gymnasium's 5-tuple (the time limit ends an
-episode as ``truncated``). ``reset(seed=s)`` reseeds the task's own random state, so the
-same seed gives the same episode (initial play positions, gap drift, nothing else is
-random). Requires the ``gym`` extra: ``pip install knee-testbed[gym]``.
+converts specs to spaces and time steps to gymnasium's 5-tuple. ``reset(seed=s)``
+reseeds the task's own random state, so the same seed gives the same episode (initial
+play positions, gap drift, nothing else is random). Requires the ``gym`` extra:
+``pip install knee-testbed[gym]``.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import warnings
 from typing import Any
 
@@ -47,6 +56,11 @@ ENV_IDS: dict[str, str] = {
     "knee_testbed/Hold-v0": "hold",
 }
 """Registered gymnasium id -> testbed task."""
+
+EPISODE_STEPS: dict[str, int] = dict.fromkeys(ENV_IDS, 10_000)
+"""Registered gymnasium id -> its ``max_episode_steps``: control steps of an episode
+(10,000: 10 s at the nominal 1 kHz control rate; the tasks' own default durations are
+100, 10 and 20 s)."""
 
 RENDER_MODES = ("rgb_array",)
 
@@ -127,6 +141,7 @@ def make_env(
     width: int = 640,
     height: int = 480,
     flatten: bool = True,
+    duration: float | None = None,
     **task_kwargs: Any,
 ) -> gymnasium.Env:
     """A gymnasium environment of ``task`` on the knee (what ``gymnasium.make`` calls).
@@ -147,6 +162,10 @@ def make_env(
         The frames' size, pixels (default 640 x 480).
     flatten : bool
         One float64 vector in ``OBSERVATION_KEYS`` order (default) instead of a Dict.
+    duration : float, optional
+        The dm_control episode's simulated seconds, ending it as ``truncated`` (default:
+        the task's default duration). The registered ids pass ``math.inf``: their
+        ``max_episode_steps`` is the episode's only limit.
     **task_kwargs : float
         The task's own arguments (e.g. ``amplitude_deg`` for track_sine).
 
@@ -157,9 +176,9 @@ def make_env(
 
     Raises
     ------
-    ValueError
-        If ``render_mode`` is not supported, or as ``knee_testbed.load`` (an unknown
-        task or fidelity, a bad task argument).
+    InvalidInputError
+        If ``render_mode`` is not supported, ``duration`` is not a positive number, or
+        as ``knee_testbed.load`` (an unknown task or fidelity, a bad task argument).
     """
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise InvalidInputError(
@@ -167,7 +186,23 @@ def make_env(
             " (frames are rendered offscreen)",
             argument="render_mode",
         )
-    env = load(task, fidelity=fidelity, params=params, seed=seed, task_kwargs=task_kwargs)
+    environment_kwargs = None
+    if duration is not None:
+        if isinstance(duration, bool) or not isinstance(duration, (int, float)):
+            raise InvalidInputError(
+                f"expected a number of seconds, got {duration!r}", argument="duration"
+            )
+        if not duration > 0:
+            raise InvalidInputError(f"must be positive, got {duration!r}", argument="duration")
+        environment_kwargs = {"time_limit": float(duration)}
+    env = load(
+        task,
+        fidelity=fidelity,
+        params=params,
+        seed=seed,
+        environment_kwargs=environment_kwargs,
+        task_kwargs=task_kwargs,
+    )
     render_kwargs = {"width": int(width), "height": int(height), "camera_id": "side"}
     wrapped = KneeEnv(env, render_mode=render_mode, render_kwargs=render_kwargs)
     return FlattenObservation(wrapped) if flatten else wrapped
@@ -193,9 +228,21 @@ def observation_dict(env: gymnasium.Env, observation: Any) -> dict[str, Any]:
 
 for _env_id, _task in ENV_IDS.items():
     if _env_id not in gymnasium.registry:
+        # The dm_control episode has no end of its own: a user's max_episode_steps is
+        # then the episode's length, not cut short at the task's default duration.
         gymnasium.register(
-            id=_env_id, entry_point="knee_testbed.gym:make_env", kwargs={"task": _task}
+            id=_env_id,
+            entry_point="knee_testbed.gym:make_env",
+            max_episode_steps=EPISODE_STEPS[_env_id],
+            kwargs={"task": _task, "duration": math.inf},
         )
 
 
-__all__ = ["ENV_IDS", "OBSERVATION_KEYS", "KneeEnv", "make_env", "observation_dict"]
+__all__ = [
+    "ENV_IDS",
+    "EPISODE_STEPS",
+    "OBSERVATION_KEYS",
+    "KneeEnv",
+    "make_env",
+    "observation_dict",
+]
