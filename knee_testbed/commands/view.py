@@ -3,8 +3,13 @@
 The run is the one ``knee-testbed run`` would make with the same options (same model,
 task, seed and controller), stepped in real time (``--speed`` scales it) while the
 viewer window shows the model; the run ends after ``--duration`` or when the window is
-closed. It needs a display: without one (``DISPLAY`` and ``WAYLAND_DISPLAY`` unset) it is
-a one-line error pointing to ``knee-testbed run``, which renders a video offscreen.
+closed. The window opens on the ``side`` camera, the one of the videos, with the same
+green ghost of the shank at the reference angle (``knee_testbed.video.frames``);
+MuJoCo's viewer switches to its free camera on Escape, and shows its panels (hidden,
+so the view fills the window) on Tab and Shift+Tab. Before the window opens the
+command prints what it runs. It needs a display: without one (``DISPLAY`` and
+``WAYLAND_DISPLAY`` unset) it is a one-line error pointing to ``knee-testbed run``,
+which renders a video offscreen.
 """
 
 from __future__ import annotations
@@ -13,11 +18,18 @@ import argparse
 import os
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from knee_testbed.commands.arguments import parse_assignments, positive_number, seed_number
 from knee_testbed.commands.flags import UsageError
 from knee_testbed.params import FIDELITIES
 from knee_testbed.tasks import TASKS
+
+if TYPE_CHECKING:
+    import mujoco
+
+VIEW_CAMERA = "side"
+"""The camera the window opens on: the videos' (``knee_testbed.video.frames``)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -62,6 +74,80 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def announcement(controller: str, task: str, fidelity: str, duration: float, speed: float) -> str:
+    """The line printed before the window opens: what runs, for how long, how to stop it.
+
+    Parameters
+    ----------
+    controller, task, fidelity : str
+        The run's controller, task and fidelity, as given.
+    duration : float
+        Simulated seconds.
+    speed : float
+        Simulated seconds per wall-clock second.
+
+    Returns
+    -------
+    str
+        E.g. ``viewing pid on track_sine (full fidelity): 100 s simulated at 1x real
+        time, side camera, the green ghost is the reference (Tab, Shift+Tab: the
+        viewer's panels); close the window to stop``.
+    """
+    return (
+        f"viewing {controller} on {task} ({fidelity} fidelity): {duration:g} s simulated"
+        f" at {speed:g}x real time, {VIEW_CAMERA} camera, the green ghost is the reference"
+        " (Tab, Shift+Tab: the viewer's panels); close the window to stop"
+    )
+
+
+def aim_camera(model: mujoco.MjModel, camera: mujoco.MjvCamera) -> None:
+    """Points a viewer's camera at the model's ``side`` camera (``VIEW_CAMERA``).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The knee model.
+    camera : mujoco.MjvCamera
+        The viewer's camera, changed in place: fixed on ``side``, or MuJoCo's default
+        free camera if the model has none.
+    """
+    import mujoco
+
+    camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, VIEW_CAMERA)
+    if camera_id < 0:
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        mujoco.mjv_defaultFreeCamera(model, camera)
+        return
+    camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+    camera.fixedcamid = camera_id
+
+
+def draw_ghost(
+    scene: mujoco.MjvScene,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    reference: float,
+    knee: float,
+) -> None:
+    """Replaces the viewer's own geoms (``user_scn``) with the ghost at ``reference``.
+
+    Parameters
+    ----------
+    scene : mujoco.MjvScene
+        The viewer's ``user_scn``: emptied, then given the ghost's geoms.
+    model : mujoco.MjModel
+        The knee model.
+    data : mujoco.MjData
+        Its data, with the poses computed.
+    reference, knee : float
+        The reference and the knee angle, rad.
+    """
+    from knee_testbed.video.frames import add_ghost, shank_geoms
+
+    scene.ngeom = 0
+    add_ghost(scene, model, data, shank_geoms(model), reference - knee)
+
+
 def run(args: argparse.Namespace) -> int:
     """Steps the run in the viewer window until ``--duration`` or the window closes.
 
@@ -103,16 +189,27 @@ def run(args: argparse.Namespace) -> int:
     import mujoco.viewer
 
     physics = env.physics
+    model, data = physics.model.ptr, physics.data.ptr
     period = env.control_timestep()
     time_step = env.reset()
     policy.reset()
     steps = max(1, int(round(duration / period)))
     done = 0
-    viewer = mujoco.viewer.launch_passive(physics.model.ptr, physics.data.ptr)
+    print(announcement(args.controller, args.task, args.fidelity, steps * period, args.speed))
+    sys.stdout.flush()
+    # The panels would cover most of the window's 3D view; Tab and Shift+Tab show them.
+    viewer = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
+    with viewer.lock():
+        aim_camera(model, viewer.cam)
+        reference = float(time_step.observation["reference"][0])
+        draw_ghost(viewer.user_scn, model, data, reference, physics.knee_angle())
     start = time.perf_counter()
     while done < steps and viewer.is_running():
         time_step = env.step(policy(time_step))
         done += 1
+        with viewer.lock():
+            reference = float(time_step.observation["reference"][0])
+            draw_ghost(viewer.user_scn, model, data, reference, physics.knee_angle())
         viewer.sync()
         ahead = done * period / args.speed - (time.perf_counter() - start)
         if ahead > 0:

@@ -76,6 +76,68 @@ def _name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     return mujoco.mj_name2id(model, kind, name)
 
 
+def shank_geoms(model: mujoco.MjModel) -> list[int]:
+    """The geoms the reference ghost copies: the shank's.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The knee model.
+
+    Returns
+    -------
+    list of int
+        The ids of the ``shank`` body's geoms; empty if the model has no ``shank`` body
+        or no ``motor`` joint (the axis the ghost turns about).
+    """
+    motor = _name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "motor")
+    shank = _name2id(model, mujoco.mjtObj.mjOBJ_BODY, "shank")
+    if motor < 0 or shank < 0:
+        return []
+    return [g for g in range(model.ngeom) if model.geom_bodyid[g] == shank]
+
+
+def add_ghost(
+    scene: mujoco.MjvScene,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    geoms: list[int],
+    angle: float,
+) -> None:
+    """Appends the reference ghost to ``scene``: ``geoms`` turned about the knee axis.
+
+    Parameters
+    ----------
+    scene : mujoco.MjvScene
+        The scene to add to, after its ``ngeom`` geoms (those that do not fit are left out).
+    model : mujoco.MjModel
+        The knee model (its ``motor`` joint's axis is the knee axis).
+    data : mujoco.MjData
+        Its data, with the poses computed.
+    geoms : list of int
+        The geoms to copy (``shank_geoms``).
+    angle : float
+        How far to turn them, rad: the reference minus the knee angle.
+    """
+    joint = _name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "motor")
+    anchor = data.xanchor[joint]
+    turn = _rotation(data.xaxis[joint], angle)
+    for geom in geoms:
+        if scene.ngeom >= scene.maxgeom:
+            return
+        pos = anchor + turn @ (data.geom_xpos[geom] - anchor)
+        mat = turn @ data.geom_xmat[geom].reshape(3, 3)
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            int(model.geom_type[geom]),
+            model.geom_size[geom],
+            pos,
+            mat.flatten(),
+            np.asarray(GHOST_RGBA, dtype=np.float32),
+        )
+        scene.ngeom += 1
+
+
 def coupling_occluders(model: mujoco.MjModel, data: mujoco.MjData, camera: int) -> list[int]:
     """Geoms between the ``coupling`` camera and the key or slot walls (cast rays, peel, repeat).
 
@@ -164,17 +226,12 @@ class FrameRenderer:
 
         # The ghost: the shank's geoms, turned about the knee axis to the reference angle.
         motor = _name2id(self._model, mujoco.mjtObj.mjOBJ_JOINT, "motor")
-        shank = _name2id(self._model, mujoco.mjtObj.mjOBJ_BODY, "shank")
         self._knee_joint = motor
         side = _name2id(self._model, mujoco.mjtObj.mjOBJ_CAMERA, "side")
         self._pointer = motor >= 0 and side >= 0
         self._side_camera = side
         self._motor_q = int(self._model.jnt_qposadr[motor]) if motor >= 0 else -1
-        self._ghost_geoms = (
-            [g for g in range(self._model.ngeom) if self._model.geom_bodyid[g] == shank]
-            if settings.ghost and shank >= 0 and motor >= 0
-            else []
-        )
+        self._ghost_geoms = shank_geoms(self._model) if settings.ghost else []
 
         # The inset: the coupling close-up with whatever hides the key made invisible.
         coupling = _name2id(self._model, mujoco.mjtObj.mjOBJ_CAMERA, "coupling")
@@ -223,25 +280,6 @@ class FrameRenderer:
             camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
             camera.fixedcamid = camera_id
         return camera
-
-    def _add_ghost(self, data: mujoco.MjData, angle: float) -> None:
-        anchor = data.xanchor[self._knee_joint]
-        turn = _rotation(data.xaxis[self._knee_joint], angle)
-        scene = self._scene
-        for geom in self._ghost_geoms:
-            if scene.ngeom >= scene.maxgeom:
-                return
-            pos = anchor + turn @ (data.geom_xpos[geom] - anchor)
-            mat = turn @ data.geom_xmat[geom].reshape(3, 3)
-            mujoco.mjv_initGeom(
-                scene.geoms[scene.ngeom],
-                int(self._model.geom_type[geom]),
-                self._model.geom_size[geom],
-                pos,
-                mat.flatten(),
-                np.asarray(GHOST_RGBA, dtype=np.float32),
-            )
-            scene.ngeom += 1
 
     def _add_pointer(self, data: mujoco.MjData) -> None:
         """The gearhead output's angle: a capsule from the knee axis, in front of the motor."""
@@ -324,7 +362,7 @@ class FrameRenderer:
             self._model, data, self._option, None, self._camera, every, self._scene
         )
         if self._ghost_geoms:
-            self._add_ghost(data, info.reference - info.knee)
+            add_ghost(self._scene, self._model, data, self._ghost_geoms, info.reference - info.knee)
         if self._pointer:
             self._add_pointer(data)
         mujoco.mjr_render(self._viewport, self._scene, con)
