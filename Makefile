@@ -11,7 +11,7 @@ export PYOPENGL_PLATFORM ?= egl
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test,dask,gym,docs]"
+	$(BIN)/python -m pip install --quiet -e ".[test,dask,gym,docs,analysis]"
 	touch $(STAMP)
 
 venv: $(STAMP)

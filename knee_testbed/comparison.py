@@ -201,7 +201,7 @@ def compare(
     video : bool or VideoSettings
         Each run's video and the grid video (only with ``out``).
     timeseries : str
-        ``"csv"`` or ``"npz"``: the runs' timeseries files.
+        ``"csv"``, ``"npz"`` or ``"parquet"``: the runs' timeseries files.
     out : str or Path, optional
         The comparison folder; without it nothing is written.
     jobs : int, optional
@@ -220,6 +220,8 @@ def compare(
         On bad input, before anything is run or written.
     UnsafeOutputError
         When ``out`` is not a folder the testbed may replace.
+    knee_testbed.tables.MissingExtraError
+        If ``timeseries="parquet"`` and pyarrow is not installed, before anything is run.
 
     Examples
     --------
@@ -267,11 +269,7 @@ def compare(
     validate_task(task)
     task_kwargs = resolve_task_kwargs(task, task_kwargs)
     validate_fidelity(fidelity)
-    if timeseries not in timeseries_module.FORMATS:
-        raise InvalidInputError(
-            f"choose one of {', '.join(timeseries_module.FORMATS)}, got {timeseries!r}",
-            argument="timeseries",
-        )
+    timeseries_module.check_format(timeseries)
     plant = resolve_params(params)
     duration = resolve_duration(task, duration, plant.control_period)
     seed = validate_seed(seed)

@@ -29,11 +29,12 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from knee_testbed import metrics as metrics_module
+from knee_testbed import tables
 from knee_testbed import timeseries as timeseries_module
 from knee_testbed.errors import InvalidInputError, InvalidRunFolderError
 from knee_testbed.output import CONFIG_FILE, check_out, provenance, staged_folder, write_json
@@ -50,6 +51,9 @@ from knee_testbed.run_inputs import (
 )
 from knee_testbed.timeseries import Recorder
 from knee_testbed.video.settings import VideoSettings
+
+if TYPE_CHECKING:
+    import pandas
 
 ABSURD_ANGLE = math.pi
 """|knee angle| beyond this (rad) is a diverged simulation, not a knee."""
@@ -104,6 +108,30 @@ class Result:
         if self.path is None or not (self.path / "video.mp4").is_file():
             return None
         return self.path / "video.mp4"
+
+    def to_dataframe(self) -> pandas.DataFrame:
+        """The timeseries as a pandas DataFrame (pandas: the ``[analysis]`` extra).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per timeseries column, one row per control step, in the order
+            ``knee_testbed.timeseries.COLUMNS`` gives (a folder read back: its file's);
+            ``attrs["units"]`` maps each column to its unit (``"rad"``, ``"V"``).
+
+        Raises
+        ------
+        knee_testbed.tables.MissingExtraError
+            If pandas is not installed (one line: ``pip install 'knee-testbed[analysis]'``).
+
+        Examples
+        --------
+        >>> import knee_testbed
+        >>> frame = knee_testbed.run_experiment("pid", duration=0.5).to_dataframe()  # doctest: +SKIP
+        >>> frame.attrs["units"]["knee_angle"], len(frame)  # doctest: +SKIP
+        ('rad', 500)
+        """
+        return tables.to_dataframe(self.timeseries, timeseries_module.UNITS)
 
     def summary(self) -> str:
         """The metrics as aligned ``key value`` lines.
@@ -199,8 +227,9 @@ def run_experiment(
     video : bool or VideoSettings, default True
         With ``out``: ``video.mp4`` with the default settings, none (False), or with
         these (fps, size, quality).
-    timeseries : {"csv", "npz"}, default "csv"
-        With ``out``: ``timeseries.csv``, or ``timeseries.npz`` (exact float64).
+    timeseries : {"csv", "npz", "parquet"}, default "csv"
+        With ``out``: ``timeseries.csv``, or ``timeseries.npz`` or ``.parquet`` (exact
+        float64; Parquet needs pyarrow, the ``[analysis]`` extra).
     progress : bool, default False
         Show a progress bar in simulated seconds.
     on_progress : callable, optional
@@ -219,6 +248,8 @@ def run_experiment(
         ``task_kwargs``...), before anything is simulated or written.
     UnsafeOutputError
         If ``out`` is a folder the testbed did not write.
+    knee_testbed.tables.MissingExtraError
+        If ``timeseries="parquet"`` and pyarrow is not installed, before anything is run.
     GLUnavailableError
         If a video is asked for and no OpenGL library renders
         (``knee_testbed.video.gl``).
@@ -254,11 +285,7 @@ def run_experiment(
 
     validate_task(task)
     features = fidelity_features(fidelity)
-    if timeseries not in timeseries_module.FORMATS:
-        raise InvalidInputError(
-            f"choose one of {', '.join(timeseries_module.FORMATS)}, got {timeseries!r}",
-            argument="timeseries",
-        )
+    timeseries_module.check_format(timeseries)
     plant = resolve_params(params)
     duration = resolve_duration(task, duration, plant.control_period)
     seed = validate_seed(seed)
@@ -479,7 +506,7 @@ def _write_folder(result: Result, folder: Path, timeseries: str) -> None:
 
 
 def load_result(folder: str | Path) -> Result:
-    """A run folder read back (config, metrics, timeseries: CSV or NPZ).
+    """A run folder read back (config, metrics, timeseries: CSV, NPZ or Parquet).
 
     Parameters
     ----------
@@ -497,6 +524,8 @@ def load_result(folder: str | Path) -> Result:
     InvalidRunFolderError
         If config.json or metrics.json is missing or not JSON, or the timeseries file
         is missing or unreadable.
+    knee_testbed.tables.MissingExtraError
+        If the timeseries is a Parquet file and pyarrow is not installed.
 
     Examples
     --------

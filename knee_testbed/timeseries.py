@@ -1,5 +1,5 @@
 """A run's timeseries: its columns (name, unit, meaning), recorded one row per control step,
-written as ``timeseries.csv`` or ``timeseries.npz`` and read back.
+written as ``timeseries.csv``, ``timeseries.npz`` or ``timeseries.parquet`` and read back.
 
 A run that writes a folder records into a file-backed table in its staging folder and
 releases the pages it has written every ``FLUSH_ROWS`` rows, so the memory a run holds does
@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from knee_testbed import tables
 from knee_testbed.errors import InvalidInputError, InvalidRunFolderError
 
 
@@ -72,11 +73,18 @@ COLUMN_TABLE: tuple[Column, ...] = (
 """Every column of timeseries.csv, in order (``knee-testbed list --columns``)."""
 
 COLUMNS: tuple[str, ...] = tuple(column.name for column in COLUMN_TABLE)
+UNITS: dict[str, str] = {column.name: column.unit for column in COLUMN_TABLE}
+"""Column -> its unit, from ``COLUMN_TABLE``."""
 INTEGER_COLUMNS: frozenset[str] = frozenset({"contact"})
 
-FORMATS: tuple[str, ...] = ("csv", "npz")
-"""File formats of a run's timeseries: ``timeseries.csv`` (text, 10 significant digits) or
-``timeseries.npz`` (numpy's zip of float64 arrays: exact, about 70 % of the CSV's size)."""
+FORMATS: tuple[str, ...] = ("csv", "npz", "parquet")
+"""File formats of a run's timeseries: ``timeseries.csv`` (text, 10 significant digits),
+``timeseries.npz`` (numpy's zip of float64 arrays: exact, about 70 % of the CSV's size) or
+``timeseries.parquet`` (exact, the units in its schema; needs pyarrow, the ``[analysis]``
+extra)."""
+
+FILES: tuple[str, ...] = tuple(f"timeseries.{fmt}" for fmt in FORMATS)
+"""A run folder's timeseries file, one name per format, in the order ``find`` looks."""
 
 FLUSH_ROWS = 1 << 16
 """Rows recorded between two releases of a file-backed table's written pages."""
@@ -192,8 +200,33 @@ class Recorder:
             self.path = None
 
 
+def check_format(fmt: str, argument: str = "timeseries") -> None:
+    """Refuses a timeseries format that is unknown, or whose package is not installed.
+
+    Parameters
+    ----------
+    fmt : str
+        The format asked for.
+    argument : str, default "timeseries"
+        The argument that holds it, named by the error.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``fmt`` is not one of ``FORMATS``.
+    knee_testbed.tables.MissingExtraError
+        If it is ``"parquet"`` and pyarrow is not installed.
+    """
+    if fmt not in FORMATS:
+        raise InvalidInputError(
+            f"choose one of {', '.join(FORMATS)}, got {fmt!r}", argument=argument
+        )
+    if fmt == "parquet":
+        tables.require("pyarrow", "a Parquet timeseries", argument=argument)
+
+
 def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> Path:
-    """Writes ``timeseries.csv`` or ``timeseries.npz`` of ``series`` in ``folder``.
+    """Writes ``timeseries.<fmt>`` of ``series`` in ``folder``.
 
     Parameters
     ----------
@@ -202,7 +235,8 @@ def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> P
     series : mapping of str to numpy.ndarray
         Every column of ``COLUMNS``, equal lengths.
     fmt : str
-        One of ``FORMATS``: ``"csv"`` (default, 10 significant digits) or ``"npz"``.
+        One of ``FORMATS``: ``"csv"`` (default, 10 significant digits), ``"npz"`` or
+        ``"parquet"`` (both exact; Parquet keeps each column's unit in its schema).
 
     Returns
     -------
@@ -211,9 +245,14 @@ def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> P
 
     Raises
     ------
-    ValueError
+    InvalidInputError
         If ``fmt`` is not one of ``FORMATS``.
+    knee_testbed.tables.MissingExtraError
+        If ``fmt`` is ``"parquet"`` and pyarrow is not installed.
     """
+    if fmt == "parquet":
+        columns = {name: series[name] for name in COLUMNS}
+        return tables.write_parquet(folder / "timeseries.parquet", columns, UNITS)
     if fmt == "npz":
         path = folder / "timeseries.npz"
         np.savez(path, **{name: np.asarray(series[name]) for name in COLUMNS})
@@ -234,7 +273,7 @@ def write(folder: Path, series: Mapping[str, np.ndarray], fmt: str = "csv") -> P
 
 
 def find(folder: str | Path) -> Path:
-    """The timeseries file of a run folder (CSV or NPZ).
+    """The timeseries file of a run folder (CSV, NPZ or Parquet).
 
     Parameters
     ----------
@@ -244,20 +283,19 @@ def find(folder: str | Path) -> Path:
     Returns
     -------
     pathlib.Path
-        Its ``timeseries.csv``, else its ``timeseries.npz``.
+        The first of ``FILES`` it holds: its ``timeseries.csv``, else ``.npz``, else
+        ``.parquet``.
 
     Raises
     ------
-    ValueError
-        If the folder has neither.
+    InvalidRunFolderError
+        If the folder has none of them.
     """
     folder = Path(folder)
-    for name in ("timeseries.csv", "timeseries.npz"):
+    for name in FILES:
         if (folder / name).is_file():
             return folder / name
-    raise InvalidRunFolderError(
-        f"{folder}: no timeseries.csv or timeseries.npz (not a run folder?)"
-    )
+    raise InvalidRunFolderError(f"{folder}: no {', '.join(FILES)} (not a run folder?)")
 
 
 def read(path: str | Path) -> dict[str, np.ndarray]:
@@ -269,7 +307,7 @@ def read(path: str | Path) -> dict[str, np.ndarray]:
     Parameters
     ----------
     path : str or pathlib.Path
-        A ``timeseries.csv`` or ``timeseries.npz`` (by its suffix).
+        A ``timeseries.csv``, ``.npz`` or ``.parquet`` (by its suffix).
 
     Returns
     -------
@@ -278,12 +316,16 @@ def read(path: str | Path) -> dict[str, np.ndarray]:
 
     Raises
     ------
-    ValueError
-        If the file cannot be read or parsed, or a CSV row's length differs from its
-        header's.
+    InvalidRunFolderError
+        If the file cannot be read or parsed, a CSV row's length differs from its
+        header's, or a Parquet column is not numbers.
+    knee_testbed.tables.MissingExtraError
+        If it is a Parquet file and pyarrow is not installed.
     """
     path = Path(path)
-    if path.suffix == ".npz":
+    if path.suffix == ".parquet":
+        series = tables.read_parquet(path)
+    elif path.suffix == ".npz":
         try:
             with np.load(path) as data:
                 series = {name: np.array(data[name]) for name in data.files}
