@@ -21,8 +21,8 @@ demo: $(STAMP)
 	$(BIN)/knee-testbed compare --controllers all --out renders/demo
 
 test: $(STAMP)
-	$(BIN)/ruff check knee_testbed controllers tests
-	$(BIN)/ruff format --check knee_testbed controllers tests
+	$(BIN)/ruff check knee_testbed controllers tests examples
+	$(BIN)/ruff format --check knee_testbed controllers tests examples
 	$(MAKE) --no-print-directory docs
 	$(BIN)/python -m pytest -q -n auto  # one process per core (xdist): about 10 min on 2 cores from a fresh clone (2026-12-17)
 
@@ -39,11 +39,11 @@ bench: $(STAMP)
 	$(BIN)/knee-testbed bench
 
 lint: $(STAMP)
-	$(BIN)/ruff check knee_testbed controllers tests
+	$(BIN)/ruff check knee_testbed controllers tests examples
 
 format: $(STAMP)
-	$(BIN)/ruff format knee_testbed controllers tests
-	$(BIN)/ruff check --fix knee_testbed controllers tests
+	$(BIN)/ruff format knee_testbed controllers tests examples
+	$(BIN)/ruff check --fix knee_testbed controllers tests examples
 
 clean:
 	rm -rf $(VENV) build *.egg-info docs/_build docs/_autosummary
