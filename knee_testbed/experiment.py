@@ -106,19 +106,45 @@ class Result:
         return self.path / "video.mp4"
 
     def summary(self) -> str:
-        """The metrics as aligned ``key value`` lines.
+        """The metrics as aligned ``key value unit`` lines, angles in degrees.
 
         Returns
         -------
         str
-            One line per metric, indented two spaces: floats to 6 significant digits,
-            anything else as JSON (``null``, ``true``).
+            One line per metric, indented two spaces: an angle (``metrics.ANGLE_METRICS``)
+            in deg, an angular speed in deg/s, a share in %, another number in its unit
+            (``metrics.METRICS``), to 4 significant digits; ``-`` for None, ``yes``/``no``
+            for a flag.
         """
-        lines = []
-        for key, value in self.metrics.items():
-            text = f"{value:.6g}" if isinstance(value, float) else json.dumps(value)
-            lines.append(f"  {key:<22} {text}")
-        return "\n".join(lines)
+        return "\n".join(
+            f"  {key:<22} {_printed(key, value)}" for key, value in self.metrics.items()
+        )
+
+
+_EXTRA_UNITS = {"diverged_at": "s", "render_time": "s"}
+"""Units of the metrics.json keys a run adds beside ``metrics.METRICS``."""
+
+
+def _printed(key: str, value: Any) -> str:
+    """A metric as ``summary`` prints it: its value with its unit, angles in degrees."""
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if not isinstance(value, (int, float)):
+        return str(value)
+    metric = metrics_module.METRICS.get(key)
+    if key in metrics_module.ANGLE_METRICS:
+        return f"{math.degrees(value):.4g} deg"
+    if key.endswith("_fraction"):
+        return f"{100 * value:.4g} %"
+    if key == "realtime_factor":
+        return f"{value:.4g} x real time"
+    if metric is not None and metric.unit == "rad/s":
+        return f"{math.degrees(value):.4g} deg/s"
+    unit = metric.unit if metric is not None else _EXTRA_UNITS.get(key, "")
+    text = str(value) if isinstance(value, int) else f"{value:.4g}"
+    return f"{text} {unit}".rstrip()
 
 
 class _DivergenceError(Exception):
@@ -292,14 +318,8 @@ def run_experiment(
     }
     if isinstance(controller, str):
         config["command"] = run_command(config)
-    else:  # a Python object: no command line can rebuild it
-        origin = f"{type(controller).__module__}.{type(controller).__qualname__}"
-        config["command"] = None
-        config["python_policy"] = origin
-        config["rerun"] = (
-            f"the run used the Python policy {origin}; repeat it with"
-            " knee_testbed.rerun(folder, controller=<the same policy>)"
-        )
+    else:
+        config.update(_policy_record(controller, config))
     config.update(provenance("run"))
     if out is None:
         return _simulate(env, policy, name, duration, config, None, None, progress, on_progress)
@@ -310,6 +330,34 @@ def run_experiment(
         _write_folder(result, staging, timeseries)
     result.path = check_out(out)
     return result
+
+
+def _policy_record(policy: Any, config: Mapping[str, Any]) -> dict[str, Any]:
+    """What a run's config.json says of a Python object given as its controller: where it
+    comes from, its reference and the command that repeats it when another process can
+    import it, and how to repeat the run."""
+    from knee_testbed.user_controllers import importable_reference, origin
+
+    source = origin(policy)
+    reference = importable_reference(policy)
+    if reference is None:  # no command line can rebuild it
+        how = (
+            f"the run used the Python policy {source}, which cannot be imported by name;"
+            " repeat it with knee_testbed.rerun(folder, controller=<the same policy>)"
+        )
+        command = None
+    else:
+        how = (
+            f"the run used the Python policy {source}; repeat it with"
+            f" knee_testbed.rerun(folder, controller={reference!r})"
+        )
+        command = run_command({**config, "controller": reference})
+    return {
+        "command": command,
+        "python_policy": source,
+        "python_policy_reference": reference,
+        "rerun": how,
+    }
 
 
 def _simulate(
@@ -544,7 +592,9 @@ def rerun(
 ) -> Result:
     """Repeats a run from its config.json (or folder): same parameters, gains, seed.
 
-    A run of a Python policy (not a registry name) needs that policy again as ``controller``.
+    A run of a Python policy (not a registry name) needs that policy again as
+    ``controller``: the object, or its ``package.module:name`` reference, which its
+    config.json records (``python_policy_reference``) when another process can import it.
 
     Parameters
     ----------
@@ -553,7 +603,8 @@ def rerun(
     controller : str or callable, optional
         The controller to run instead of the recorded name (required for a run of a
         Python policy); one given as an object gets none of the recorded gains (a
-        ``Controller`` subclass is built with its defaults).
+        ``Controller`` subclass is built with its defaults), a reference to a Python
+        policy's class the gains that run was given.
     out : str or Path, optional
         Where the rerun is written; without it nothing is written.
     video : bool or VideoSettings, optional
@@ -573,7 +624,8 @@ def rerun(
         If there is no readable config.json, or it is not a run's (``argument="config"``).
     InvalidInputError
         If the run was of a Python policy and ``controller`` is not given
-        (``argument="controller"``), or the config holds a value out of range.
+        (``argument="controller"``, saying how to repeat it), or the config holds a value
+        out of range.
     UnsafeOutputError
         If ``out`` is a folder the testbed did not write.
 
@@ -606,7 +658,9 @@ def rerun(
         if config.get("python_policy"):
             raise InvalidInputError(config["rerun"], argument="controller")
         controller = config["controller"]
-    gains = config["gains"] if isinstance(controller, str) else None
+    # A Python policy's recorded gains are its own attributes, not ones to give it again.
+    recorded = config.get("gain_overrides") if config.get("python_policy") else config["gains"]
+    gains = recorded if isinstance(controller, str) else None
     if video is None:
         video = VideoSettings(**config["video"]) if config.get("video") else False
     return run_experiment(

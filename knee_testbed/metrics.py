@@ -4,23 +4,20 @@ The timeseries is sampled once per control step: row k holds the state at t_k, t
 command u_k computed from the observation at t_k and applied over [t_k, t_k + h), and
 the mount play hinge's contact state (-1 lower end, 0 inside the gap, +1 upper end).
 
-- ``rms_error``, ``max_abs_error``: of e = reference - knee angle, rad, over the whole run;
-- ``oscillation_rms``: RMS of e's part above ``OSCILLATION_CUTOFF_HZ`` (zero-phase
-  high-pass) over the second half of the run, rad: a sustained oscillation of the knee
-  about its reference (None for runs shorter than ``MIN_OSCILLATION_WINDOW`` s);
-- ``mean_abs_u`` (V) and ``saturation_fraction`` (share of steps with |u| at the limit);
-- ``gap_fraction``: share of steps with the mount play hinge strictly inside its gap;
-- ``gap_crossings``: traversals of the gap, from one end to the other;
-- ``max_impact_speed``: largest relative speed (rad/s) of the mount play hinge on
-  reaching a gap end, taken at the last sample inside the gap before the contact (from
-  the hinge's own velocity when given, else from differences of its angle);
-- ``gap_jerks``: traversals of the whole dead zone by the motor in under ``JERK_SECONDS``
+Each metrics.json key's unit and meaning are declared once, in ``METRICS``
+(``knee-testbed list --columns`` prints them). How some are measured:
+
+- ``oscillation_rms``: a zero-phase high-pass at ``OSCILLATION_CUTOFF_HZ`` of the error
+  over the run's second half, a sustained oscillation of the knee about its reference;
+  runs of 8 s or more (a second half of ``MIN_OSCILLATION_WINDOW``) get one;
+- ``max_impact_speed``: the mount play hinge's speed at the last sample inside the gap
+  before a contact (from the hinge's own velocity when given, else from differences of
+  its angle);
+- ``gap_jerks``: traversals of the whole dead zone faster than ``JERK_SECONDS``
   (``jerks``);
-- ``sim_time``, ``wall_time`` (simulation only: controller and physics), ``realtime_factor``;
-- step-like tasks (a constant target from ``step_time`` on) add ``overshoot_pct``,
-  ``rise_time``, ``settling_time`` (``knee_testbed.step_metrics``, from the step on),
-  ``steady_state_error`` (target minus the mean knee angle) and ``limit_cycle_amplitude``
-  (its peak-to-peak), both over the last quarter of the run.
+- the step-task keys (a constant target from ``step_time`` on) come from
+  ``knee_testbed.step_metrics``, from the step on; the steady state and the limit cycle
+  are over the last quarter of the run.
 
 Undefined values (never rising, never settling) are ``None``, which is ``null`` in JSON.
 """
@@ -47,6 +44,8 @@ class Metric:
         The key in metrics.json.
     unit : str
         Its unit (``""`` for a count or a share).
+    doc : str
+        What it measures, one line.
     is_angle : bool
         In radians; reports show it in degrees too (default False).
     lower_is_better : bool
@@ -55,30 +54,89 @@ class Metric:
 
     key: str
     unit: str
+    doc: str
     is_angle: bool = False
     lower_is_better: bool = False
 
 
 _TRACKING = (
-    Metric("rms_error", "rad", is_angle=True, lower_is_better=True),
-    Metric("max_abs_error", "rad", is_angle=True, lower_is_better=True),
-    Metric("oscillation_rms", "rad", is_angle=True, lower_is_better=True),
-    Metric("mean_abs_u", "V", lower_is_better=True),
-    Metric("saturation_fraction", "", lower_is_better=True),
-    Metric("gap_fraction", ""),
+    Metric(
+        "rms_error",
+        "rad",
+        "RMS of e = reference - knee angle over the whole run",
+        is_angle=True,
+        lower_is_better=True,
+    ),
+    Metric(
+        "max_abs_error",
+        "rad",
+        "largest |e| over the whole run",
+        is_angle=True,
+        lower_is_better=True,
+    ),
+    Metric(
+        "oscillation_rms",
+        "rad",
+        "RMS of e above 0.5 Hz over the run's second half (runs of 8 s or more)",
+        is_angle=True,
+        lower_is_better=True,
+    ),
+    Metric("mean_abs_u", "V", "mean |u|, the command after its limit", lower_is_better=True),
+    Metric(
+        "saturation_fraction",
+        "",
+        "share of control steps with |u| at the command limit",
+        lower_is_better=True,
+    ),
+    Metric("gap_fraction", "", "share of control steps with the mount play hinge inside its gap"),
     # Not "lower is better": a law that never crosses the gap on a reversing reference
     # has stopped following it.
-    Metric("gap_crossings", ""),
-    Metric("max_impact_speed", "rad/s", lower_is_better=True),
-    Metric("gap_jerks", "", lower_is_better=True),
+    Metric("gap_crossings", "", "traversals of the mount gap, from one end to the other"),
+    Metric(
+        "max_impact_speed",
+        "rad/s",
+        "largest speed of the mount play hinge on reaching a gap end",
+        lower_is_better=True,
+    ),
+    Metric(
+        "gap_jerks",
+        "",
+        "traversals of the whole dead zone by the motor in under 0.5 s",
+        lower_is_better=True,
+    ),
 )
-_TIMING = (Metric("sim_time", "s"), Metric("wall_time", "s"), Metric("realtime_factor", ""))
+_TIMING = (
+    Metric("sim_time", "s", "simulated time"),
+    Metric("wall_time", "s", "wall time of the simulation alone (controller and physics)"),
+    Metric("realtime_factor", "", "sim_time / wall_time"),
+)
 _STEP = (
-    Metric("overshoot_pct", "%", lower_is_better=True),
-    Metric("rise_time", "s", lower_is_better=True),
-    Metric("settling_time", "s", lower_is_better=True),
-    Metric("steady_state_error", "rad", is_angle=True),
-    Metric("limit_cycle_amplitude", "rad", is_angle=True, lower_is_better=True),
+    Metric(
+        "overshoot_pct",
+        "%",
+        "step tasks: excursion beyond the target, in % of the step",
+        lower_is_better=True,
+    ),
+    Metric("rise_time", "s", "step tasks: from 10 % to 90 % of the step", lower_is_better=True),
+    Metric(
+        "settling_time",
+        "s",
+        "step tasks: until the knee stays within 2 % of the step",
+        lower_is_better=True,
+    ),
+    Metric(
+        "steady_state_error",
+        "rad",
+        "step tasks: target minus the mean knee angle over the last quarter of the run",
+        is_angle=True,
+    ),
+    Metric(
+        "limit_cycle_amplitude",
+        "rad",
+        "step tasks: peak-to-peak knee angle over the last quarter of the run",
+        is_angle=True,
+        lower_is_better=True,
+    ),
 )
 
 METRICS: dict[str, Metric] = {m.key: m for m in (*_TRACKING, *_TIMING, *_STEP)}
@@ -96,7 +154,8 @@ OSCILLATION_CUTOFF_HZ = 0.5
 below the knee's 4 Hz limit cycles and the laws' kHz chatter."""
 
 MIN_OSCILLATION_WINDOW = 4.0
-"""The second half of the run must last this long (two periods of the cutoff), s."""
+"""The second half of the run must last this long (two periods of the cutoff), s: runs of
+8 s or more get an ``oscillation_rms``."""
 
 JERK_SECONDS = 0.5
 """A traversal of the whole dead zone by the motor faster than this is a jerk (thesis sec.
@@ -206,15 +265,19 @@ def oscillation_rms(t: np.ndarray, error: np.ndarray) -> float | None:
     Returns
     -------
     float or None
-        rad (zero-phase 2nd-order Butterworth high-pass); None if the second half lasts
-        less than ``MIN_OSCILLATION_WINDOW``.
+        rad (zero-phase 2nd-order Butterworth high-pass); None for a run (its samples,
+        one control step each) shorter than 2 x ``MIN_OSCILLATION_WINDOW``, 8 s.
     """
     from scipy.signal import butter, sosfiltfilt
 
     half = error[error.size // 2 :]
-    if t.size < 2 or (t[-1] - t[0]) / 2 < MIN_OSCILLATION_WINDOW:
+    if t.size < 2 or t[-1] <= t[0]:
         return None
     rate = (t.size - 1) / (t[-1] - t[0])
+    # Each sample stands for one control step, so the run lasts t.size / rate (8 s for
+    # samples up to 8 s - h), rounding aside.
+    if t.size / rate < 2 * MIN_OSCILLATION_WINDOW * (1 - 1e-9):
+        return None
     highpass = butter(2, OSCILLATION_CUTOFF_HZ, btype="highpass", fs=rate, output="sos")
     return float(np.sqrt(np.mean(sosfiltfilt(highpass, half) ** 2)))
 

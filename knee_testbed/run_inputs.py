@@ -223,30 +223,32 @@ def validate_seed(seed: Any, name: str = "seed") -> int:
     return int(seed)
 
 
-def default_out(*parts: str) -> Path:
-    """``renders/<parts joined by ->-<date>-<time to the millisecond>`` under the current
-    folder, with a counter appended while that name (or a folder being written under it)
-    exists: two runs started together never share a default folder.
+def default_out(*parts: str, parent: str | Path = "renders") -> Path:
+    """``<parent>/<parts joined by ->-<date>-<time to the millisecond>``, with a counter
+    appended while that name (or a folder being written under it) exists: two runs started
+    together never share a default folder.
 
     Parameters
     ----------
     *parts : str
         The name's leading words (``"pid", "track_sine", "seed0"``).
+    parent : str or Path, default "renders"
+        The folder it goes in (relative to the current folder unless absolute).
 
     Returns
     -------
     Path
-        A relative path ``renders/<name>``, not created.
+        ``parent / <name>``, not created.
     """
     now = datetime.datetime.now()
     stem = "-".join([*parts, now.strftime("%Y%m%d-%H%M%S-") + f"{now.microsecond // 1000:03d}"])
-    renders = Path("renders")
-    taken = {p.name for p in renders.iterdir()} if renders.is_dir() else set()
+    folder = Path(parent)
+    taken = {p.name for p in folder.iterdir()} if folder.is_dir() else set()
     name, counter = stem, 1
     while name in taken or any(t.startswith(f".{name}.") for t in taken):
         counter += 1
         name = f"{stem}-{counter}"
-    return renders / name
+    return folder / name
 
 
 def param_overrides(params: KneeParams) -> dict[str, float]:

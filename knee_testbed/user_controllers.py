@@ -263,3 +263,23 @@ def reference_of(policy: Any, argument: str = "controller") -> str:
             argument=argument,
         )
     return reference
+
+
+def importable_reference(policy: Any) -> str | None:
+    """The ``package.module:name`` reference of ``policy`` if another process can import it.
+
+    Parameters
+    ----------
+    policy : object
+        A function, a class or an instance.
+
+    Returns
+    -------
+    str or None
+        The reference (:func:`reference_of`), or None for a lambda, a closure, an
+        instance, or anything defined in ``__main__``.
+    """
+    try:
+        return reference_of(policy)
+    except InvalidInputError:
+        return None

@@ -49,3 +49,26 @@ def test_oscillation_rms_sees_a_4_hz_cycle_and_not_the_reference():
     assert oscillation_rms(t, slow) < np.radians(0.01)
     assert oscillation_rms(t, slow + cycle) == pytest.approx(np.radians(2) / np.sqrt(2), rel=0.01)
     assert oscillation_rms(t[:5000], cycle[:5000]) is None  # a 5 s run: too short to tell
+
+
+@pytest.mark.parametrize(
+    ("metrics", "reason"),
+    [
+        (_metrics(1.0), "RMS 1.00 deg, within the 3.00 deg limit"),
+        (_metrics(3.2), "RMS 3.20 deg, over the 3.00 deg limit"),
+        (_metrics(1.0, 1.67), "1.67 deg RMS above 0.5 Hz, over the 1 deg limit"),
+        (_metrics(19.0), "RMS 19.00 deg, over the 18.72 deg limit, 90 % of the 0 V run's"),
+    ],
+)
+def test_each_reason_is_one_clause_with_the_limit_and_its_unit(metrics, reason):
+    _, said = verdict(metrics, reference_peak=PEAK, baseline_rms=ZERO_RMS)
+    assert said == reason
+    assert "(" not in said  # shown in brackets after the verdict: none nested inside
+
+
+def test_an_8_s_run_gets_an_oscillation_and_a_shorter_one_none():
+    h = 0.01  # the default control period: the last sample of an 8 s run is at 7.99 s
+    t = np.arange(800) * h
+    cycle = np.radians(2) * np.sin(2 * np.pi * 4 * t)
+    assert oscillation_rms(t, cycle) == pytest.approx(np.radians(2) / np.sqrt(2), rel=0.02)
+    assert oscillation_rms(t[:799], cycle[:799]) is None

@@ -107,6 +107,31 @@ def print_table(
         print(f"  {result.controller:<17}{cells}  {label} ({reason})")
 
 
+def run_count(controllers: int, seeds: int) -> str:
+    """How many runs a comparison made, as its first line says it.
+
+    Parameters
+    ----------
+    controllers : int
+        The compared controllers.
+    seeds : int
+        The seeds each ran with.
+
+    Returns
+    -------
+    str
+        ``"<n> runs"``, with ``(<controllers> controllers x <seeds> seeds)`` for several
+        seeds.
+
+    Examples
+    --------
+    >>> run_count(3, 1), run_count(3, 3)
+    ('3 runs', '9 runs (3 controllers x 3 seeds)')
+    """
+    total = f"{controllers * seeds} run{'s' if controllers * seeds != 1 else ''}"
+    return total if seeds == 1 else f"{total} ({controllers} controllers x {seeds} seeds)"
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs the comparison into ``--out`` (default ``renders/compare-<task>-<time>``) and
     prints its table (unless ``--quiet``) and its report's path.
@@ -155,8 +180,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         config = comparison.config
         print(
-            f"{len(comparison.results)} runs of {config['duration']:g} s on {args.task}"
-            f" in {time.perf_counter() - start:.1f} s"
+            f"{run_count(len(comparison.results), len(config['seeds']))} of"
+            f" {config['duration']:g} s on {args.task} in {time.perf_counter() - start:.1f} s"
         )
         print_table(comparison.results, comparison.verdicts, comparison.spread)
         print(f"wrote {format_path(target)}")

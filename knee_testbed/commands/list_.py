@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def list_columns() -> None:
-    """Prints the timeseries columns (name, unit, meaning) and the metrics (key, unit)."""
+    """Prints the timeseries columns and the metrics, each with its unit and meaning
+    (``knee_testbed.timeseries.COLUMN_TABLE``, ``knee_testbed.metrics.METRICS``)."""
     from knee_testbed.metrics import METRICS
     from knee_testbed.timeseries import COLUMN_TABLE
 
@@ -32,7 +33,7 @@ def list_columns() -> None:
         print(f"  {column.name:<24} {column.unit:<7} {column.doc}")
     print("metrics (metrics.json; angles in rad, reports show degrees):")
     for key, metric in METRICS.items():
-        print(f"  {key:<24} {metric.unit or '1':<7}")
+        print(f"  {key:<24} {metric.unit or '1':<7} {metric.doc}")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,21 +1,24 @@
 """``knee-testbed rerun DIR``: runs a run folder's configuration again and says whether the
 trajectory came out bit-identical (every column the folder holds, at its stored precision).
 
-The new folder is ``--out`` (default ``renders/<DIR's name>-rerun-<time>``); its video is
-made as the original's was unless ``--no-video``. Exit status 0 when identical, 1 when the
+The new folder is ``--out`` (default ``<DIR's name>-rerun-<time>`` beside DIR); its video
+is made as the original's was unless ``--no-video``. A run of one's own Python function
+reruns with ``--controller package.module:name``, the reference its config.json records. Exit status 0 when identical, 1 when the
 trajectories differ (the first difference is printed), 2 on bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``DIR`` (the run folder), ``--out``, ``--no-video`` and ``--quiet``.
+    """``DIR`` (the run folder), ``--controller``, ``--out``, ``--no-video`` and ``--quiet``.
 
     Parameters
     ----------
@@ -23,7 +26,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         The sub-command's parser, filled in place.
     """
     parser.add_argument("folder", metavar="DIR", help="a run folder (it holds config.json)")
-    parser.add_argument("--out", default=None, metavar="NEW", help="where the rerun is written")
+    parser.add_argument(
+        "--controller",
+        default=None,
+        metavar="MODULE:NAME",
+        help="the controller of a run of your own Python function or class"
+        " (package.module:name; default: the recorded one)",
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        metavar="NEW",
+        help="where the rerun is written (default: DIR's name -rerun-<time>, beside DIR)",
+    )
     parser.add_argument("--no-video", action="store_true", help="skip the rerun's video")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -70,7 +85,7 @@ def first_difference(old: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    """Reruns ``DIR`` into ``--out`` (default ``renders/<DIR's name>-rerun-<time>``) and
+    """Reruns ``DIR`` into ``--out`` (default ``<DIR's name>-rerun-<time>`` beside DIR) and
     prints whether the stored trajectories are bit-identical, or where they first differ.
 
     Parameters
@@ -85,11 +100,13 @@ def run(args: argparse.Namespace) -> int:
 
     Raises
     ------
+    UsageError
+        For a run of a Python policy without ``--controller``: the line says which
+        ``--controller`` reruns it, or that only Python can.
     KneeTestbedError
         The library's refusals, shown as one line naming the flag (exit status 2):
-        ``InvalidRunFolderError`` for an unreadable run folder,
-        ``InvalidInputError`` for a run of a Python policy, ``UnsafeOutputError`` when
-        ``--out`` may not be written.
+        ``InvalidRunFolderError`` for an unreadable run folder, ``InvalidInputError``
+        for a bad value, ``UnsafeOutputError`` when ``--out`` may not be written.
     """
     from knee_testbed import timeseries
     from knee_testbed.experiment import format_path, load_result, rerun
@@ -97,9 +114,18 @@ def run(args: argparse.Namespace) -> int:
 
     folder = Path(args.folder)
     original = load_result(folder)
-    out = args.out if args.out is not None else default_out(f"{folder.resolve().name}-rerun")
+    if args.controller is None:
+        refuse_python_policy(original.config, args.folder)
+    beside = folder.resolve()
+    out = (
+        args.out
+        if args.out is not None
+        else default_out(f"{beside.name}-rerun", parent=format_path(beside.parent))
+    )
     video = False if args.no_video else None
-    result = rerun(folder, out=out, video=video, progress=not args.quiet)
+    result = rerun(
+        folder, controller=args.controller, out=out, video=video, progress=not args.quiet
+    )
     # Compare what was stored with what is stored now: the same format, the same precision.
     stored = timeseries.read(timeseries.find(result.path))
     difference = first_difference(original.timeseries, stored)
@@ -111,3 +137,34 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"differs from {format_path(folder)}: {difference}")
     return 1
+
+
+def refuse_python_policy(config: Mapping[str, Any], folder: str) -> None:
+    """Refuses to rerun a run of a Python policy without ``--controller``, saying how.
+
+    Parameters
+    ----------
+    config : mapping
+        The run's config.json.
+    folder : str
+        The run folder, as given.
+
+    Raises
+    ------
+    UsageError
+        When the config records a ``python_policy``: naming ``--controller`` with its
+        ``python_policy_reference`` when it has one, else ``knee_testbed.rerun``.
+    """
+    from knee_testbed.commands.flags import UsageError
+
+    source = config.get("python_policy")
+    if not source:
+        return
+    reference = config.get("python_policy_reference")
+    how = (
+        f"rerun it with --controller {reference}"
+        if isinstance(reference, str) and reference
+        else "no other process can import it by name; rerun it from Python with"
+        " knee_testbed.rerun(DIR, controller=<the same policy>)"
+    )
+    raise UsageError(f"{folder}: the run used the Python policy {source}; {how}")
