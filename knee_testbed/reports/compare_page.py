@@ -14,10 +14,45 @@ from typing import Any
 
 from knee_testbed.metrics import ANGLE_METRICS, LOWER_IS_BETTER, METRICS, TIMING_KEYS
 from knee_testbed.reports.style import PAGE_CSS, data_uri
+from knee_testbed.verdict import BASELINE
+
+
+def display_unit(key: str) -> str:
+    """The unit a metric is shown in on the page: deg for angles, % for shares.
+
+    Parameters
+    ----------
+    key : str
+        The metric's name.
+
+    Returns
+    -------
+    str
+        ``deg`` for an angle (``ANGLE_METRICS``), ``deg/s`` for an angular speed, ``%``
+        for a ``_fraction`` key, else the unit in ``METRICS`` (s for another ``_time``
+        key), or ``""`` for a count.
+    """
+    metric = METRICS.get(key)
+    unit = metric.unit if metric is not None else ("s" if key.endswith("_time") else "")
+    if key in ANGLE_METRICS:
+        return "deg"
+    if unit == "rad/s":
+        return "deg/s"
+    if key.endswith("_fraction"):
+        return "%"
+    return unit
+
+
+def _scale(key: str) -> float:
+    """The factor from metrics.json's value to the shown one, in ``display_unit(key)``."""
+    unit = display_unit(key)
+    if unit in ("deg", "deg/s"):
+        return math.degrees(1.0)
+    return 100.0 if unit == "%" else 1.0
 
 
 def format_metric(key: str, value: Any) -> str:
-    """A metric for the HTML table: radians with degrees, percentages, None as a dash.
+    """A metric for the HTML table, in the unit its column's header gives.
 
     Parameters
     ----------
@@ -29,8 +64,8 @@ def format_metric(key: str, value: Any) -> str:
     Returns
     -------
     str
-        HTML: a dash for None, ``yes``/``no``, an int as is, an angle in degrees with its
-        radians, another float to 4 significant digits, else the escaped text.
+        HTML: a dash for None, ``yes``/``no``, an int as is, a float in
+        ``display_unit(key)`` to 3 significant digits, else the escaped text.
     """
     if value is None:
         return "&ndash;"
@@ -39,14 +74,38 @@ def format_metric(key: str, value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        if key in ANGLE_METRICS:
-            return f"{math.degrees(value):.3g}&deg; <small>({value:.3g} rad)</small>"
-        return f"{value:.4g}"
+        return f"{value * _scale(key):.3g}"
     return html.escape(str(value))
 
 
+def _head(keys: Sequence[str], leading: Sequence[str]) -> str:
+    """Two header rows: the metrics' names, which may wrap at their underscores, above
+    their units; the ``leading`` columns span both."""
+    first = "".join(f'<th rowspan="2">{html.escape(name)}</th>' for name in leading)
+    names = "".join(
+        f"<th>{'_<wbr>'.join(html.escape(part) for part in key.split('_'))}</th>" for key in keys
+    )
+    units = "".join(f'<th class="unit">{html.escape(display_unit(key))}</th>' for key in keys)
+    return f"<thead><tr>{first}{names}</tr><tr>{units}</tr></thead>"
+
+
+TABLE_CSS = """
+table { font-size: 0.85em; } th, td { padding: 0.25em 0.4em; }
+th { white-space: normal; vertical-align: bottom; } th.unit { font-weight: normal; }
+td.verdict { white-space: normal; text-align: left; min-width: 10em; max-width: 14em; }
+"""
+"""The metrics tables' additions to ``PAGE_CSS``: tighter cells, headers that wrap at their
+underscores and a verdict that wraps, so that a step task's table (14 metrics) fits a
+1400 px page."""
+
 TIMING = frozenset({*TIMING_KEYS, "render_time", "video_frames"})
 """Columns about the computer, not the control: shown in a table of their own."""
+
+
+def _competes(result: Any) -> bool:
+    """Whether a run may be a column's best: not diverged, and not the zero command, the
+    baseline the laws are judged against."""
+    return not result.diverged and result.controller != BASELINE
 
 
 def _table(
@@ -58,30 +117,29 @@ def _table(
 ) -> str:
     best: dict[str, float] = {}
     for key in keys:
-        values = [r.metrics.get(key) for r in results if not r.diverged]
+        values = [r.metrics.get(key) for r in results if _competes(r)]
         numbers = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
         if len(numbers) > 1 and key in LOWER_IS_BETTER:
             best[key] = min(numbers, key=abs if key == "steady_state_error" else float)
-    head = "".join(f"<th>{html.escape(column_header(key))}</th>" for key in keys)
     rows = []
     for result in results:
         cells = []
         for key in keys:
             value = result.metrics.get(key)
-            mark = ' class="best"' if key in best and value == best[key] else ""
+            marked = _competes(result) and key in best and value == best[key]
+            mark = ' class="best"' if marked else ""
             cells.append(f"<td{mark}>{format_metric(key, value)}</td>")
         label, reason = verdicts.get(result.controller, ("", ""))
-        status = f"<td>{html.escape(label)} <small>({html.escape(reason)})</small></td>"
+        status = (
+            f'<td class="verdict">{html.escape(label)} <small>({html.escape(reason)})</small></td>'
+        )
         row_class = ' class="diverged"' if result.diverged else ""
         rows.append(
             f"<tr{row_class}><td>{html.escape(result.controller)}</td>"
             f"{status if verdict_column else ''}{''.join(cells)}</tr>"
         )
-    verdict_head = "<th>verdict</th>" if verdict_column else ""
-    return (
-        f"<table><thead><tr><th>controller</th>{verdict_head}{head}</tr></thead>"
-        f"<tbody>{''.join(rows)}</tbody></table>"
-    )
+    leading = ["controller", "verdict"] if verdict_column else ["controller"]
+    return f"<table>{_head(keys, leading)}<tbody>{''.join(rows)}</tbody></table>"
 
 
 SPREAD_KEYS = ("rms_error", "max_abs_error", "oscillation_rms", "mean_abs_u", "gap_fraction")
@@ -108,13 +166,12 @@ def seed_range(config: Mapping[str, Any]) -> str:
 def _spread_table(
     spread: Mapping[str, Mapping[str, Any]], verdicts: Mapping[str, tuple[str, str]]
 ) -> str:
-    head = "".join(f"<th>{html.escape(column_header(key))}</th>" for key in SPREAD_KEYS)
     rows = []
     for name, row in spread.items():
         cells = []
         for key in SPREAD_KEYS:
             mean, std = row.get(key, (None, None))
-            scale = math.degrees(1.0) if key in ANGLE_METRICS else 1.0
+            scale = _scale(key)
             text = "&ndash;" if mean is None else f"{mean * scale:.3g}"
             if mean is not None and std is not None and math.isfinite(std):
                 text += f" &plusmn; {std * scale:.2g}"
@@ -122,42 +179,15 @@ def _spread_table(
         label, reason = verdicts.get(name, ("", ""))
         diverged = f", {row['diverged']} diverged" if row["diverged"] else ""
         rows.append(
-            f"<tr><td>{html.escape(name)}</td><td>{html.escape(label)} <small>"
+            f'<tr><td>{html.escape(name)}</td><td class="verdict">{html.escape(label)} <small>'
             f"({html.escape(reason)}{diverged})</small></td>{''.join(cells)}</tr>"
         )
     return (
-        f"<table><thead><tr><th>controller</th><th>verdict</th>{head}</tr></thead>"
+        f"<table>{_head(SPREAD_KEYS, ['controller', 'verdict'])}"
         f"<tbody>{''.join(rows)}</tbody></table>"
         '<p class="meta">mean &plusmn; sample standard deviation over the seeds; the seed draws'
         " the play hinges' starting positions inside their gaps and the mesh gap's drift.</p>"
     )
-
-
-def column_header(key: str) -> str:
-    """A metric's column header with its unit: degrees for angles.
-
-    Parameters
-    ----------
-    key : str
-        The metric's name.
-
-    Returns
-    -------
-    str
-        ``"<key> (<unit>)"``: deg for angles, the unit in ``METRICS``, s for a ``_time``
-        key, ``share`` for a ``_fraction`` key; the key alone without a unit.
-    """
-    if key in ANGLE_METRICS:
-        return f"{key} (deg)"
-    metric = METRICS.get(key)
-    unit = (
-        metric.unit
-        if metric is not None and metric.unit
-        else ("s" if key.endswith("_time") else "")
-    )
-    if key.endswith("_fraction"):
-        unit = "share"
-    return f"{key} ({unit})" if unit else key
 
 
 def _video_tag(src: str, label: str) -> str:
@@ -239,7 +269,7 @@ def write_report(
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>{html.escape(title)}</title><style>{PAGE_CSS}</style></head><body>",
+        f"<title>{html.escape(title)}</title><style>{PAGE_CSS}{TABLE_CSS}</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
         f'<p class="meta">task <b>{html.escape(str(config.get("task")))}</b>, '
         f"{config.get('duration'):g} s, fidelity <b>{html.escape(str(config.get('fidelity')))}</b>, "
@@ -262,12 +292,13 @@ def write_report(
     )
     parts += [f"<h2>{title}</h2>", _table(results, control, verdicts or {})]
     parts.append(
-        '<p class="meta">Angles in degrees (radians in brackets), times in seconds, command in'
-        " volts; best value in each column in bold. Verdict: <i>works</i> is an RMS error at"
-        " most 10 % of the reference's peak, no sustained oscillation (under 1 deg RMS of the"
-        " error above 0.5 Hz over the run's second half), no divergence, and better than the"
-        " zero command (under 90 % of its RMS error); the first criterion a run fails names"
-        " its verdict.</p>"
+        '<p class="meta">Angles in degrees, angular speeds in deg/s, shares in %, times in'
+        " seconds, command in volts (metrics.json keeps SI units and radians); the best value"
+        " of each column among the laws, the zero command aside, in bold. Verdict: <i>works</i>"
+        " is an RMS error at most 10 % of the reference's peak, no sustained oscillation"
+        " (under 1 deg RMS of the error above 0.5 Hz over the run's second half), no"
+        " divergence, and better than the zero command (under 90 % of its RMS error); the"
+        " first criterion a run fails names its verdict.</p>"
     )
     if timing:
         parts += ["<h2>Timing</h2>", _table(results, timing, {}, verdict_column=False)]
