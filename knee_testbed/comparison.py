@@ -232,9 +232,9 @@ def compare(
     ['pid', 'robust', 'zero']
     >>> for name, (verdict, reason) in comparison.verdicts.items():  # doctest: +SKIP
     ...     print(f"{name:<7} {verdict}: {reason}")
-    pid     poor tracking: RMS 0.45 deg, over the 0.31 deg limit
-    robust  poor tracking: RMS 0.65 deg, over the 0.31 deg limit
-    zero    poor tracking: RMS 1.81 deg, over the 0.31 deg limit
+    pid     poor tracking: RMS 0.45 deg over the 0.31 deg limit
+    robust  poor tracking: RMS 0.65 deg over the 0.31 deg limit
+    zero    poor tracking: RMS 1.81 deg over the 0.31 deg limit
 
     Two seeds each, written as a comparison folder without videos:
 

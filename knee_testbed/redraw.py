@@ -225,7 +225,7 @@ def report(
     >>> [result.controller for result in made.results]  # doctest: +SKIP
     ['pid [pid-demo]', 'pid [pid-demo-again]']
     >>> made.verdicts["pid [pid-demo]"]  # doctest: +SKIP
-    ('poor tracking', 'RMS 0.36 deg, over the 0.16 deg limit')
+    ('poor tracking', 'RMS 0.36 deg over the 0.16 deg limit')
     >>> print(*sorted(p.name for p in made.path.iterdir()))  # doctest: +SKIP
     comparison.png config.json manifest.json plots report.html summary.csv
     """

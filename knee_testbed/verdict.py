@@ -57,7 +57,8 @@ def verdict(
     tuple of str
         (verdict, the numbers behind it): one clause with the measured value and the
         limit it was held to, each with its unit, e.g. ``("sustained oscillation",
-        "1.67 deg RMS above 0.5 Hz, over the 1 deg limit")``.
+        "1.67 deg RMS above 0.5 Hz over the 1 deg limit")``, without commas (it
+        goes in a CSV cell) or brackets (it is shown in some).
     """
     if metrics.get("diverged"):
         return "diverged", f"at t = {metrics.get('diverged_at')} s"
@@ -69,20 +70,20 @@ def verdict(
         limit = math.degrees(BASELINE_MARGIN * baseline_rms)
         return (
             "no better than 0 V",
-            f"RMS {rms_deg:.2f} deg, over the {limit:.2f} deg limit,"
+            f"RMS {rms_deg:.2f} deg over the {limit:.2f} deg limit:"
             f" {BASELINE_MARGIN * 100:g} % of the 0 V run's",
         )
     oscillation = metrics.get("oscillation_rms")
     if oscillation is not None and math.degrees(oscillation) >= SUSTAINED_OSCILLATION_DEG:
         return (
             "sustained oscillation",
-            f"{math.degrees(oscillation):.2f} deg RMS above {OSCILLATION_CUTOFF_HZ:g} Hz,"
+            f"{math.degrees(oscillation):.2f} deg RMS above {OSCILLATION_CUTOFF_HZ:g} Hz"
             f" over the {SUSTAINED_OSCILLATION_DEG:g} deg limit",
         )
     acceptable = math.degrees(ACCEPTABLE_FRACTION * reference_peak)
     if rms_deg > acceptable * (1 + 1e-9):  # at the bound is acceptable, rounding aside
-        return "poor tracking", f"RMS {rms_deg:.2f} deg, over the {acceptable:.2f} deg limit"
-    return "works", f"RMS {rms_deg:.2f} deg, within the {acceptable:.2f} deg limit"
+        return "poor tracking", f"RMS {rms_deg:.2f} deg over the {acceptable:.2f} deg limit"
+    return "works", f"RMS {rms_deg:.2f} deg within the {acceptable:.2f} deg limit"
 
 
 def verdicts(
@@ -121,6 +122,6 @@ def verdicts(
         rms = None if result.controller == BASELINE else baseline_rms
         label, reason = verdict(metrics_of(result), reference_peak=peak, baseline_rms=rms)
         if across is not None:
-            reason = f"mean of {across[result.controller]['runs']} seeds, {reason}"
+            reason = f"mean of {across[result.controller]['runs']} seeds: {reason}"
         out[result.controller] = (label, reason)
     return out

@@ -54,16 +54,16 @@ def test_oscillation_rms_sees_a_4_hz_cycle_and_not_the_reference():
 @pytest.mark.parametrize(
     ("metrics", "reason"),
     [
-        (_metrics(1.0), "RMS 1.00 deg, within the 3.00 deg limit"),
-        (_metrics(3.2), "RMS 3.20 deg, over the 3.00 deg limit"),
-        (_metrics(1.0, 1.67), "1.67 deg RMS above 0.5 Hz, over the 1 deg limit"),
-        (_metrics(19.0), "RMS 19.00 deg, over the 18.72 deg limit, 90 % of the 0 V run's"),
+        (_metrics(1.0), "RMS 1.00 deg within the 3.00 deg limit"),
+        (_metrics(3.2), "RMS 3.20 deg over the 3.00 deg limit"),
+        (_metrics(1.0, 1.67), "1.67 deg RMS above 0.5 Hz over the 1 deg limit"),
+        (_metrics(19.0), "RMS 19.00 deg over the 18.72 deg limit: 90 % of the 0 V run's"),
     ],
 )
 def test_each_reason_is_one_clause_with_the_limit_and_its_unit(metrics, reason):
     _, said = verdict(metrics, reference_peak=PEAK, baseline_rms=ZERO_RMS)
     assert said == reason
-    assert "(" not in said  # shown in brackets after the verdict: none nested inside
+    assert "(" not in said and "," not in said  # shown in brackets; in a CSV cell
 
 
 def test_an_8_s_run_gets_an_oscillation_and_a_shorter_one_none():
