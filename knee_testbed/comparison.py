@@ -124,31 +124,31 @@ def run_all(jobs: list[dict[str, Any]], n_jobs: int, progress: bool) -> list[Res
     Exception
         The first error a run raised (``KneeTestbedError`` for its bad input).
     """
-    from tqdm import tqdm
-
     from knee_testbed.executors import map_ordered
+    from knee_testbed.progress import progress_bar
 
     total = round(sum(job["duration"] for job in jobs), 3)
     reached: dict[str, float] = {}
     finished: list[str] = []
     lock = threading.Lock()
-    with tqdm(
-        total=total, desc="runs (simulated s, video included)", unit="s", disable=not progress
-    ) as bar:
+    with progress_bar(total, "runs", "simulated s", enabled=progress) as bar:
 
         def advance(message: tuple[str, float]) -> None:
             label, t = message
             with lock:  # the pool's messages come on a thread of their own
                 if t <= reached.get(label, 0.0):
                     return
+                note = f"{len(finished)}/{len(jobs)} runs done, {label} at {t:.0f} s"
+                bar.set_postfix_str(note, refresh=False)  # shown by the update
                 bar.update(round(t - reached.get(label, 0.0), 3))
                 reached[label] = t
-                bar.set_postfix_str(f"{len(finished)}/{len(jobs)} runs done, {label} at {t:.0f} s")
 
         def done(index: int, _: Any) -> None:
             job = jobs[index]
             label = f"{controller_label(job['controller'])}/{job['seed']}"
-            finished.append(label)
+            with lock:
+                finished.append(label)
+                bar.set_postfix_str(f"{len(finished)}/{len(jobs)} runs done", refresh=False)
             advance((label, float(job["duration"])))
 
         return map_ordered(

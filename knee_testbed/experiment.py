@@ -325,8 +325,8 @@ def _simulate(
 ) -> Result:
     from dm_control.rl.control import PhysicsError
     from dm_env import StepType, TimeStep
-    from tqdm import tqdm
 
+    from knee_testbed.progress import progress_bar
     from knee_testbed.video.frames import FrameInfo
     from knee_testbed.video.recorder import VideoRecorder
     from knee_testbed.video.settings import frame_steps
@@ -351,7 +351,7 @@ def _simulate(
     divergence: _DivergenceError | None = None
     rows = n
     wall = 0.0
-    bar = tqdm(total=round(duration, 3), unit="sim s", desc=name, disable=not progress, leave=False)
+    bar = progress_bar(duration, name, "simulated s", enabled=progress, leave=False)
     report_every = max(1, int(round(1.0 / h)))
     read, clock, add = physics.readings, time.perf_counter, table.add
     readings = read()

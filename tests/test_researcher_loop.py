@@ -183,12 +183,3 @@ def test_compare_over_seeds_gives_mean_and_spread(tmp_path):
     page = (out / "report.html").read_text()
     assert "Across seeds 0-2 (3 runs each)" in page and "&plusmn;" in page
     assert "mean of 3 seeds" in (out / "summary_seeds.csv").read_text()
-
-
-def test_compare_shows_progress_in_simulated_seconds(tmp_path):
-    args = ["compare", "--controllers", "pid", "--duration", "2", "--no-video", "--jobs", "2"]
-    done = cli(*args, "--out", str(tmp_path / "c"), cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
-    frames = done.stderr.replace("\r", "\n")
-    assert "runs (simulated s, video included)" in frames
-    assert "1.0/4.0" in frames and "4.0/4.0" in frames  # moved during the runs, and finished

@@ -292,7 +292,7 @@ def run_sweep(
     retry_failed : bool, default False
         Drop the rows of runs that raised or diverged and run them again.
     progress : bool, default False
-        Show a tqdm progress bar on stderr.
+        Show the progress on stderr (``knee_testbed.progress``).
     command : str, default ""
         The command that resumes the sweep, recorded in sweep.json on a first start.
     on_row : callable, optional
@@ -315,9 +315,8 @@ def run_sweep(
     InvalidRunFolderError
         If results.csv has no header or other columns than this sweep's.
     """
-    from tqdm import tqdm
-
     from knee_testbed.output import provenance, write_json
+    from knee_testbed.progress import progress_bar
 
     start = time.perf_counter()
     folder, runs, columns, resuming = prepared or prepare(spec, out)
@@ -365,7 +364,7 @@ def run_sweep(
                     if on_row:
                         on_row(row)
             todo = [run for run in runs if run.run_id not in results.rows]
-            bar = tqdm(total=len(todo), unit="run", desc="sweep", disable=not progress)
+            bar = progress_bar(len(todo), "sweep", "runs", enabled=progress)
             counts = {s: 0 for s in STATUSES}
             for row in results.rows.values():
                 counts[row["status"]] += 1

@@ -138,7 +138,7 @@ def compose_grid(
         If there are no videos, the labels are not one per video, or the videos differ in
         size or frame rate.
     """
-    from tqdm import tqdm
+    from knee_testbed.progress import progress_bar
 
     if not videos or len(videos) != len(labels):
         raise InvalidInputError("give one label per video, at least one video", argument="labels")
@@ -168,9 +168,7 @@ def compose_grid(
     scaling = [] if scale == 1.0 else ["-vf", f"scale={panel_w}:{panel_h}:flags=area"]
     readers = [read_frames(path, scaling)[1] for path in videos]
     live = [True] * len(readers)
-    bar = tqdm(
-        total=n_frames, desc="comparison video", unit="frame", disable=not progress, leave=False
-    )
+    bar = progress_bar(n_frames, "comparison video", "frames", enabled=progress, leave=False)
     try:
         with VideoWriter(out_path, grid_w, grid_h, fps, crf, preset) as writer:
             while True:
