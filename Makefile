@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test test-fast docs bench lint format clean venv
+.PHONY: demo study test test-fast docs bench lint format clean venv
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,9 +16,17 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-# Every registered controller on the default task, side by side; prints the report's path.
+# The quick demo: every registered controller on the first 20 s of the default task (the
+# sine's rise to 30 deg and its turn), side by side with a comparison video; prints the
+# report's path. Its videos are the size of a panel of the comparison grid (a grid of 10
+# is 4 panels of 320 px across) at 15 frames a second: a third of the default's rendering
+# (8 against 15 ms a frame in `knee-testbed bench --only render`, 15 against 25 frames).
 demo: $(STAMP)
-	$(BIN)/knee-testbed compare --controllers all --out renders/demo
+	$(BIN)/knee-testbed compare --controllers all --duration 20 --video-size 320x240 --fps 15 --out renders/demo
+
+# The full study: every registered controller on the default 100 s task (thesis sec. 4.4).
+study: $(STAMP)
+	$(BIN)/knee-testbed compare --controllers all --out renders/study
 
 test: $(STAMP)
 	$(BIN)/ruff check knee_testbed controllers tests
