@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -48,6 +49,13 @@ from knee_testbed.run_inputs import (
     validate_seed,
     video_settings,
 )
+from knee_testbed.safe_read import (
+    check_schema,
+    read_config,
+    read_json,
+    read_series,
+)
+from knee_testbed.schemas import RunConfig, RunMetrics
 from knee_testbed.timeseries import Recorder
 from knee_testbed.video.settings import VideoSettings
 
@@ -509,12 +517,11 @@ def load_result(folder: str | Path) -> Result:
     ('pid', 0, (500,))
     """
     folder = Path(folder)
-    try:
-        config = json.loads((folder / CONFIG_FILE).read_text())
-        metrics = json.loads((folder / "metrics.json").read_text())
-    except (OSError, ValueError) as error:
-        raise InvalidRunFolderError(f"{folder}: not a run folder ({error})") from None
-    series = timeseries_module.read(timeseries_module.find(folder))
+    if not os.path.lexists(folder / CONFIG_FILE):
+        raise InvalidRunFolderError(f"{folder}: not a run folder (no {CONFIG_FILE} file)")
+    config = read_config(folder / CONFIG_FILE, kinds=("run",))
+    metrics = read_json(folder / "metrics.json", RunMetrics)
+    series = read_series(folder)
     return Result(
         metrics=metrics, timeseries=series, config=config, path=folder, gap_ends=_gap_ends(config)
     )
@@ -590,21 +597,21 @@ def rerun(
     >>> again.metrics["rms_error"] == before.metrics["rms_error"]  # doctest: +SKIP
     True
     """
-    if not isinstance(config, Mapping):
+    if isinstance(config, Mapping):
+        check_schema(
+            dict(config), "the run's config", RunConfig, error=InvalidInputError, argument="config"
+        )
+    else:
         path = Path(config)
-        try:
-            config = json.loads((path / CONFIG_FILE if path.is_dir() else path).read_text())
-        except (OSError, ValueError) as error:
-            raise InvalidRunFolderError(
-                f"{path}: no readable {CONFIG_FILE} ({error})", argument="config"
-            ) from None
-    if config.get("kind", "run") != "run":
-        raise InvalidRunFolderError(
-            f"the folder holds a {config.get('kind')!r}, not a run", argument="config"
+        config = read_config(
+            path / CONFIG_FILE if path.is_dir() else path, kinds=("run",), argument="config"
         )
     if controller is None:
         if config.get("python_policy"):
-            raise InvalidInputError(config["rerun"], argument="controller")
+            raise InvalidInputError(
+                config.get("rerun") or f"the run used the Python policy {config['python_policy']}",
+                argument="controller",
+            )
         controller = config["controller"]
     gains = config["gains"] if isinstance(controller, str) else None
     if video is None:

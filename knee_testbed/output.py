@@ -38,7 +38,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from knee_testbed.errors import UnsafeOutputError
+from knee_testbed.errors import KneeTestbedError, UnsafeOutputError
+from knee_testbed.safe_read import read_json
+from knee_testbed.schemas import Manifest
 
 CONFIG_FILE = "config.json"
 """A run folder's configuration: everything needed to rerun it."""
@@ -116,30 +118,34 @@ def file_digest(path: Path) -> str:
     return digest.hexdigest()
 
 
+def _entries(folder: Path) -> Iterator[tuple[str, str]]:
+    """(relative POSIX path, "file" | "folder" | "other") of every entry under ``folder``,
+    lazily, parents before children; symbolic links and special files are "other" (never
+    followed or opened)."""
+    pending = [folder]
+    while pending:
+        base = pending.pop()
+        with os.scandir(base) as scan:
+            found = sorted(scan, key=lambda entry: entry.name)
+        for entry in found:
+            rel = Path(entry.path).relative_to(folder).as_posix()
+            if entry.is_symlink():
+                yield rel, "other"
+            elif entry.is_dir(follow_symlinks=False):
+                yield rel, "folder"
+                pending.append(Path(entry.path))
+            elif entry.is_file(follow_symlinks=False):
+                yield rel, "file"
+            else:
+                yield rel, "other"
+
+
 def _walk(folder: Path) -> tuple[list[str], list[str], list[str]]:
-    """(files, folders, others) under ``folder`` as POSIX paths relative to it; symbolic
-    links and special files are ``others`` (never followed)."""
-    files: list[str] = []
-    folders: list[str] = []
-    others: list[str] = []
-    for root, dirnames, filenames in os.walk(folder, followlinks=False):
-        base = Path(root)
-        for name in list(dirnames):
-            path = base / name
-            rel = path.relative_to(folder).as_posix()
-            if path.is_symlink():
-                others.append(rel)
-                dirnames.remove(name)
-            else:
-                folders.append(rel)
-        for name in filenames:
-            path = base / name
-            rel = path.relative_to(folder).as_posix()
-            if path.is_symlink() or not path.is_file():
-                others.append(rel)
-            else:
-                files.append(rel)
-    return sorted(files), sorted(folders), sorted(others)
+    """(files, folders, others) under ``folder`` as sorted POSIX paths relative to it."""
+    kinds: dict[str, list[str]] = {"file": [], "folder": [], "other": []}
+    for rel, kind in _entries(folder):
+        kinds[kind].append(rel)
+    return sorted(kinds["file"]), sorted(kinds["folder"]), sorted(kinds["other"])
 
 
 def write_manifest(folder: Path) -> None:
@@ -178,12 +184,10 @@ def read_manifest(folder: Path) -> dict[str, Any] | None:
         written by the testbed or has no ``files`` table.
     """
     try:
-        manifest = json.loads((folder / MANIFEST_FILE).read_text())
-    except (OSError, ValueError):
+        manifest = read_json(folder / MANIFEST_FILE, Manifest)
+    except KneeTestbedError:
         return None
-    if not isinstance(manifest, dict) or manifest.get("written_by") != WRITER:
-        return None
-    return manifest if isinstance(manifest.get("files"), dict) else None
+    return manifest if manifest["written_by"] == WRITER else None
 
 
 def foreign_entry(folder: Path) -> str | None:
@@ -191,7 +195,10 @@ def foreign_entry(folder: Path) -> str | None:
 
     The testbed wrote all of it when the folder is empty, or when its manifest is the
     testbed's, lists every file (same size and SHA-256) and every sub-folder holds a
-    listed file, and there is no link or special file.
+    listed file, and there is no link or special file. The manifest is checked first
+    (``lstat``: a regular file, valid against its schema), and the folder is walked
+    only as far as the first entry it does not list: a folder that is not the
+    testbed's (``/``, a home folder) is refused at once, without walking it.
 
     Parameters
     ----------
@@ -209,28 +216,35 @@ def foreign_entry(folder: Path) -> str | None:
     OSError
         If the folder or one of its files cannot be read.
     """
-    files, folders, others = _walk(folder)
-    if not files and not folders and not others:
-        return None
-    manifest = read_manifest(folder)
-    if manifest is None:
+    with os.scandir(folder) as scan:
+        if next(scan, None) is None:
+            return None
+    manifest_path = folder / MANIFEST_FILE
+    if not os.path.lexists(manifest_path):
+        return f"it holds no {MANIFEST_FILE} of the testbed's"
+    try:
+        manifest = read_json(manifest_path, Manifest)
+    except KneeTestbedError as error:
+        return f"its {MANIFEST_FILE} is not the testbed's: {error.reason}"
+    if manifest["written_by"] != WRITER:
         return f"it holds no {MANIFEST_FILE} of the testbed's"
     listed = manifest["files"]
-    if others:
-        return f"{others[0]!r} is a link or special file the testbed did not write"
-    for rel in files:
+    parents = {Path(rel).parent.as_posix() for rel in listed}
+    for rel, kind in _entries(folder):
+        if kind == "other":
+            return f"{rel!r} is a link or special file the testbed did not write"
+        if kind == "folder":
+            if not any(p == rel or p.startswith(rel + "/") for p in parents):
+                return f"{rel + '/'!r} is not a folder the testbed wrote"
+            continue
         if rel == MANIFEST_FILE:
             continue
         entry = listed.get(rel)
-        if not isinstance(entry, dict):
+        if entry is None:
             return f"{rel!r} is not a file the testbed wrote"
         path = folder / rel
-        if path.stat().st_size != entry.get("bytes") or file_digest(path) != entry.get("sha256"):
+        if path.stat().st_size != entry["bytes"] or file_digest(path) != entry["sha256"]:
             return f"{rel!r} was changed after the testbed wrote it"
-    parents = {Path(rel).parent.as_posix() for rel in listed}
-    for rel in folders:
-        if not any(p == rel or p.startswith(rel + "/") for p in parents):
-            return f"{rel + '/'!r} is not a folder the testbed wrote"
     return None
 
 

@@ -11,13 +11,14 @@ robustness table under ``sweeps/<name>/``. The folders read are never written.
 from __future__ import annotations
 
 import dataclasses
-import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from knee_testbed.errors import InvalidInputError, InvalidRunFolderError
 from knee_testbed.experiment import Result
+from knee_testbed.safe_read import read_config
 
 
 @dataclasses.dataclass
@@ -76,15 +77,13 @@ def kind_of(folder: Path) -> str:
     """
     from knee_testbed.sweep.results import SPEC_FILE
 
-    if (folder / SPEC_FILE).is_file():
+    if os.path.lexists(folder / SPEC_FILE):
         return "sweep"
-    try:
-        config = json.loads((folder / "config.json").read_text())
-    except (OSError, ValueError):
+    if not os.path.lexists(folder / "config.json"):
         raise InvalidRunFolderError(
             f"{folder}: not a run, compare or sweep folder of the testbed", argument="folders"
-        ) from None
-    kind = config.get("kind", "run") if isinstance(config, dict) else None
+        )
+    kind = read_config(folder / "config.json").get("kind", "run")
     if kind not in ("run", "compare"):
         raise InvalidRunFolderError(
             f"{folder}: a {kind!r} folder; report reads run, compare and sweep folders",

@@ -203,7 +203,7 @@ def spec_from_args(args: argparse.Namespace) -> Any:
     for name, value in text_assignments(args.grid_gain, "--grid-gain").items():
         grid[name if "." in name else f"gain.{name}"] = value
     options["grid"] = grid
-    return spec_from_options(options, grid)
+    return spec_from_options(options, grid, max_runs=args.max_runs)
 
 
 def run(args: argparse.Namespace) -> int:

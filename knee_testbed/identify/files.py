@@ -12,7 +12,6 @@ of the run's ``config.json``: its fidelity and parameters.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import tempfile
@@ -38,7 +37,8 @@ from knee_testbed.output import (
     write_json,
     write_manifest,
 )
-from knee_testbed.params import Fidelity, KneeParams, fidelity_features, field_names
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+from knee_testbed.safe_read import read_config, read_series
 
 DEFAULT_FIDELITY = "full"
 
@@ -76,7 +76,7 @@ def read_log(
         If a column of ``columns`` is missing or the log has fewer than 3 samples.
     """
     path = timeseries.find(folder)
-    series = timeseries.read(path)
+    series = read_series(folder)
     missing = [name for name in columns if name not in series]
     if missing:
         raise InvalidRunFolderError(
@@ -105,27 +105,20 @@ def run_model(folder: str | Path) -> tuple[KneeParams, Fidelity]:
     Raises
     ------
     InvalidRunFolderError
-        If the config names an unknown fidelity or invalid parameters.
+        If the config is not a run's valid config.json (a link or special file, nested
+        too deep, against its schema), or names an unknown fidelity or invalid parameters.
     """
     default = fidelity_features(DEFAULT_FIDELITY)
-    try:
-        config = json.loads((Path(folder) / "config.json").read_text())
-    except (OSError, ValueError):
-        return KneeParams(), default
-    if not isinstance(config, dict):
-        return KneeParams(), default
     where = Path(folder) / "config.json"
+    if not os.path.lexists(where):
+        return KneeParams(), default
+    config = read_config(where, kinds=("run",))
     try:
         fidelity = fidelity_features(config.get("fidelity", DEFAULT_FIDELITY))
     except ValueError as error:
         raise InvalidRunFolderError(f"{where}: {error}") from None
-    values = config.get("params") or {}
-    if not isinstance(values, dict):
-        raise InvalidRunFolderError(f"{where}: params is not a table of parameters")
-    # Names this version does not have (a config from another version) are left out.
-    known = {name: value for name, value in values.items() if name in field_names()}
-    try:
-        return KneeParams(**known), fidelity
+    try:  # the schema admits only this version's parameter names, each a number
+        return KneeParams(**config["params"]), fidelity
     except (TypeError, ValueError) as error:
         raise InvalidRunFolderError(f"{where}: params: {error}") from None
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,6 +17,8 @@ import numpy as np
 from knee_testbed.errors import InvalidRunFolderError
 from knee_testbed.metrics import ANGLE_METRICS, LOWER_IS_BETTER, METRICS, STEP_KEYS, TRACKING_KEYS
 from knee_testbed.reports.style import format_number
+from knee_testbed.safe_read import read_json
+from knee_testbed.schemas import SweepFile
 from knee_testbed.sweep.results import RESULTS_FILE, SPEC_FILE, WALL_COLUMNS, read_results
 
 _NOT_METRICS = frozenset(
@@ -88,12 +90,9 @@ class SweepData:
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
         spec_path = self.folder / SPEC_FILE
-        if not spec_path.is_file():
+        if not os.path.lexists(spec_path):
             raise InvalidRunFolderError(f"{folder}: no {SPEC_FILE}; not a sweep folder")
-        try:
-            self.meta = json.loads(spec_path.read_text())
-        except (OSError, ValueError) as error:
-            raise InvalidRunFolderError(f"{spec_path}: unreadable ({error})") from None
+        self.meta = read_json(spec_path, SweepFile)
         if not (self.folder / RESULTS_FILE).is_file():
             raise InvalidRunFolderError(f"{folder}: no {RESULTS_FILE} yet")
         self.spec: dict[str, Any] = self.meta["spec"]

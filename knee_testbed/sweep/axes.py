@@ -252,6 +252,41 @@ def parse_axis(name: str, value: Any, *, sample: bool, argument: str = "grid") -
     return Axis(name, kind, key, owner, values=values)
 
 
+def axis_length(value: Any) -> int | None:
+    """How many grid points a value spec of ``parse_axis`` holds, read without making them.
+
+    Parameters
+    ----------
+    value : Any
+        A range (``"a:b:n"``, a TOML table with ``count``), a list, a comma-separated
+        string or one number.
+
+    Returns
+    -------
+    int or None
+        The count of points; None for a value ``parse_axis`` will refuse or that has no
+        count (a sampled range).
+    """
+    if isinstance(value, Mapping):
+        count = value.get("count")
+    elif isinstance(value, (list, tuple)):
+        return len(value)
+    elif isinstance(value, str):
+        parts = value.strip().split(":")
+        if len(parts) == 1:
+            return len([p for p in value.split(",") if p.strip()])
+        if parts[-1].strip().lower() == "log":
+            parts = parts[:-1]
+        count = parts[2].strip() if len(parts) == 3 else None
+    else:
+        return 1
+    try:
+        number = float(count)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return int(number) if math.isfinite(number) and number >= 1 else None
+
+
 def _range_axis(
     name: str,
     kind: str,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import os
 import shutil
 import time
@@ -12,8 +11,10 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from knee_testbed.errors import UnsafeOutputError
+from knee_testbed.errors import InvalidRunFolderError, UnsafeOutputError
 from knee_testbed.params import KneeParams
+from knee_testbed.safe_read import read_config, read_json
+from knee_testbed.schemas import RunMetrics, SweepFile
 from knee_testbed.sweep.expand import DEFAULT_MAX_RUNS
 from knee_testbed.sweep.results import (
     FAILED,
@@ -131,12 +132,12 @@ def check_folder(out: Path, spec: SweepSpec) -> bool:
     if out.exists() and not out.is_dir():
         raise UnsafeOutputError(f"{str(out)!r} exists and is not a folder", argument="out")
     spec_file = out / SPEC_FILE
-    if spec_file.is_file():
+    if os.path.lexists(spec_file):
         try:
-            stored = json.loads(spec_file.read_text())["spec"]
-        except (OSError, ValueError, KeyError):
+            stored = read_json(spec_file, SweepFile)["spec"]
+        except InvalidRunFolderError as error:
             raise UnsafeOutputError(
-                f"{spec_file} is unreadable; choose another folder", argument="out"
+                f"{error.reason}; choose another folder", argument="out"
             ) from None
         if stored != spec.to_dict():
             differ = describe_spec_difference(stored, spec.to_dict())
@@ -187,9 +188,9 @@ def _recover(folder: Path, run: RunSpec) -> dict[str, Any] | None:
     """The outcome of a run whose folder is complete but whose row is missing."""
     run_dir = folder / run.folder
     try:
-        config = json.loads((run_dir / "config.json").read_text())
-        metrics = json.loads((run_dir / "metrics.json").read_text())
-    except (OSError, ValueError):
+        config = read_config(run_dir / "config.json", kinds=("run",))
+        metrics = read_json(run_dir / "metrics.json", RunMetrics)
+    except InvalidRunFolderError:  # damaged: the run is made again
         return None
     expected = {
         "controller": run.controller,

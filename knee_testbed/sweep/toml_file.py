@@ -7,28 +7,10 @@ from pathlib import Path
 from typing import Any
 
 from knee_testbed.errors import InvalidInputError
-from knee_testbed.sweep.axes import parse_axis
+from knee_testbed.safe_read import check_depth, check_schema, read_text
+from knee_testbed.schemas import SweepToml
+from knee_testbed.sweep.axes import axis_length, parse_axis, resolve_name
 from knee_testbed.sweep.spec import SweepSpec, build_spec
-
-_TOML_KEYS = {
-    "controllers",
-    "controller",
-    "tasks",
-    "task",
-    "fidelity",
-    "fidelities",
-    "duration",
-    "seeds",
-    "set",
-    "gains",
-    "task_kwargs",
-    "grid",
-    "grid_gain",
-    "grid-gain",
-    "sample",
-    "controller_params",
-    "video",
-}
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -51,26 +33,20 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     Raises
     ------
     InvalidInputError
-        If the file cannot be read, is not UTF-8 or not valid TOML, has an unknown key,
-        or ``[set]``, ``[gains]`` or ``[task_kwargs]`` is not a table.
+        If the file is not a regular file, cannot be read, is not UTF-8, is nested too
+        deep or not valid TOML, or does not match ``knee_testbed.schemas.SweepToml`` (an
+        unknown key, a value of the wrong type: ``grid = 5``), naming the key.
     """
     import tomllib
 
     path = Path(path)
+    text = read_text(path, error=InvalidInputError)
+    check_depth(text, path, toml=True, error=InvalidInputError)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as error:
-        raise InvalidInputError(
-            f"{path}: not UTF-8 text (byte 0x{error.object[error.start]:02x} at offset"
-            f" {error.start}); TOML files are UTF-8"
-        ) from None
-    except OSError as error:
-        raise InvalidInputError(f"{path}: cannot read: {error.strerror or error}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise InvalidInputError(f"{path}: not valid TOML: {error}") from None
-    unknown = sorted(set(data) - _TOML_KEYS)
-    if unknown:
-        raise InvalidInputError(f"{path}: unknown key {unknown[0]!r}")
+    check_schema(data, path, SweepToml, error=InvalidInputError)
     out: dict[str, Any] = {}
     for key, target in (
         ("controllers", "controllers"),
@@ -87,8 +63,6 @@ def read_toml(path: str | Path) -> dict[str, Any]:
             out[key] = data[key]
     for key, target in (("set", "params"), ("gains", "gains"), ("task_kwargs", "task_kwargs")):
         if key in data:
-            if not isinstance(data[key], Mapping):
-                raise InvalidInputError(f"{path}: [{key}] must be a table")
             out[target] = dict(data[key])
     grid: dict[str, Any] = {}
     raw_grid = dict(data.get("grid", {}))
@@ -108,9 +82,6 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     sample = data.get("sample")
     if sample is not None:
         if isinstance(sample, Mapping):
-            unknown = sorted(set(sample) - {"n", "seed"})
-            if unknown:
-                raise InvalidInputError(f"{path}: [sample] unknown key {unknown[0]!r} (n, seed)")
             out["sample"] = sample.get("n")
             out["sample_seed"] = sample.get("seed", 0)
         else:
@@ -128,7 +99,42 @@ def _registry_names() -> tuple[str, ...]:
     return tuple(controllers.REGISTRY)
 
 
-def spec_from_options(options: Mapping[str, Any], grid: Mapping[str, Any]) -> SweepSpec:
+def least_runs(grid: Mapping[str, Any]) -> int:
+    """A lower bound of a grid sweep's run count, from its axes' lengths alone.
+
+    Every run takes a value of each parameter axis, and every other axis (a gain's, a
+    task argument's) applies to some controller or task: the product of the parameter
+    axes' lengths times the longest other axis. No axis's values are made.
+
+    Parameters
+    ----------
+    grid : mapping
+        Swept name -> its values (``parse_axis``'s value specs).
+
+    Returns
+    -------
+    int
+        The bound; axes whose length cannot be read (refused later by ``parse_axis``)
+        count as 1.
+
+    Raises
+    ------
+    InvalidInputError
+        If a swept name is unknown (``argument='grid["NAME"]'``).
+    """
+    params, longest = 1, 1
+    for name, value in grid.items():
+        length = axis_length(value) or 1
+        if resolve_name(name)[0] == "param":
+            params *= length
+        else:
+            longest = max(longest, length)
+    return params * longest
+
+
+def spec_from_options(
+    options: Mapping[str, Any], grid: Mapping[str, Any], max_runs: int | None = None
+) -> SweepSpec:
     """A SweepSpec from ``build_spec`` keyword arguments plus ``grid`` (name -> value spec).
 
     Parameters
@@ -137,6 +143,9 @@ def spec_from_options(options: Mapping[str, Any], grid: Mapping[str, Any]) -> Sw
         Keyword arguments of ``build_spec`` (a ``"grid"`` key among them is ignored).
     grid : mapping
         Swept name -> its values (``parse_axis``).
+    max_runs : int, optional
+        A grid whose axes' lengths alone make more runs than this (``least_runs``) is
+        refused at once, before any axis's values are made.
 
     Returns
     -------
@@ -146,8 +155,17 @@ def spec_from_options(options: Mapping[str, Any], grid: Mapping[str, Any]) -> Sw
     Raises
     ------
     InvalidInputError
-        Naming the argument, or its item (``grid["leg_length"]``), that is invalid.
+        Naming the argument, or its item (``grid["leg_length"]``), that is invalid; a
+        grid of more than ``max_runs`` runs (``argument="max_runs"``).
     """
     sample = options.get("sample")
+    if sample is None and max_runs is not None:
+        least = least_runs(grid)
+        if least > max_runs:
+            raise InvalidInputError(
+                f"the grid's axes alone make at least {least} runs, more than {max_runs};"
+                " raise max_runs to run them all, or sweep fewer points",
+                argument="max_runs",
+            )
     axes = [parse_axis(name, value, sample=sample is not None) for name, value in grid.items()]
     return build_spec(**{k: v for k, v in options.items() if k != "grid"}, axes=axes)
