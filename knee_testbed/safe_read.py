@@ -526,8 +526,8 @@ def read_series(folder: str | Path) -> dict[str, Any]:
     Raises
     ------
     InvalidRunFolderError
-        If the folder has no timeseries, it is a link or special file, unreadable, or
-        holds no sample (a header only).
+        If the folder has no timeseries, it is a link or special file, unreadable,
+        holds no sample (a header only), or NaN where integers belong.
     """
     path = timeseries.find(folder)
     if not is_regular_file(path):
@@ -535,7 +535,14 @@ def read_series(folder: str | Path) -> dict[str, Any]:
     with warnings.catch_warnings():
         # numpy warns of a header-only CSV; it is refused below, in the testbed's words.
         warnings.simplefilter("ignore", UserWarning)
-        series = timeseries.read(path)
+        # NaN cast to the integer contact column warns; refused here, in one line.
+        warnings.simplefilter("error", RuntimeWarning)
+        try:
+            series = timeseries.read(path)
+        except RuntimeWarning:
+            raise InvalidRunFolderError(
+                f"{path}: NaN or infinities in an integer column (contact)"
+            ) from None
     if all(len(values) == 0 for values in series.values()):
         raise InvalidRunFolderError(f"{path}: a header and no samples")
     return series

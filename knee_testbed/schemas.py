@@ -120,6 +120,8 @@ class CompareConfig(Provenance):
     video: VideoTable | None = None  # type: ignore[valid-type]
     command: str | None = None
     rerun: str | None = None
+    runs: dict[str, str] = Field(default_factory=dict)
+    """Controller -> its run folder (with several seeds, its first seed's), relative."""
 
 
 _METRIC_FIELDS: dict[str, Any] = {key: (Number | None, None) for key in METRICS}
