@@ -24,7 +24,6 @@ Its inputs are resolved and validated in ``knee_testbed.run_inputs``."""
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import time

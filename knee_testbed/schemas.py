@@ -101,6 +101,8 @@ class RunConfig(Provenance):
     command: str | None = None
     python_policy: str | None = None
     """A run of a Python object: its module and class; ``rerun`` then needs it again."""
+    python_policy_reference: str | None = None
+    """That object's ``module:name``, when another process can import it."""
     rerun: str | None = None
     """How to repeat a run no command line can rebuild."""
 
