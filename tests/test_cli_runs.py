@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -60,7 +61,7 @@ def test_run_prints_the_metrics_and_the_folder(tmp_path, capsys):
         "manifest.json",
     }
     metrics = json.loads((out / "metrics.json").read_text())
-    assert f"{metrics['rms_error']:.6g}" in printed
+    assert f"{math.degrees(metrics['rms_error']):.4g} deg" in printed  # printed in degrees
     assert abs(video_info(out / "video.mp4")["frames"] - 20) <= 1
     config = json.loads((out / "config.json").read_text())
     assert config["command"].startswith("knee-testbed run --controller pid --task track_sine")
