@@ -91,11 +91,13 @@ def test_a_non_utf8_toml_file_is_named(tmp_path):
     assert "study.toml" in line and "UTF-8" in line and "\n" not in line
 
 
-def test_a_large_dry_run_is_instant(tmp_path):
+def test_a_large_dry_run_plans_without_running(tmp_path):
+    # 10,000 runs checked, none simulated: 5 s on an idle 2-core machine, 24 s at a load of
+    # 10. The bound only catches a dry run that simulates or hangs; speed is `make bench`'s.
     args = [*SWEEP, "--grid", "mesh_gap_deg=1:3:100", "--grid", "leg_length=0.3:0.5:100"]
     start = time.perf_counter()
     result = run_cli([*args, "--dry-run"], tmp_path)
     assert result.returncode == 0, result.stderr
-    assert time.perf_counter() - start < 15
+    assert time.perf_counter() - start < 120
     assert "10000" in result.stdout
     assert snapshot(tmp_path) == []
