@@ -16,12 +16,14 @@ lack a key added since (keys with a default).
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import typing
 from typing import Any, Literal
 
 import pydantic
 from pydantic import ConfigDict, Field
 
+from knee_testbed.doc_tables import entry, insert_section, sentence
 from knee_testbed.metrics import METRICS
 from knee_testbed.params import KneeParams
 from knee_testbed.video.settings import VideoSettings
@@ -41,21 +43,24 @@ class Schema(pydantic.BaseModel):
     model_config = _STRICT
 
 
-def _fields_model(source: type, name: str) -> type[Schema]:
+def _fields_model(source: type, name: str, doc: str) -> type[Schema]:
     """A schema of a dataclass's fields as a JSON object: each of its type, and optional
     (a file of an earlier version may lack a field added since)."""
     hints = typing.get_type_hints(source)
     fields: dict[str, Any] = {
         field.name: (hints[field.name], None) for field in dataclasses.fields(source)
     }
-    return pydantic.create_model(name, __base__=Schema, **fields)
+    return pydantic.create_model(name, __base__=Schema, __doc__=doc, **fields)
 
 
-ParamsTable = _fields_model(KneeParams, "ParamsTable")
-"""A run's ``params``: every ``KneeParams`` field (a number); unknown names are refused."""
-
-VideoTable = _fields_model(VideoSettings, "VideoTable")
-"""A run's ``video``: the ``VideoSettings`` fields."""
+ParamsTable = _fields_model(
+    KneeParams,
+    "ParamsTable",
+    "A run's ``params``: every ``KneeParams`` field (a number); unknown names are refused.",
+)
+VideoTable = _fields_model(
+    VideoSettings, "VideoTable", "A run's ``video``: the ``VideoSettings`` fields."
+)
 
 
 class Source(Schema):
@@ -235,3 +240,45 @@ class SweepToml(pydantic.BaseModel):
 CONFIG_SCHEMAS: dict[str, type[Schema]] = {"run": RunConfig, "compare": CompareConfig}
 """A config.json's ``kind`` -> the schema of the rest; other kinds (a report's, a thesis
 chapter's) are only read for their kind."""
+
+
+def _documented(model: type[pydantic.BaseModel]) -> None:
+    """Adds to ``model``'s docstring a Parameters section of its keys, from the model's
+    own fields (their declared types and defaults): one home for the file's shape."""
+    lines: list[str] = []
+    for name, field in model.model_fields.items():
+        kind = getattr(field.annotation, "__name__", None) or str(field.annotation)
+        kind = kind.replace("typing.", "").replace("knee_testbed.schemas.", "")
+        key = field.alias or name
+        if key in METRICS:
+            metric = METRICS[key]
+            unit = f" ({metric.unit})" if metric.unit else ""
+            text = sentence(f"{metric.doc}{unit}; null where undefined")
+        elif field.is_required():
+            text = f"The file's ``{key}`` key (required)."
+        else:
+            text = f"The file's ``{key}`` key (default {field.get_default()!r})."
+        lines += entry(name, kind, text)
+    if "**extra_data" in str(inspect.signature(model)):
+        lines += entry("**extra_data", "object", "Any other key, not checked.")
+    model.__doc__ = insert_section(model.__doc__, "Parameters", lines)
+
+
+for _model in (
+    ParamsTable,
+    VideoTable,
+    Source,
+    Provenance,
+    FolderConfig,
+    RunConfig,
+    CompareConfig,
+    RunMetrics,
+    ManifestEntry,
+    Manifest,
+    AxisEntry,
+    SpecEntry,
+    SweepFile,
+    SampleTable,
+    SweepToml,
+):
+    _documented(_model)
