@@ -25,6 +25,7 @@ import pydantic
 
 from knee_testbed import schemas, timeseries
 from knee_testbed.errors import InvalidRunFolderError, KneeTestbedError
+from knee_testbed.file_kinds import describe_kind, is_regular_file
 from knee_testbed.schemas import CONFIG_SCHEMAS, FolderConfig
 
 MAX_JSON_BYTES = 256 << 20
@@ -41,35 +42,6 @@ _TOML_COMMENT = re.compile(r"#[^\n]*")
 _TOML_STRING = re.compile(
     r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'', re.DOTALL
 )
-
-
-def describe_kind(mode: int) -> str:
-    """What a file's ``st_mode`` says it is, in words.
-
-    Parameters
-    ----------
-    mode : int
-        An ``os.stat_result.st_mode``.
-
-    Returns
-    -------
-    str
-        ``"a regular file"``, ``"a folder"``, ``"a symbolic link"``, ``"a FIFO (named
-        pipe)"``, ``"a device"``, ``"a socket"`` or ``"a special file"``.
-    """
-    if stat.S_ISREG(mode):
-        return "a regular file"
-    if stat.S_ISDIR(mode):
-        return "a folder"
-    if stat.S_ISLNK(mode):
-        return "a symbolic link"
-    if stat.S_ISFIFO(mode):
-        return "a FIFO (named pipe)"
-    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-        return "a device"
-    if stat.S_ISSOCK(mode):
-        return "a socket"
-    return "a special file"
 
 
 def read_bytes(
@@ -453,25 +425,6 @@ def read_json(
     """
     text = read_text(path, limit=MAX_JSON_BYTES, error=error, argument=argument)
     return parse_json(text, path, schema, error=error, argument=argument)
-
-
-def is_regular_file(path: str | Path) -> bool:
-    """Whether ``path`` is a regular file itself (``lstat``: a link to one is not).
-
-    Parameters
-    ----------
-    path : str or Path
-        Any path.
-
-    Returns
-    -------
-    bool
-        True for a regular file; False for anything else, or nothing.
-    """
-    try:
-        return stat.S_ISREG(os.lstat(path).st_mode)
-    except OSError:
-        return False
 
 
 def read_config(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import mmap
+import os
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 
 from knee_testbed import tables
 from knee_testbed.errors import InvalidInputError, InvalidRunFolderError
+from knee_testbed.file_kinds import describe_kind, is_regular_file
 
 
 @dataclasses.dataclass(frozen=True)
@@ -323,6 +325,9 @@ def read(path: str | Path) -> dict[str, np.ndarray]:
         If it is a Parquet file and pyarrow is not installed.
     """
     path = Path(path)
+    if not is_regular_file(path):
+        kind = describe_kind(os.lstat(path).st_mode) if os.path.lexists(path) else "missing"
+        raise InvalidRunFolderError(f"{path}: not a regular file ({kind})")
     if path.suffix == ".parquet":
         series = tables.read_parquet(path)
     elif path.suffix == ".npz":

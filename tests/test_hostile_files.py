@@ -76,6 +76,19 @@ def rewrite_json(path: Path, change) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize(
+    "command",
+    [("report", "run", "--out", "rep"), ("rerun", "run", "--no-video", "--out", "again")],
+    ids=["report", "rerun"],
+)
+def test_fifo_timeseries_is_refused(base_run, tmp_path, command):
+    run = copy_run(base_run, tmp_path)
+    (run / "timeseries.csv").unlink()
+    os.mkfifo(run / "timeseries.csv")
+    assert_refused(tmp_path, *command, names=("timeseries.csv",))
+
+
+@pytest.mark.slow
 def test_fifo_manifest_in_out_folder_is_refused(tmp_path):
     (tmp_path / "d").mkdir()
     os.mkfifo(tmp_path / "d" / "manifest.json")

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from knee_testbed.errors import InvalidRunFolderError
+from knee_testbed.safe_read import read_bytes
 from knee_testbed.sweep.runs import RunSpec
 from knee_testbed.sweep.spec import SweepSpec
 from knee_testbed.task_registry import task_info
@@ -23,6 +24,8 @@ SPEC_FILE = "sweep.json"
 
 
 RESULTS_FILE = "results.csv"
+MAX_RESULTS_BYTES = 1 << 30
+"""A results.csv is read only up to this size (a 10,000-run sweep's is about 10 MB)."""
 
 
 STATUSES: tuple[str, ...] = ("ok", "diverged", "error")
@@ -264,7 +267,7 @@ class ResultsFile:
         if not self.path.exists():
             atomic_write(self.path, header)
             return
-        data = self.path.read_bytes()
+        data = read_bytes(self.path, limit=MAX_RESULTS_BYTES)
         text = data.decode("utf-8", errors="replace")
         lines = text.splitlines(keepends=True)
         if not lines or not lines[0].endswith("\n"):
@@ -375,7 +378,7 @@ def read_results(folder: str | Path) -> tuple[list[str], list[dict[str, str]]]:
         raise InvalidRunFolderError(
             f"no {RESULTS_FILE} in {folder} (not a sweep folder?)", argument="folder"
         )
-    text = path.read_text(encoding="utf-8", errors="replace")
+    text = read_bytes(path, limit=MAX_RESULTS_BYTES).decode("utf-8", errors="replace")
     lines = text.splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
         lines = lines[:-1]

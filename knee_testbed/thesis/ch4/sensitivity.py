@@ -14,12 +14,13 @@ seed with its verdicts and numbers), ``sensitivity.md`` (the fractions) and
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from knee_testbed.safe_read import read_json
+from knee_testbed.schemas import RunMetrics
 from knee_testbed.thesis.ch4.criteria import OutcomeView
 from knee_testbed.thesis.ch4.execute import series_statistics
 from knee_testbed.thesis.ch4.findings_loosening import (
@@ -81,7 +82,7 @@ def _outcome(folder: Path, row: Mapping[str, str], fs: float) -> dict[str, Any]:
     if row["status"] == "error" or not row.get("run_dir"):
         return {"key": key, "error": row.get("error") or "failed", "metrics": {}, "signals": {}}
     run = folder / row["run_dir"]
-    metrics = json.loads((run / "metrics.json").read_text())
+    metrics = read_json(run / "metrics.json", RunMetrics)
     series = timeseries.read(timeseries.find(run))
     return {"key": key, "error": None, "metrics": metrics, **series_statistics(series, fs)}
 
