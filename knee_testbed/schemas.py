@@ -86,6 +86,17 @@ class FolderConfig(pydantic.BaseModel):
     kind: str = "run"
 
 
+class DriveTrainConfig(pydantic.BaseModel):
+    """The part of a run's config.json that names its drive train: what identification
+    reads, from a folder of the testbed's or a user's own log beside a short config."""
+
+    model_config = ConfigDict(extra="allow", strict=True, allow_inf_nan=False)
+
+    kind: Literal["run"] = "run"
+    fidelity: str = "full"
+    params: ParamsTable = Field(default_factory=dict)  # type: ignore[valid-type]
+
+
 class RunConfig(Provenance):
     """A run's config.json: everything ``rerun`` needs to repeat it."""
 
@@ -270,6 +281,7 @@ for _model in (
     Source,
     Provenance,
     FolderConfig,
+    DriveTrainConfig,
     RunConfig,
     CompareConfig,
     RunMetrics,

@@ -34,11 +34,8 @@ CASES = {
     "compare seed too large": ([*COMPARE, "--seed", "4294967296"], "--seed"),
     "compare empty controllers": ([*COMPARE, "--controllers", ""], "--controllers"),
     "compare a controller twice": ([*COMPARE, "--controllers", "pid,pid"], "--controllers"),
-    "huge grid": ([*SWEEP, "--grid", "mesh_gap_deg=1:2:1e9"], "points on one axis"),
-    "huge grid dry run": (
-        [*SWEEP, "--grid", "mesh_gap_deg=1:2:1e9", "--dry-run"],
-        "points on one axis",
-    ),
+    "huge grid": ([*SWEEP, "--grid", "mesh_gap_deg=1:2:1e9"], "--max-runs"),
+    "huge grid dry run": ([*SWEEP, "--grid", "mesh_gap_deg=1:2:1e9", "--dry-run"], "--max-runs"),
     "huge seed count": ([*SWEEP, "--seeds", "1000000000", "--dry-run"], "--seeds"),
     "huge sample": (
         [*SWEEP, "--sample", "1000000000", "--grid", "mesh_gap_deg=1:2:3", "--dry-run"],

@@ -433,15 +433,21 @@ def test_a_folder_s_config_sets_the_drive_train(tmp_path, struck_logs):
     assert run_model(tmp_path) == (KneeParams(shank_stiffness=1650.0), FIDELITY_TABLE["full"])
     with pytest.raises(ValueError, match="do not fit the drive train"):
         identify_folder(tmp_path)  # the config's stiffer flex is used: its chain misfits
-    # A name from another version is left out.
-    config.write_text(json.dumps({"fidelity": "full", "params": {"retired_name": 1.0}}))
+    # A config of the fidelity alone gives the nominal drive train.
+    config.write_text(json.dumps({"fidelity": "full"}))
     assert run_model(tmp_path) == (KneeParams(), FIDELITY_TABLE["full"])
     estimate, _ = identify_folder(tmp_path)
     assert estimate.total_gap_deg == pytest.approx(true_mean_deg(log), abs=0.1)
+    # A parameter this version does not have, or a file that is not JSON, is refused: the
+    # estimate would otherwise silently use a drive train the log did not come from.
+    config.write_text(json.dumps({"fidelity": "full", "params": {"retired_name": 1.0}}))
+    with pytest.raises(ValueError, match="retired_name"):
+        run_model(tmp_path)
     config.write_text("not json")
-    assert run_model(tmp_path) == (KneeParams(), FIDELITY_TABLE["full"])
+    with pytest.raises(ValueError, match="config.json"):
+        run_model(tmp_path)
     config.write_text(json.dumps({"fidelity": ["full"]}))
-    with pytest.raises(ValueError, match="unknown fidelity"):
+    with pytest.raises(ValueError, match="fidelity: input should be a valid string"):
         run_model(tmp_path)
     config.write_text(json.dumps({"fidelity": "rubber"}))
     with pytest.raises(ValueError, match="unknown fidelity 'rubber'"):

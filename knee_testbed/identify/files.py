@@ -38,7 +38,8 @@ from knee_testbed.output import (
     write_manifest,
 )
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
-from knee_testbed.safe_read import read_config, read_series
+from knee_testbed.safe_read import read_json, read_series
+from knee_testbed.schemas import DriveTrainConfig
 
 DEFAULT_FIDELITY = "full"
 
@@ -112,13 +113,13 @@ def run_model(folder: str | Path) -> tuple[KneeParams, Fidelity]:
     where = Path(folder) / "config.json"
     if not os.path.lexists(where):
         return KneeParams(), default
-    config = read_config(where, kinds=("run",))
+    config = read_json(where, DriveTrainConfig)
     try:
         fidelity = fidelity_features(config.get("fidelity", DEFAULT_FIDELITY))
     except ValueError as error:
         raise InvalidRunFolderError(f"{where}: {error}") from None
     try:  # the schema admits only this version's parameter names, each a number
-        return KneeParams(**config["params"]), fidelity
+        return KneeParams(**config.get("params", {})), fidelity
     except (TypeError, ValueError) as error:
         raise InvalidRunFolderError(f"{where}: params: {error}") from None
 
