@@ -248,38 +248,39 @@ def compare(
     >>> print(*sorted(p.name for p in comparison.path.iterdir()))  # doctest: +SKIP
     comparison.png config.json manifest.json report.html runs summary.csv summary_seeds.csv
     """
-    from knee_testbed import timeseries as timeseries_module
     from knee_testbed.output import check_out, provenance, staged_folder
-    from knee_testbed.params import validate_fidelity
     from knee_testbed.provenance import compare_command
-    from knee_testbed.run_inputs import (
-        make_controller,
-        resolve_duration,
-        resolve_params,
-        resolve_task_kwargs,
-        validate_seed,
-        video_settings,
-    )
-    from knee_testbed.tasks import validate_task
+    from knee_testbed.run_inputs import make_controller, resolve_run_inputs, validate_seed
     from knee_testbed.user_controllers import origin
 
     # Every input is checked here, before any process is spawned or any file written.
     chosen = resolve_controllers(controllers)
     names = [controller_label(c) for c in chosen]
-    validate_task(task)
-    task_kwargs = resolve_task_kwargs(task, task_kwargs)
-    validate_fidelity(fidelity)
-    timeseries_module.check_format(timeseries)
-    plant = resolve_params(params)
-    duration = resolve_duration(task, duration, plant.control_period)
-    seed = validate_seed(seed)
+    inputs = resolve_run_inputs(
+        task,
+        task_kwargs=task_kwargs,
+        fidelity=fidelity,
+        timeseries=timeseries,
+        params=params,
+        duration=duration,
+        seed=seed,
+        video=video,
+        writes=out is not None,
+    )
+    task_kwargs, plant, duration, seed = (
+        inputs.task_kwargs,
+        inputs.plant,
+        inputs.duration,
+        inputs.seed,
+    )
+    fidelity = inputs.fidelity.name
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise InvalidInputError(f"expected a positive number of seeds, got {seeds!r}", "seeds")
     seed_list = [validate_seed(seed + k, "seeds") for k in range(seeds)]
     per_gains = split_gains(dict(gains or {}), chosen)
     for item, name in zip(chosen, names, strict=True):
         make_controller(item, plant, per_gains[name])
-    settings = video_settings(video) if out is not None else None
+    settings = inputs.video
     objects = [c for c in chosen if not isinstance(c, str)]
     n_jobs = 1 if objects else (jobs if jobs is not None else default_jobs(len(names)))
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:

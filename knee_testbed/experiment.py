@@ -43,11 +43,8 @@ from knee_testbed.provenance import run_command
 from knee_testbed.run_inputs import (
     make_controller,
     param_overrides,
-    resolve_duration,
     resolve_params,
-    resolve_task_kwargs,
-    validate_seed,
-    video_settings,
+    resolve_run_inputs,
 )
 from knee_testbed.safe_read import (
     check_schema,
@@ -314,18 +311,23 @@ def run_experiment(
     >>> knee_testbed.run_experiment(hold, duration=0.5).controller  # doctest: +SKIP
     'hold'
     """
-    from knee_testbed.tasks import load, validate_task
+    from knee_testbed.tasks import load
 
-    validate_task(task)
-    features = fidelity_features(fidelity)
-    timeseries_module.check_format(timeseries)
-    plant = resolve_params(params)
-    duration = resolve_duration(task, duration, plant.control_period)
-    seed = validate_seed(seed)
+    inputs = resolve_run_inputs(
+        task,
+        task_kwargs=task_kwargs,
+        fidelity=fidelity,
+        timeseries=timeseries,
+        params=params,
+        duration=duration,
+        seed=seed,
+        video=video,
+        writes=out is not None,
+    )
+    features, plant, duration, seed = inputs.fidelity, inputs.plant, inputs.duration, inputs.seed
+    settings, task_kwargs = inputs.video, inputs.task_kwargs
     design = plant if controller_params is None else resolve_params(controller_params)
     policy, name, all_gains, gain_overrides = make_controller(controller, design, gains)
-    settings = video_settings(video) if out is not None else None
-    task_kwargs = resolve_task_kwargs(task, task_kwargs)
     env = load(
         task,
         fidelity=features,

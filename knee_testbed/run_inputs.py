@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 
 from knee_testbed.errors import InvalidInputError
-from knee_testbed.params import KneeParams
-from knee_testbed.task_registry import task_info
+from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+from knee_testbed.task_registry import task_info, validate_task
 from knee_testbed.video.settings import VideoSettings
 
 
@@ -297,4 +297,97 @@ def video_settings(video: bool | VideoSettings | None) -> VideoSettings | None:
         return video
     raise InvalidInputError(
         f"expected True, False or VideoSettings, got {video!r}", argument="video"
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class RunInputs:
+    """The inputs every run shares, resolved and checked (``resolve_run_inputs``).
+
+    Parameters
+    ----------
+    task_kwargs : dict of str to float
+        The task's arguments, checked against its declared ranges.
+    fidelity : Fidelity
+        The fidelity level.
+    plant : KneeParams
+        The plant's parameters.
+    duration : float
+        The run's length, s.
+    seed : int
+        The run's seed.
+    video : VideoSettings or None
+        The video to record, None for none (always None when nothing is written).
+    """
+
+    task_kwargs: dict[str, float]
+    fidelity: Fidelity
+    plant: KneeParams
+    duration: float
+    seed: int
+    video: VideoSettings | None
+
+
+def resolve_run_inputs(
+    task: str,
+    *,
+    task_kwargs: Mapping[str, Any] | None,
+    fidelity: str | Fidelity,
+    timeseries: str,
+    params: KneeParams | Mapping[str, Any] | None,
+    duration: float | None,
+    seed: Any,
+    video: bool | VideoSettings | None,
+    writes: bool,
+) -> RunInputs:
+    """Checks and resolves a run's shared inputs, before anything is built or written: the
+    one place ``run_experiment`` and ``compare`` check them.
+
+    Parameters
+    ----------
+    task : str
+        One of ``knee_testbed.TASKS``.
+    task_kwargs : mapping, optional
+        The task's arguments.
+    fidelity : str or Fidelity
+        The fidelity level.
+    timeseries : str
+        The timeseries format (``knee_testbed.timeseries.FORMATS``).
+    params : KneeParams or mapping, optional
+        The plant's parameters, or overrides of the defaults.
+    duration : float, optional
+        The run's length, s (default: the task's).
+    seed : int
+        The run's seed.
+    video : bool or VideoSettings or None
+        The video asked for.
+    writes : bool
+        Whether a folder is written (without one, no video is recorded).
+
+    Returns
+    -------
+    RunInputs
+        The resolved inputs.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming the first argument that is invalid.
+    knee_testbed.tables.MissingExtraError
+        If ``timeseries="parquet"`` and pyarrow is not installed.
+    """
+    from knee_testbed.timeseries import check_format
+
+    validate_task(task)
+    resolved_kwargs = resolve_task_kwargs(task, task_kwargs)
+    features = fidelity_features(fidelity)
+    check_format(timeseries)
+    plant = resolve_params(params)
+    return RunInputs(
+        task_kwargs=resolved_kwargs,
+        fidelity=features,
+        plant=plant,
+        duration=resolve_duration(task, duration, plant.control_period),
+        seed=validate_seed(seed),
+        video=video_settings(video) if writes else None,
     )

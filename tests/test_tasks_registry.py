@@ -175,7 +175,7 @@ def string_decodes(monkeypatch):
     import knee_testbed.identify.encoders
     import knee_testbed.identify.files
     import knee_testbed.identify.motor
-    from knee_testbed import experiment, model, params, physics
+    from knee_testbed import experiment, model, params, physics, run_inputs
 
     decoded: list[str] = []
     original = params.fidelity_features
@@ -190,6 +190,7 @@ def string_decodes(monkeypatch):
         model,
         physics,
         experiment,
+        run_inputs,
         knee_testbed.identify.api,
         knee_testbed.identify.encoders,
         knee_testbed.identify.files,
