@@ -26,7 +26,7 @@ from knee_testbed.video.settings import VideoSettings
 
 
 def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
-    """Full-fidelity knee, PID at 1 kHz on track_sine, four loops on one model.
+    """Full-fidelity knee, PID at 1 kHz on track_sine, five loops on one model.
 
     - ``env``: ``load()``'s dm_control Environment with the PID policy;
     - ``run``: ``run_experiment`` (the CLI's ``run`` without a folder), the whole call:
@@ -35,7 +35,11 @@ def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
       environment loop's commands from its initial state, the same trajectory (checked
       bit for bit): the physics alone;
     - ``bare_pid``: plain ``mj_step`` with the PID law on the knee angle in Python, no
-      encoder model, as a user's minimal loop (its own trajectory).
+      encoder model, as a user's minimal loop (its own trajectory);
+    - ``interface``: ``bare_pid`` through the policy interface alone: the PID policy
+      given a ``dm_env.TimeStep`` of a fresh observation (exact angles and velocities)
+      each step, with no sensor model, reward, check or recording: the least any loop
+      that hands a Python policy a ``TimeStep`` costs.
 
     The loops take turns ``rounds`` times; each keeps its fastest round (other load on the
     machine only ever slows a round down), and the ratios compare those.
@@ -45,7 +49,7 @@ def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
     duration : float
         Simulated time of each loop, s.
     rounds : int, default 3
-        How many times the four loops take turns.
+        How many times the five loops take turns.
 
     Returns
     -------
@@ -54,7 +58,7 @@ def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
         loop ``<loop>_realtime_factor`` (simulated over wall time) and
         ``<loop>_us_per_control_step`` (microseconds); the ratios
         ``env_over_bare_replay``, ``run_over_bare_replay``, ``env_over_bare_pid``,
-        ``run_over_bare_pid``; and ``replay_bit_identical`` (1.0 when the replay ends in
+        ``run_over_bare_pid``, ``interface_over_bare_replay``; and ``replay_bit_identical`` (1.0 when the replay ends in
         the environment loop's final ``qpos``, else 0.0).
     """
     import controllers
@@ -113,13 +117,42 @@ def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
             mujoco.mj_step(model, data, n_sub)
         return time.perf_counter() - start
 
+    def interface_loop() -> float:
+        # bare_pid through the policy interface alone: each step a dm_env TimeStep of a
+        # fresh observation (exact angles and velocities), no sensor model, reward or check.
+        from dm_env import StepType, TimeStep
+
+        from knee_testbed.tasks import OBSERVATION_KEYS
+
+        mujoco.mj_setState(model, data, start_state, spec)
+        mujoco.mj_forward(model, data)
+        interface_policy = controllers.make("pid")
+        reference = env.task.reference
+        layout = physics.readings_layout()
+        knees, joint = layout.knee_count, layout.motor
+        qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+
+        def observe() -> dict[str, np.ndarray]:
+            q, v = qpos.tolist(), qvel.tolist()
+            exact = (q[joint], sum(q[:knees]), v[joint], sum(v[:knees]))
+            values = np.array(exact + reference(data.time) + (sum(q),)).reshape(-1, 1)
+            return dict(zip(OBSERVATION_KEYS, values, strict=False))
+
+        time_step = TimeStep(StepType.FIRST, None, None, observe())
+        start = time.perf_counter()
+        for _ in range(n_control):
+            ctrl[motor] = interface_policy(time_step)[0]
+            mujoco.mj_step(model, data, n_sub)
+            time_step = TimeStep(StepType.MID, 0.0, 1.0, observe())
+        return time.perf_counter() - start
+
     def run_loop() -> float:
         start = time.perf_counter()
         run_experiment("pid", task="track_sine", duration=duration, seed=0, video=False)
         return time.perf_counter() - start
 
     loops = {"env": environment_loop, "bare_replay": replay_loop, "bare_pid": pid_loop}
-    loops["run"] = run_loop
+    loops.update(interface=interface_loop, run=run_loop)
     best = dict.fromkeys(loops, math.inf)
     for _ in range(rounds):
         for name, loop in loops.items():
@@ -139,6 +172,7 @@ def bench_physics(duration: float, rounds: int = 3) -> dict[str, float]:
         run_over_bare_replay=best["run"] / best["bare_replay"],
         env_over_bare_pid=best["env"] / best["bare_pid"],
         run_over_bare_pid=best["run"] / best["bare_pid"],
+        interface_over_bare_replay=best["interface"] / best["bare_replay"],
         replay_bit_identical=float(np.array_equal(final["env"], final["replay"])),
     )
     return result

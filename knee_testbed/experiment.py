@@ -53,6 +53,7 @@ from knee_testbed.safe_read import (
     read_series,
 )
 from knee_testbed.schemas import RunConfig, RunMetrics
+from knee_testbed.state_rows import STATE_SPEC, absurdity, first_absurd_row, readings_columns
 from knee_testbed.timeseries import Recorder
 from knee_testbed.video.settings import VideoSettings
 
@@ -184,24 +185,6 @@ class _DivergenceError(Exception):
         super().__init__(reason)
         self.time = time
         self.reason = reason
-
-
-def _check_state(readings: tuple[float, ...], time_now: float) -> None:
-    """Raises ``_DivergenceError`` if ``KneePhysics.readings()`` show a state no knee reaches."""
-    knee, motor, _, knee_rate, motor_rate = readings[:5]
-    # One chain of comparisons a step (a NaN fails each); the reason only when it fails.
-    if (
-        abs(knee) <= ABSURD_ANGLE
-        and abs(knee_rate) <= ABSURD_SPEED
-        and abs(motor_rate) <= ABSURD_SPEED
-        and math.isfinite(motor)
-    ):
-        return
-    if not all(math.isfinite(x) for x in (knee, motor, knee_rate, motor_rate)):
-        raise _DivergenceError(time_now, "non-finite state")
-    if abs(knee) > ABSURD_ANGLE:
-        raise _DivergenceError(time_now, f"|knee angle| {abs(knee):.3g} rad > pi")
-    raise _DivergenceError(time_now, f"speed above {ABSURD_SPEED:g} rad/s")
 
 
 def run_experiment(
@@ -396,6 +379,63 @@ def _policy_record(policy: Any, config: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+class _Rows:
+    """The run's rows in blocks: each control step's raw state, sensor and command.
+
+    A block holds ``size`` rows; ``store`` checks them for a diverged state and turns
+    them into the timeseries' columns (``state_rows.readings_columns``) in the recorder.
+    """
+
+    def __init__(self, physics: Any, table: Recorder, size: int, play_velocity: np.ndarray):
+        self.layout = physics.readings_layout()
+        self.states = np.empty((size, self.layout.state_size))
+        self.sensors = np.empty((size, physics.drive_train_sensor().size))
+        # Row views made once: the loop's per-step copies then index a list.
+        self.state_rows, self.sensor_rows = list(self.states), list(self.sensors)
+        self.floats: list[tuple[float, ...]] = []
+        self.table, self.play_velocity = table, play_velocity
+        self.first = 0
+
+    def first_absurd(self, count: int) -> int:
+        """The first of the block's first ``count`` rows that no knee reaches, or -1."""
+        return first_absurd_row(self.layout, self.states[:count], ABSURD_ANGLE, ABSURD_SPEED)
+
+    def divergence(self, row: int, h: float) -> _DivergenceError:
+        """The divergence at the block's ``row``: its state, reached at that row's time."""
+        layout, state = self.layout, self.states[row]
+        joints, knees = layout.joint_count, layout.knee_count
+        knee = sum(state[:knees].tolist())
+        knee_rate = sum(state[joints : joints + knees].tolist())
+        values = (knee, state[layout.motor], knee_rate, state[joints + layout.motor])
+        reason = absurdity(*(float(x) for x in values), (ABSURD_ANGLE, ABSURD_SPEED))
+        return _DivergenceError((self.first + row) * h, reason)
+
+    def store(self, count: int, h: float) -> _DivergenceError | None:
+        """Records the block's first ``count`` rows (those before a diverged one).
+
+        Returns the divergence found among them, if any; the next block starts after them.
+        """
+        bad = self.first_absurd(count)
+        kept = count if bad < 0 else bad
+        if kept:
+            states, sensors = self.states[:kept], self.sensors[:kept]
+            (knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high, tip,
+             preload) = readings_columns(self.layout, states, sensors)  # fmt: skip
+            floats = np.array(self.floats[:kept])
+            first = self.first
+            t = np.arange(first, first + kept) * h
+            self.table.add_block(
+                (t, floats[:, 5], knee, motor, play, floats[:, 0], knee_rate, motor_rate,
+                 contact, floats[:, 1], floats[:, 2], floats[:, 3], floats[:, 4], low, high,
+                 tip, preload)
+            )  # fmt: skip
+            self.play_velocity[first : first + kept] = play_rate
+        divergence = None if bad < 0 else self.divergence(bad, h)
+        self.first += kept
+        self.floats.clear()
+        return divergence
+
+
 def _simulate(
     env: Any,
     policy: Any,
@@ -407,6 +447,7 @@ def _simulate(
     progress: bool,
     on_progress: Callable[[float], None] | None,
 ) -> Result:
+    import mujoco
     from dm_control.rl.control import PhysicsError
     from dm_env import StepType, TimeStep
 
@@ -423,6 +464,10 @@ def _simulate(
     gap = tuple(float(x) for x in physics.nominal_gap_ends("mount_play"))
     has_clamp = physics.has_clamp()
     limit = float(physics.model.actuator_ctrlrange[physics.motor_actuator(), 1])
+    # Half a second of control steps a block: the rows between two divergence checks,
+    # conversions into columns and progress reports.
+    block = max(1, int(round(0.5 / h)))
+    rows = _Rows(physics, table, min(block, max(n, 1)), play_velocity)
 
     time_step = env.reset()
     if hasattr(policy, "reset"):
@@ -433,97 +478,87 @@ def _simulate(
             physics, folder / "video.mp4", settings, name, frame_steps(duration, h, settings.fps)
         )
     divergence: _DivergenceError | None = None
-    rows = n
-    wall = 0.0
     bar = progress_bar(duration, name, "simulated s", enabled=progress, leave=False)
-    report_every = max(1, int(round(1.0 / h)))
-    read, clock, add = physics.readings, time.perf_counter, table.add
-    readings = read()
+    clock = time.perf_counter
     # dm_control's Environment.step, call for call (the knee tasks never terminate and the
     # run has no time limit), without its per-call dispatch; a test holds it bit for bit.
     before_step, step_physics, after_step = task.before_step, physics.step, task.after_step
     get_reward, get_observation = task.get_reward, task.get_observation
-    get_termination = task.get_termination
+    get_termination, observed = task.get_termination, task.observed
     n_sub = int(round(h / physics.timestep()))
+    model, data = physics.model.ptr, physics.data.ptr
+    get_state, spec = mujoco.mj_getState, STATE_SPEC
+    drive, state_rows, sensor_rows = physics.drive_train_sensor(), rows.state_rows, rows.sensor_rows
+    record = rows.floats.append
+    aside = 0.0  # wall time of the video's frames and the blocks' conversions
+    start = clock()
     try:
-        for k in range(n):
-            start = clock()
-            t = k * h
-            action = policy(time_step)
-            if not isinstance(action, np.ndarray) or action.shape != (1,):
-                action = np.asarray(action, dtype=float).reshape(-1)
-            u_raw = float(action[0])
-            wall += clock() - start
-            if not math.isfinite(u_raw):
-                divergence = _DivergenceError(t, "non-finite controller output")
-                rows = k
-                break
-            u = min(max(u_raw, -limit), limit)
-            seen = time_step.observation
-            reference = float(seen["reference"][0])
-            (knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high, tip,
-             preload) = readings  # fmt: skip
-            add(
-                (
-                    t,
-                    reference,
-                    knee,
-                    motor,
-                    play,
-                    u,
-                    knee_rate,
-                    motor_rate,
-                    contact,
-                    float(seen["motor_angle"][0]),
-                    float(seen["knee_angle"][0]),
-                    float(seen["motor_velocity"][0]),
-                    float(seen["knee_velocity"][0]),
-                    low,
-                    high,
-                    tip,
-                    preload,
-                )
-            )
-            play_velocity[k] = play_rate
-            if recorder is not None and recorder.due(k):
-                info = FrameInfo(
-                    t, reference, knee, u, play, gap, contact, preload if has_clamp else None
-                )
-                recorder.record(physics, info, k)
-            start = clock()
-            try:
+        for first in range(0, n, block):
+            count = min(block, n - first)
+            done = count
+            for j in range(count):
+                k = first + j
+                action = policy(time_step)
+                if not isinstance(action, np.ndarray) or action.shape != (1,):
+                    action = np.asarray(action, dtype=float).reshape(-1)
+                u = float(action[0])
+                if not math.isfinite(u):
+                    divergence = _DivergenceError(k * h, "non-finite controller output")
+                    done = j
+                    break
                 before_step(action, physics)
-                step_physics(n_sub)
-                after_step(physics)
-                reward = get_reward(physics)
-                observation = get_observation(physics)
-                discount = get_termination(physics)
-                if discount is None:
-                    time_step = TimeStep(StepType.MID, reward, 1.0, observation)
-                else:
-                    time_step = TimeStep(StepType.LAST, reward, discount, observation)
-            except PhysicsError as error:
-                divergence = _DivergenceError(t + h, f"MuJoCo: {error}")
-            else:
-                readings = read()
+                get_state(model, data, state_rows[j], spec)
+                sensor_rows[j][:] = drive
+                record((min(max(u, -limit), limit), *observed()))
+                if recorder is not None and recorder.due(k):
+                    paused = clock()
+                    if rows.first_absurd(j + 1) >= 0:
+                        done = j + 1
+                        break
+                    (knee, _, play, _, _, _, contact, _, _, _, preload) = physics.readings()
+                    reference = rows.floats[j][5]
+                    info = FrameInfo(
+                        k * h, reference, knee, rows.floats[j][0], play, gap, contact,
+                        preload if has_clamp else None,
+                    )  # fmt: skip
+                    recorder.record(physics, info, k)
+                    aside += clock() - paused
                 try:
-                    _check_state(readings, t + h)
-                except _DivergenceError as caught:
-                    divergence = caught
-            wall += clock() - start
+                    step_physics(n_sub)
+                    after_step(physics)
+                    reward = get_reward(physics)
+                    observation = get_observation(physics)
+                    discount = get_termination(physics)
+                    if discount is None:
+                        time_step = TimeStep(StepType.MID, reward, 1.0, observation)
+                    else:
+                        time_step = TimeStep(StepType.LAST, reward, discount, observation)
+                except PhysicsError as error:
+                    divergence = _DivergenceError((k + 1) * h, f"MuJoCo: {error}")
+                    done = j + 1
+                    break
+            paused = clock()
+            absurd = rows.store(done, h)
+            divergence = absurd or divergence
+            aside += clock() - paused
             if divergence is not None:
-                rows = k + 1
                 break
-            if (k + 1) % report_every == 0:
-                bar.update(round(report_every * h, 3))
-                if on_progress is not None:
-                    on_progress((k + 1) * h)
+            bar.update(round(count * h, 3))
+            if on_progress is not None:
+                on_progress((first + count) * h)
+        if divergence is None and n > 0:
+            # The state after the last step, which no row holds.
+            get_state(model, data, state_rows[0], spec)
+            if rows.first_absurd(1) == 0:
+                divergence = rows.divergence(0, h)  # rows.first is n: at n * h
+        wall = clock() - start - aside
         if divergence is None:
             bar.update(max(0.0, round(n * h - bar.n, 3)))
     finally:
         bar.close()
         if recorder is not None:
             recorder.close()
+    n_rows = rows.first
     series = table.columns()
     table.discard_file()
     step = task.arguments.step_target()
@@ -534,7 +569,7 @@ def _simulate(
             wall_time=wall,
             step=step,
             command_limit=limit,
-            play_velocity=play_velocity[:rows] if "mount_play" in physics.play_joints() else None,
+            play_velocity=play_velocity[:n_rows] if "mount_play" in physics.play_joints() else None,
         )
         metrics.update(diverged=False, diverged_at=None)
     else:

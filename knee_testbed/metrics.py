@@ -107,7 +107,11 @@ _TRACKING = (
 )
 _TIMING = (
     Metric("sim_time", "s", "simulated time"),
-    Metric("wall_time", "s", "wall time of the simulation alone (controller and physics)"),
+    Metric(
+        "wall_time",
+        "s",
+        "wall time of the control loop: controller, physics and the state's per-step copy",
+    ),
     Metric("realtime_factor", "", "sim_time / wall_time"),
 )
 _STEP = (

@@ -13,6 +13,7 @@ from dm_control.rl import control
 from knee_testbed.errors import ModelFileError
 from knee_testbed.model import CHAIN_JOINTS, PLAY_JOINTS, build_model
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
+from knee_testbed.state_rows import STATE_SPEC, ReadingsLayout, readings_columns
 
 DRIVE_TRAIN = "drive_train"
 """Name of the drive-train plugin's instance and of its sensor in the MJCF."""
@@ -162,6 +163,8 @@ class KneePhysics(dm_mujoco.Physics):
         plugin_state = self._raw_data.plugin_state
         self._drift_state = plugin_state[state : state + drift]
         self._clamp_state = plugin_state[state + drift : state + drift + 2 * clamp]
+        self._clamp_offset = state + drift
+        self._layout: ReadingsLayout | None = None
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps; a new MuJoCo warning raises ``PhysicsError``.
@@ -262,42 +265,84 @@ class KneePhysics(dm_mujoco.Physics):
         """
         return sum(self._qpos.tolist())
 
-    def readings(self) -> tuple[float, ...]:
-        """The state a run records, read at once.
+    def joint_readings(self) -> tuple[float, float, float, float, float]:
+        """What the encoders and the shank tip see, read at once (one copy of the state).
 
         Returns
         -------
         tuple of float
-            Eleven values: knee angle, motor angle, mount play angle, knee velocity, motor
-            velocity, mount play velocity (rad, rad/s), the mount's contact side (-1, 0,
-            +1; ``contact_side``), the lower and upper end of the whole dead zone in force
-            (sums of the play hinges' ends, rad), the shank tip's angle (rad) and the
-            mount clamp's preload (0 to 1; 1 without a clamp).
+            Motor angle, knee angle (rad), motor velocity, knee velocity (rad/s) and the
+            shank tip's angle (rad): ``motor_angle()``, ``knee_angle()``,
+            ``motor_velocity()``, ``knee_velocity()`` and ``shank_tip_angle()``.
         """
         qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         joints = self._knee_count
-        sensor = self._drive_train.tolist()
-        mount = self._drive_train_index.get("mount_play")
-        low = sum(sensor[i + 1] for i in self._drive_train_index.values())
-        high = sum(sensor[i + 2] for i in self._drive_train_index.values())
-        if mount is None:
-            play, rate, side = 0.0, 0.0, 1
-        else:
-            play, rate = qpos[self._play_q["mount_play"]], qvel[self._play_v_mount]
-            side = -1 if play <= sensor[mount + 1] else 1 if play >= sensor[mount + 2] else 0
         return (
-            sum(qpos[:joints]),
             qpos[self._motor_q],
-            play,
-            sum(qvel[:joints]),
+            sum(qpos[:joints]),
             qvel[self._motor_v],
-            rate,
-            side,
-            low,
-            high,
+            sum(qvel[:joints]),
             sum(qpos),
-            self._clamp_state[0] if len(self._clamp_state) else 1.0,
         )
+
+    def readings_layout(self) -> ReadingsLayout:
+        """Where this model keeps what ``readings`` needs, for ``readings_columns``.
+
+        Returns
+        -------
+        knee_testbed.state_rows.ReadingsLayout
+            Indices into a raw state row (``state_rows.STATE_SPEC``) and into the
+            drive-train sensor (``drive_train_sensor``).
+        """
+        if self._layout is not None:
+            return self._layout
+        model = self._raw_model
+        mount = self._play_q.get("mount_play", -1)
+        mount_sensor = self._drive_train_index.get("mount_play", -1)
+        preload = -1
+        if len(self._clamp_state):
+            plugin_start = model.nq + model.nv
+            preload = plugin_start + self._clamp_offset
+        self._layout = ReadingsLayout(
+            state_size=int(mujoco.mj_stateSize(model, STATE_SPEC)),
+            knee_count=self._knee_count,
+            joint_count=model.nq,
+            motor=self._motor_q,
+            mount=mount,
+            mount_sensor=mount_sensor,
+            hinge_sensors=tuple(self._drive_train_index.values()),
+            preload=preload,
+        )
+        return self._layout
+
+    def drive_train_sensor(self) -> np.ndarray:
+        """The drive-train plugin's sensor, a live view of ``sensordata``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Per play hinge its gap-end torque (N m) and the two ends in force (rad), then
+            the mount's friction limit (N m), and the clamp's preload with a clamp.
+        """
+        return self._drive_train
+
+    def readings(self) -> tuple[float, ...]:
+        """The state a run records, read at once (``state_rows.readings_columns``).
+
+        Returns
+        -------
+        tuple of float
+            Eleven values (``state_rows.READINGS``): knee angle, motor angle, mount play
+            angle, knee velocity, motor velocity, mount play velocity (rad, rad/s), the
+            mount's contact side (-1, 0, +1; ``contact_side``), the lower and upper end of
+            the whole dead zone in force (sums of the play hinges' ends, rad), the shank
+            tip's angle (rad) and the mount clamp's preload (0 to 1; 1 without a clamp).
+        """
+        layout = self.readings_layout()
+        state = np.empty((1, layout.state_size))
+        mujoco.mj_getState(self._raw_model, self._raw_data, state[0], STATE_SPEC)
+        columns = readings_columns(layout, state, self._drive_train[None, :])
+        return tuple(column[0].item() for column in columns)
 
     def play_angle(self, name: str = "mount_play") -> float:
         """The angle of a play hinge inside its gap.

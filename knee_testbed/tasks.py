@@ -8,7 +8,6 @@ is declared in ``knee_testbed.task_registry``; each class here builds one of the
 
 from __future__ import annotations
 
-import collections
 import math
 from typing import Any
 
@@ -209,13 +208,12 @@ class KneeTask(base.Task):
         self._read_encoders(physics)
 
     def _read_encoders(self, physics: KneePhysics, reset: bool = False) -> None:
-        motor, knee = physics.motor_angle(), physics.knee_angle()
+        motor, knee, motor_speed, knee_speed, self._tip = physics.joint_readings()
         self._true_knee = knee
-        self._tip = physics.shank_tip_angle()
         # Once per control step, for the observation and the reward.
         self._reference = self.reference(physics.time())
         if not self._realistic_sensors:
-            self._encoder = (motor, knee, physics.motor_velocity(), physics.knee_velocity())
+            self._encoder = (motor, knee, motor_speed, knee_speed)
             return
         # A resolution of 0 is an ideal encoder on that joint.
         if self._motor_resolution > 0:
@@ -232,7 +230,17 @@ class KneeTask(base.Task):
         knee_rate += alpha * ((knee - last_knee) * rate - knee_rate)
         self._encoder = (motor, knee, motor_rate, knee_rate)
 
-    def get_observation(self, physics: KneePhysics) -> collections.OrderedDict:
+    def observed(self) -> tuple[float, ...]:
+        """The last observation's values as floats (what ``get_observation`` wraps).
+
+        Returns
+        -------
+        tuple of float
+            One value per ``OBSERVATION_KEYS`` entry, in that order.
+        """
+        return self._encoder + self._reference + (self._tip,)
+
+    def get_observation(self, physics: KneePhysics) -> dict[str, np.ndarray]:
         """The observation the controllers see, as read by the last ``after_step``.
 
         Parameters
@@ -242,14 +250,16 @@ class KneeTask(base.Task):
 
         Returns
         -------
-        collections.OrderedDict
-            ``OBSERVATION_KEYS`` -> a shape (1,) float64 array each.
+        dict of str to numpy.ndarray
+            ``OBSERVATION_KEYS`` (in that order) -> a shape (1,) float64 array each.
         """
         # One fresh buffer per step (the observations of different steps share no memory),
         # one row of it per entry: a contiguous column reshaped costs a third less than
         # a transposed row.
-        values = np.array(self._encoder + self._reference + (self._tip,)).reshape(-1, 1)
-        return collections.OrderedDict(zip(OBSERVATION_KEYS, values, strict=True))
+        values = np.array(self.observed()).reshape(-1, 1)
+        # A plain dict keeps the keys' order as well and costs half an OrderedDict; the
+        # lengths agree by construction (a strict zip costs a fifth of the call).
+        return dict(zip(OBSERVATION_KEYS, values, strict=False))
 
     def get_reward(self, physics: KneePhysics) -> float:
         """``tracking_reward`` of the true (not the encoder's) knee angle's error.

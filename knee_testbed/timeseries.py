@@ -13,7 +13,7 @@ import dataclasses
 import mmap
 import os
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -91,9 +91,6 @@ FILES: tuple[str, ...] = tuple(f"timeseries.{fmt}" for fmt in FORMATS)
 FLUSH_ROWS = 1 << 16
 """Rows recorded between two releases of a file-backed table's written pages."""
 
-BLOCK_ROWS = 1 << 12
-"""Rows gathered before they are written into the table together."""
-
 MAX_IN_MEMORY_BYTES = 2 << 30
 """The largest table a run without a folder keeps in memory (2 GiB: about 4 hours at 1 kHz)."""
 
@@ -134,30 +131,20 @@ class Recorder:
             self.table = np.lib.format.open_memmap(self.path, mode="w+", dtype=float, shape=shape)
         self.rows = 0
         self._released = 0
-        self._pending: list[tuple[float, ...]] = []
 
-    def add(self, values: tuple[float, ...]) -> None:
-        """Records the next row.
+    def add_block(self, columns: Sequence[np.ndarray]) -> None:
+        """Records the next rows, given column by column.
 
         Parameters
         ----------
-        values : tuple of float
-            One value per column, in ``COLUMNS`` order.
+        columns : sequence of numpy.ndarray
+            One array per column, in ``COLUMNS`` order, all of the same length.
         """
-        # Rows gather in a list and go into the column-major table in blocks: a tuple
-        # appended costs a twentieth of a strided column write.
-        self._pending.append(values)
-        if len(self._pending) >= BLOCK_ROWS:
-            self._store()
-
-    def _store(self) -> None:
-        """Moves the pending rows into the table (and releases written pages when due)."""
-        if not self._pending:
-            return
-        block = np.array(self._pending, dtype=float)
-        self.table[:, self.rows : self.rows + len(block)] = block.T
-        self.rows += len(block)
-        self._pending.clear()
+        count = len(columns[0])
+        end = self.rows + count
+        for index, values in enumerate(columns):
+            self.table[index, self.rows : end] = values
+        self.rows = end
         if self.path is not None and self.rows - self._released >= FLUSH_ROWS:
             self._release()
 
@@ -188,14 +175,12 @@ class Recorder:
         dict of str to numpy.ndarray
             ``COLUMNS`` -> its recorded values (``contact`` is a copy, int64).
         """
-        self._store()
         series = {name: self.table[i, : self.rows] for i, name in enumerate(COLUMNS)}
         series["contact"] = series["contact"].astype(np.int64)
         return series
 
     def discard_file(self) -> None:
         """Removes the backing file from the folder (the views stay valid until released)."""
-        self._store()
         if self.path is not None:
             self.table.flush()
             self.path.unlink(missing_ok=True)

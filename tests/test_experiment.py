@@ -303,3 +303,34 @@ def test_the_run_loop_steps_as_dm_control_s_environment_bit_for_bit(law, task, f
     assert np.array_equal(result.timeseries["knee_angle"], knee)
     assert np.array_equal(result.timeseries["motor_angle"], motor)
     assert np.array_equal(result.timeseries["shank_tip_angle"], tip)
+
+
+@pytest.mark.parametrize("at", [0.3, 0.499])
+def test_an_absurd_state_stops_the_run_at_the_step_that_reached_it(monkeypatch, at):
+    """A state no knee reaches (here a motor spun to 5000 rad/s by hand) ends the run at the
+    control step after which it was seen, with exactly the rows before it: mid-run and on
+    the last step, whose final state no row holds."""
+    from knee_testbed import tasks
+
+    real_load = tasks.load
+
+    def load(*args, **kwargs):
+        env = real_load(*args, **kwargs)
+        physics = env.physics
+        real_step = physics.step
+
+        def step(nstep=1):
+            real_step(nstep)
+            if physics.time() >= at + 1e-3 - 1e-9:
+                physics.data.qvel[physics.motor_dof()] = 5000.0
+
+        physics.step = step
+        return env
+
+    monkeypatch.setattr(tasks, "load", load)
+    result = run_experiment("pid", duration=0.5)
+    assert result.diverged
+    assert result.metrics["diverged_at"] == pytest.approx(round(at, 3) + 1e-3, abs=1e-9)
+    assert result.metrics["divergence"] == "speed above 1000 rad/s"
+    assert len(result.timeseries["t"]) == round((at + 1e-3) * 1000)
+    assert np.all(np.abs(result.timeseries["motor_velocity"]) < 1000)

@@ -285,3 +285,29 @@ def test_mount_friction_carries_the_shank_inside_the_gap(friction):
         assert np.ptp(knee) > 0.9 * np.ptp(motor)
     else:
         assert slip > 0.5
+
+
+@pytest.mark.parametrize("fidelity", FIDELITY_LEVELS)
+def test_readings_are_the_single_accessors_at_every_state(fidelity):
+    """``readings()`` (rows turned into columns at once) equals the accessors one by one,
+    across both gap ends, inside the gap, the drift and the clamp's loosening."""
+    physics = make_physics(fidelity)
+    mount = "mount_play" in physics.play_joints()
+    play_dof = physics.play_dof("mount_play") if mount else -1
+    sides = set()
+    for k in range(1500):
+        physics.set_voltage(math.sin(2 * math.pi * k / 500))
+        physics.step(4)
+        (knee, motor, play, knee_rate, motor_rate, play_rate, side, low, high, tip,
+         preload) = physics.readings()  # fmt: skip
+        ends = sum((physics.gap_ends(name) for name in physics.play_joints()), np.zeros(2))
+        assert knee == physics.knee_angle() and motor == physics.motor_angle()
+        assert knee_rate == pytest.approx(physics.knee_velocity(), abs=1e-12)
+        assert motor_rate == physics.motor_velocity()
+        assert play == physics.play_angle() and side == physics.contact_side()
+        assert play_rate == (physics.data.qvel[play_dof] if mount else 0.0)
+        assert (low, high) == pytest.approx(tuple(ends), abs=1e-15)
+        assert tip == pytest.approx(physics.shank_tip_angle(), abs=1e-15)
+        assert preload == (physics.clamp_preload() if physics.has_clamp() else 1.0)
+        sides.add(side)
+    assert sides == ({-1, 0, 1} if mount else {1})

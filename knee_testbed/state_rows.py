@@ -1,0 +1,192 @@
+"""A run's state, one raw row per control step, and the readings computed from the rows.
+
+The run loop copies MuJoCo's state (``mj_getState`` of qpos, qvel and the plugin state)
+and the drive-train sensor into preallocated blocks, one C copy each per control step;
+``readings_columns`` turns a block into the values a run records, all rows at once.
+``KneePhysics.readings`` is the same function on the current state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+STATE_SPEC = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL) | int(
+    mujoco.mjtState.mjSTATE_PLUGIN
+)
+"""The ``mj_getState`` fields of a raw row, in this order: qpos, qvel, plugin_state."""
+
+READINGS: tuple[str, ...] = (
+    "knee_angle",
+    "motor_angle",
+    "play_angle",
+    "knee_velocity",
+    "motor_velocity",
+    "play_velocity",
+    "contact",
+    "gap_low",
+    "gap_high",
+    "shank_tip_angle",
+    "clamp_preload",
+)
+"""What ``readings_columns`` returns, in order (rad, rad/s; contact -1, 0, +1; preload 0-1)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ReadingsLayout:
+    """Where a model keeps what the readings need (indices into a raw row and the sensor).
+
+    Parameters
+    ----------
+    state_size : int
+        Length of a raw state row (``mj_stateSize`` of ``STATE_SPEC``).
+    knee_count : int
+        The hinges before the shank's flex (qpos 0 to ``knee_count - 1``: the knee joint).
+    joint_count : int
+        All hinges (qpos, and qvel after them: each hinge has one dof).
+    motor : int
+        The motor hinge's qpos (and dof) index.
+    mount : int
+        The mount play hinge's qpos (and dof) index, -1 without mount play.
+    mount_sensor : int
+        The mount hinge's first entry (its gap-end torque) in the drive-train sensor, -1
+        without mount play.
+    hinge_sensors : tuple of int
+        Each play hinge's first entry in the drive-train sensor.
+    preload : int
+        The clamp's preload in a raw row, -1 without a clamp.
+    """
+
+    state_size: int
+    knee_count: int
+    joint_count: int
+    motor: int
+    mount: int
+    mount_sensor: int
+    hinge_sensors: tuple[int, ...]
+    preload: int
+
+
+def _sum_columns(block: np.ndarray, columns) -> np.ndarray:
+    """The columns added left to right, from 0.0: Python's ``sum`` of each row, bit for bit."""
+    total = np.zeros(len(block))
+    for column in columns:
+        total += block[:, column]
+    return total
+
+
+def readings_columns(
+    layout: ReadingsLayout, states: np.ndarray, sensors: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """The readings of many states at once, as ``READINGS`` orders them.
+
+    Parameters
+    ----------
+    layout : ReadingsLayout
+        The model's layout (``KneePhysics.readings_layout()``).
+    states : numpy.ndarray
+        Raw rows, shape (m, ``layout.state_size``).
+    sensors : numpy.ndarray
+        The drive-train sensor at each row, shape (m, its dimension).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Eleven arrays of length m: knee, motor and mount play angle, their velocities
+        (rad, rad/s), the mount's contact side (int64: -1 at or past the lower end in
+        force, +1 at or past the upper, else 0; +1 without mount play), the lower and
+        upper end of the whole dead zone (sums over the play hinges, rad), the shank
+        tip's angle (rad) and the clamp's preload (1 without a clamp).
+    """
+    rows = len(states)
+    joints = layout.joint_count
+    knee_columns = range(layout.knee_count)
+    velocity_columns = range(joints, joints + layout.knee_count)
+    low = _sum_columns(sensors, (i + 1 for i in layout.hinge_sensors))
+    high = _sum_columns(sensors, (i + 2 for i in layout.hinge_sensors))
+    if layout.mount < 0:
+        play, rate = np.zeros(rows), np.zeros(rows)
+        side = np.ones(rows, dtype=np.int64)
+    else:
+        play, rate = states[:, layout.mount], states[:, joints + layout.mount]
+        mount_low = sensors[:, layout.mount_sensor + 1]
+        mount_high = sensors[:, layout.mount_sensor + 2]
+        side = np.where(play <= mount_low, -1, np.where(play >= mount_high, 1, 0))
+    preload = states[:, layout.preload] if layout.preload >= 0 else np.ones(rows)
+    return (
+        _sum_columns(states, knee_columns),
+        states[:, layout.motor],
+        play,
+        _sum_columns(states, velocity_columns),
+        states[:, joints + layout.motor],
+        rate,
+        side.astype(np.int64),
+        low,
+        high,
+        _sum_columns(states, range(joints)),
+        preload,
+    )
+
+
+def first_absurd_row(
+    layout: ReadingsLayout, states: np.ndarray, absurd_angle: float, absurd_speed: float
+) -> int:
+    """The first raw row whose knee angle, knee or motor speed is absurd or not finite.
+
+    Parameters
+    ----------
+    layout : ReadingsLayout
+        The model's layout.
+    states : numpy.ndarray
+        Raw rows, shape (m, ``layout.state_size``).
+    absurd_angle : float
+        The largest |knee angle| a knee reaches, rad.
+    absurd_speed : float
+        The largest |knee or motor velocity| it reaches, rad/s.
+
+    Returns
+    -------
+    int
+        The row's index, or -1 when every row is a knee's state.
+    """
+    joints = layout.joint_count
+    knee = _sum_columns(states, range(layout.knee_count))
+    knee_rate = _sum_columns(states, range(joints, joints + layout.knee_count))
+    motor, motor_rate = states[:, layout.motor], states[:, joints + layout.motor]
+    with np.errstate(invalid="ignore"):
+        fine = (
+            (np.abs(knee) <= absurd_angle)
+            & (np.abs(knee_rate) <= absurd_speed)
+            & (np.abs(motor_rate) <= absurd_speed)
+            & np.isfinite(motor)
+        )
+    bad = np.flatnonzero(~fine)
+    return int(bad[0]) if len(bad) else -1
+
+
+def absurdity(knee: float, motor: float, knee_rate: float, motor_rate: float, limits) -> str:
+    """Why one state is not a knee's (``first_absurd_row`` found it).
+
+    Parameters
+    ----------
+    knee, motor : float
+        Knee and motor angle, rad.
+    knee_rate, motor_rate : float
+        Their velocities, rad/s.
+    limits : tuple of float
+        The absurd angle (rad) and speed (rad/s).
+
+    Returns
+    -------
+    str
+        ``non-finite state``, ``|knee angle| ... rad > pi`` or ``speed above ... rad/s``.
+    """
+    absurd_angle, absurd_speed = limits
+    if not all(math.isfinite(x) for x in (knee, motor, knee_rate, motor_rate)):
+        return "non-finite state"
+    if abs(knee) > absurd_angle:
+        return f"|knee angle| {abs(knee):.3g} rad > pi"
+    return f"speed above {absurd_speed:g} rad/s"
