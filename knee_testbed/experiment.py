@@ -53,7 +53,7 @@ from knee_testbed.safe_read import (
     read_series,
 )
 from knee_testbed.schemas import RunConfig, RunMetrics
-from knee_testbed.state_rows import STATE_SPEC, absurdity, first_absurd_row, readings_columns
+from knee_testbed.state_rows import absurdity, first_absurd_row, readings_columns
 from knee_testbed.timeseries import Recorder
 from knee_testbed.video.settings import VideoSettings
 
@@ -387,11 +387,15 @@ class _Rows:
     """
 
     def __init__(self, physics: Any, table: Recorder, size: int, play_velocity: np.ndarray):
-        self.layout = physics.readings_layout()
-        self.states = np.empty((size, self.layout.state_size))
+        self.layout = layout = physics.readings_layout()
+        self.states = np.empty((size, layout.state_size))
         self.sensors = np.empty((size, physics.drive_train_sensor().size))
-        # Row views made once: the loop's per-step copies then index a list.
-        self.state_rows, self.sensor_rows = list(self.states), list(self.sensors)
+        # Row views made once: the loop's per-step copies then index lists.
+        joints, preload = layout.joint_count, layout.preload
+        self.qpos_rows = list(self.states[:, :joints])
+        self.qvel_rows = list(self.states[:, joints:preload])
+        self.preload_rows = list(self.states[:, preload:])
+        self.sensor_rows = list(self.sensors)
         self.floats: list[tuple[float, ...]] = []
         self.table, self.play_velocity = table, play_velocity
         self.first = 0
@@ -447,7 +451,6 @@ def _simulate(
     progress: bool,
     on_progress: Callable[[float], None] | None,
 ) -> Result:
-    import mujoco
     from dm_control.rl.control import PhysicsError
     from dm_env import StepType, TimeStep
 
@@ -486,9 +489,9 @@ def _simulate(
     get_reward, get_observation = task.get_reward, task.get_observation
     get_termination, observed = task.get_termination, task.observed
     n_sub = int(round(h / physics.timestep()))
-    model, data = physics.model.ptr, physics.data.ptr
-    get_state, spec = mujoco.mj_getState, STATE_SPEC
-    drive, state_rows, sensor_rows = physics.drive_train_sensor(), rows.state_rows, rows.sensor_rows
+    qpos, qvel, preload = physics.state_views()
+    drive, sensor_rows = physics.drive_train_sensor(), rows.sensor_rows
+    qpos_rows, qvel_rows, preload_rows = rows.qpos_rows, rows.qvel_rows, rows.preload_rows
     record = rows.floats.append
     aside = 0.0  # wall time of the video's frames and the blocks' conversions
     start = clock()
@@ -507,7 +510,9 @@ def _simulate(
                     done = j
                     break
                 before_step(action, physics)
-                get_state(model, data, state_rows[j], spec)
+                qpos_rows[j][:] = qpos
+                qvel_rows[j][:] = qvel
+                preload_rows[j][:] = preload
                 sensor_rows[j][:] = drive
                 record((min(max(u, -limit), limit), *observed()))
                 if recorder is not None and recorder.due(k):
@@ -548,7 +553,7 @@ def _simulate(
                 on_progress((first + count) * h)
         if divergence is None and n > 0:
             # The state after the last step, which no row holds.
-            get_state(model, data, state_rows[0], spec)
+            qpos_rows[0][:], qvel_rows[0][:] = qpos, qvel
             if rows.first_absurd(1) == 0:
                 divergence = rows.divergence(0, h)  # rows.first is n: at n * h
         wall = clock() - start - aside

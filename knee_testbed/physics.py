@@ -13,7 +13,7 @@ from dm_control.rl import control
 from knee_testbed.errors import ModelFileError
 from knee_testbed.model import CHAIN_JOINTS, PLAY_JOINTS, build_model
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
-from knee_testbed.state_rows import STATE_SPEC, ReadingsLayout, readings_columns
+from knee_testbed.state_rows import ReadingsLayout, readings_columns
 
 DRIVE_TRAIN = "drive_train"
 """Name of the drive-train plugin's instance and of its sensor in the MJCF."""
@@ -163,7 +163,6 @@ class KneePhysics(dm_mujoco.Physics):
         plugin_state = self._raw_data.plugin_state
         self._drift_state = plugin_state[state : state + drift]
         self._clamp_state = plugin_state[state + drift : state + drift + 2 * clamp]
-        self._clamp_offset = state + drift
         self._layout: ReadingsLayout | None = None
 
     def step(self, nstep: int = 1) -> None:
@@ -291,27 +290,21 @@ class KneePhysics(dm_mujoco.Physics):
         Returns
         -------
         knee_testbed.state_rows.ReadingsLayout
-            Indices into a raw state row (``state_rows.STATE_SPEC``) and into the
-            drive-train sensor (``drive_train_sensor``).
+            Indices into a raw row (the ``state_views`` one after the other) and into
+            the drive-train sensor (``drive_train_sensor``).
         """
         if self._layout is not None:
             return self._layout
         model = self._raw_model
-        mount = self._play_q.get("mount_play", -1)
-        mount_sensor = self._drive_train_index.get("mount_play", -1)
-        preload = -1
-        if len(self._clamp_state):
-            plugin_start = model.nq + model.nv
-            preload = plugin_start + self._clamp_offset
         self._layout = ReadingsLayout(
-            state_size=int(mujoco.mj_stateSize(model, STATE_SPEC)),
+            state_size=model.nq + model.nv + 1,
             knee_count=self._knee_count,
             joint_count=model.nq,
             motor=self._motor_q,
-            mount=mount,
-            mount_sensor=mount_sensor,
+            mount=self._play_q.get("mount_play", -1),
+            mount_sensor=self._drive_train_index.get("mount_play", -1),
             hinge_sensors=tuple(self._drive_train_index.values()),
-            preload=preload,
+            preload=model.nq + model.nv,
         )
         return self._layout
 
@@ -326,6 +319,18 @@ class KneePhysics(dm_mujoco.Physics):
         """
         return self._drive_train
 
+    def state_views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Live views of what a raw row holds: qpos, qvel and the clamp's preload.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``qpos``, ``qvel`` and a length-1 array of the preload (the plugin's state;
+            a constant 1 without a clamp).
+        """
+        preload = self._clamp_state[:1] if len(self._clamp_state) else np.ones(1)
+        return self._qpos, self._qvel, preload
+
     def readings(self) -> tuple[float, ...]:
         """The state a run records, read at once (``state_rows.readings_columns``).
 
@@ -338,10 +343,8 @@ class KneePhysics(dm_mujoco.Physics):
             the whole dead zone in force (sums of the play hinges' ends, rad), the shank
             tip's angle (rad) and the mount clamp's preload (0 to 1; 1 without a clamp).
         """
-        layout = self.readings_layout()
-        state = np.empty((1, layout.state_size))
-        mujoco.mj_getState(self._raw_model, self._raw_data, state[0], STATE_SPEC)
-        columns = readings_columns(layout, state, self._drive_train[None, :])
+        state = np.concatenate(self.state_views())[None, :]
+        columns = readings_columns(self.readings_layout(), state, self._drive_train[None, :])
         return tuple(column[0].item() for column in columns)
 
     def play_angle(self, name: str = "mount_play") -> float:

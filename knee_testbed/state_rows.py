@@ -1,8 +1,8 @@
 """A run's state, one raw row per control step, and the readings computed from the rows.
 
-The run loop copies MuJoCo's state (``mj_getState`` of qpos, qvel and the plugin state)
-and the drive-train sensor into preallocated blocks, one C copy each per control step;
-``readings_columns`` turns a block into the values a run records, all rows at once.
+A raw row is qpos, qvel and the clamp's preload (1 without a clamp): the run loop copies
+them and the drive-train sensor into preallocated blocks, a few numpy copies per control
+step; ``readings_columns`` turns a block into the values a run records, all rows at once.
 ``KneePhysics.readings`` is the same function on the current state.
 """
 
@@ -11,13 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import mujoco
 import numpy as np
-
-STATE_SPEC = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL) | int(
-    mujoco.mjtState.mjSTATE_PLUGIN
-)
-"""The ``mj_getState`` fields of a raw row, in this order: qpos, qvel, plugin_state."""
 
 READINGS: tuple[str, ...] = (
     "knee_angle",
@@ -42,7 +36,7 @@ class ReadingsLayout:
     Parameters
     ----------
     state_size : int
-        Length of a raw state row (``mj_stateSize`` of ``STATE_SPEC``).
+        Length of a raw row: the hinges' angles, their velocities, the preload.
     knee_count : int
         The hinges before the shank's flex (qpos 0 to ``knee_count - 1``: the knee joint).
     joint_count : int
@@ -57,7 +51,7 @@ class ReadingsLayout:
     hinge_sensors : tuple of int
         Each play hinge's first entry in the drive-train sensor.
     preload : int
-        The clamp's preload in a raw row, -1 without a clamp.
+        The clamp's preload in a raw row (its last entry).
     """
 
     state_size: int
@@ -115,7 +109,7 @@ def readings_columns(
         mount_low = sensors[:, layout.mount_sensor + 1]
         mount_high = sensors[:, layout.mount_sensor + 2]
         side = np.where(play <= mount_low, -1, np.where(play >= mount_high, 1, 0))
-    preload = states[:, layout.preload] if layout.preload >= 0 else np.ones(rows)
+    preload = states[:, layout.preload]
     return (
         _sum_columns(states, knee_columns),
         states[:, layout.motor],
