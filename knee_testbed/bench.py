@@ -207,6 +207,43 @@ def _pid_episode(job: tuple[int, float]) -> np.ndarray:
     return data.qpos.copy()
 
 
+def _testbed_run(job: tuple[int, float]) -> float:
+    """One seed's ``run_experiment`` (pid on track_sine, full, no video): its RMS error."""
+    from knee_testbed.experiment import run_experiment
+
+    seed, duration = job
+    result = run_experiment("pid", duration=duration, seed=seed, video=False, progress=False)
+    return result.metrics["rms_error"]
+
+
+def _testbed_seeds(duration: float, seeds: int) -> dict[str, float]:
+    """The testbed's own runs of the seeds: one after another, on 2 threads, on the pool."""
+    import concurrent.futures
+
+    from knee_testbed.executors import LocalPool
+
+    jobs = [(seed, duration) for seed in range(seeds)]
+    start = time.perf_counter()
+    serial = [_testbed_run(job) for job in jobs]
+    serial_wall = time.perf_counter() - start
+    start = time.perf_counter()
+    with concurrent.futures.ThreadPoolExecutor(2) as threads:
+        threaded = list(threads.map(_testbed_run, jobs))
+    threads_wall = time.perf_counter() - start
+    start = time.perf_counter()
+    with LocalPool(2) as pool:
+        pooled = dict(pool.map_unordered(_testbed_run, [(str(job[0]), job) for job in jobs]))
+    pool_wall = time.perf_counter() - start
+    same = serial == threaded == [pooled[str(seed)] for seed in range(seeds)]
+    return {
+        "testbed_serial_wall_s": serial_wall,
+        "testbed_threads2_wall_s": threads_wall,
+        "testbed_pool2_wall_s": pool_wall,
+        "testbed_threads2_over_pool2_time": threads_wall / pool_wall,
+        "testbed_same_results": float(same),
+    }
+
+
 def bench_batch(duration: float = 10.0, seeds: int = 8) -> dict[str, float]:
     """Seeds of one model, closed loop: ``mujoco.batch.Batch`` against the process pool.
 
@@ -216,6 +253,12 @@ def bench_batch(duration: float = 10.0, seeds: int = 8) -> dict[str, float]:
     ``compare --seeds`` run), on a ``Batch`` of all episodes with 2 threads (the laws in
     turn, then one ``step`` of every simulation), and one after another in this process.
     End to end, set-up included; whether all three end in the same states.
+
+    Then the testbed's own runs of the same seeds (``run_experiment``: the task, its
+    encoders, the recording), one after another, on 2 threads and on the pool. MuJoCo's
+    ``mj_step`` releases the GIL, so on threads the physics of two runs overlaps while
+    their Python takes turns: what a ``Batch`` stepping the testbed's runs could reach at
+    best, since each simulation's task and controller still run in Python one by one.
 
     Parameters
     ----------
@@ -230,8 +273,11 @@ def bench_batch(duration: float = 10.0, seeds: int = 8) -> dict[str, float]:
         ``episodes``, ``simulated_s_each``; the wall times ``serial_wall_s``,
         ``pool2_wall_s``, ``batch2_wall_s`` (s); the speed-ups
         ``pool2_speedup_over_serial``, ``batch2_speedup_over_serial`` and the ratio
-        ``batch2_over_pool2_time``; and ``same_final_states`` (1.0 when every episode's
-        final ``qpos`` is the same all three ways, else 0.0).
+        ``batch2_over_pool2_time``; ``same_final_states`` (1.0 when every episode's
+        final ``qpos`` is the same all three ways, else 0.0); and for the testbed's runs
+        ``testbed_serial_wall_s``, ``testbed_threads2_wall_s``, ``testbed_pool2_wall_s``
+        (s), ``testbed_threads2_over_pool2_time`` and ``testbed_same_results`` (1.0 when
+        the three ways give the same RMS errors).
     """
     from mujoco.batch import Batch
 
@@ -280,6 +326,7 @@ def bench_batch(duration: float = 10.0, seeds: int = 8) -> dict[str, float]:
         "batch2_speedup_over_serial": serial_wall / batch_wall,
         "batch2_over_pool2_time": batch_wall / pool_wall,
         "same_final_states": float(same),
+        **_testbed_seeds(duration, seeds),
     }
 
 

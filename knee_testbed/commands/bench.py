@@ -12,7 +12,7 @@ from knee_testbed.commands.flags import UsageError
 
 SECTIONS: dict[str, Callable[[argparse.Namespace], dict[str, float]]] = {
     "physics": lambda args: bench.bench_physics(args.duration),
-    "batch": lambda args: bench.bench_batch(min(args.duration, 10.0)),
+    "batch": lambda args: bench.bench_batch(min(args.duration, 30.0)),
     "render": lambda args: bench.bench_render(args.duration),
     "sweep": lambda args: bench.bench_sweep(args.duration),
 }
