@@ -46,6 +46,7 @@ from knee_testbed.run_inputs import (
     resolve_params,
     resolve_run_inputs,
 )
+from knee_testbed.run_rows import RowBlocks
 from knee_testbed.safe_read import (
     check_schema,
     read_config,
@@ -53,19 +54,11 @@ from knee_testbed.safe_read import (
     read_series,
 )
 from knee_testbed.schemas import RunConfig, RunMetrics
-from knee_testbed.state_rows import absurdity, first_absurd_row, readings_columns
 from knee_testbed.timeseries import Recorder
 from knee_testbed.video.settings import VideoSettings
 
 if TYPE_CHECKING:
     import pandas
-
-ABSURD_ANGLE = math.pi
-"""|knee angle| beyond this (rad) is a diverged simulation, not a knee."""
-
-
-ABSURD_SPEED = 1.0e3
-"""|knee or motor velocity| beyond this (rad/s) is a diverged simulation."""
 
 
 @dataclasses.dataclass
@@ -379,67 +372,6 @@ def _policy_record(policy: Any, config: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-class _Rows:
-    """The run's rows in blocks: each control step's raw state, sensor and command.
-
-    A block holds ``size`` rows; ``store`` checks them for a diverged state and turns
-    them into the timeseries' columns (``state_rows.readings_columns``) in the recorder.
-    """
-
-    def __init__(self, physics: Any, table: Recorder, size: int, play_velocity: np.ndarray):
-        self.layout = layout = physics.readings_layout()
-        self.states = np.empty((size, layout.state_size))
-        self.sensors = np.empty((size, physics.drive_train_sensor().size))
-        # Row views made once: the loop's per-step copies then index lists.
-        joints, preload = layout.joint_count, layout.preload
-        self.qpos_rows = list(self.states[:, :joints])
-        self.qvel_rows = list(self.states[:, joints:preload])
-        self.preload_rows = list(self.states[:, preload:])
-        self.sensor_rows = list(self.sensors)
-        self.floats: list[tuple[float, ...]] = []
-        self.table, self.play_velocity = table, play_velocity
-        self.first = 0
-
-    def first_absurd(self, count: int) -> int:
-        """The first of the block's first ``count`` rows that no knee reaches, or -1."""
-        return first_absurd_row(self.layout, self.states[:count], ABSURD_ANGLE, ABSURD_SPEED)
-
-    def divergence(self, row: int, h: float) -> _DivergenceError:
-        """The divergence at the block's ``row``: its state, reached at that row's time."""
-        layout, state = self.layout, self.states[row]
-        joints, knees = layout.joint_count, layout.knee_count
-        knee = sum(state[:knees].tolist())
-        knee_rate = sum(state[joints : joints + knees].tolist())
-        values = (knee, state[layout.motor], knee_rate, state[joints + layout.motor])
-        reason = absurdity(*(float(x) for x in values), (ABSURD_ANGLE, ABSURD_SPEED))
-        return _DivergenceError((self.first + row) * h, reason)
-
-    def store(self, count: int, h: float) -> _DivergenceError | None:
-        """Records the block's first ``count`` rows (those before a diverged one).
-
-        Returns the divergence found among them, if any; the next block starts after them.
-        """
-        bad = self.first_absurd(count)
-        kept = count if bad < 0 else bad
-        if kept:
-            states, sensors = self.states[:kept], self.sensors[:kept]
-            (knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high, tip,
-             preload) = readings_columns(self.layout, states, sensors)  # fmt: skip
-            floats = np.array(self.floats[:kept])
-            first = self.first
-            t = np.arange(first, first + kept) * h
-            self.table.add_block(
-                (t, floats[:, 5], knee, motor, play, floats[:, 0], knee_rate, motor_rate,
-                 contact, floats[:, 1], floats[:, 2], floats[:, 3], floats[:, 4], low, high,
-                 tip, preload)
-            )  # fmt: skip
-            self.play_velocity[first : first + kept] = play_rate
-        divergence = None if bad < 0 else self.divergence(bad, h)
-        self.first += kept
-        self.floats.clear()
-        return divergence
-
-
 def _simulate(
     env: Any,
     policy: Any,
@@ -470,7 +402,7 @@ def _simulate(
     # Half a second of control steps a block: the rows between two divergence checks,
     # conversions into columns and progress reports.
     block = max(1, int(round(0.5 / h)))
-    rows = _Rows(physics, table, min(block, max(n, 1)), play_velocity)
+    rows = RowBlocks(physics, table, min(block, max(n, 1)), play_velocity)
 
     time_step = env.reset()
     if hasattr(policy, "reset"):
@@ -544,7 +476,8 @@ def _simulate(
                     break
             paused = clock()
             absurd = rows.store(done, h)
-            divergence = absurd or divergence
+            if absurd is not None:
+                divergence = _DivergenceError(*absurd)
             aside += clock() - paused
             if divergence is not None:
                 break
@@ -555,7 +488,7 @@ def _simulate(
             # The state after the last step, which no row holds.
             qpos_rows[0][:], qvel_rows[0][:] = qpos, qvel
             if rows.first_absurd(1) == 0:
-                divergence = rows.divergence(0, h)  # rows.first is n: at n * h
+                divergence = _DivergenceError(*rows.divergence(0, h))  # rows.first is n
         wall = clock() - start - aside
         if divergence is None:
             bar.update(max(0.0, round(n * h - bar.n, 3)))

@@ -13,6 +13,12 @@ import math
 
 import numpy as np
 
+ABSURD_ANGLE = math.pi
+"""|knee angle| beyond this (rad) is a diverged simulation, not a knee."""
+
+ABSURD_SPEED = 1.0e3
+"""|knee or motor velocity| beyond this (rad/s) is a diverged simulation."""
+
 READINGS: tuple[str, ...] = (
     "knee_angle",
     "motor_angle",
@@ -125,10 +131,8 @@ def readings_columns(
     )
 
 
-def first_absurd_row(
-    layout: ReadingsLayout, states: np.ndarray, absurd_angle: float, absurd_speed: float
-) -> int:
-    """The first raw row whose knee angle, knee or motor speed is absurd or not finite.
+def first_absurd_row(layout: ReadingsLayout, states: np.ndarray) -> int:
+    """The first raw row whose knee angle, knee or motor speed no knee reaches, or not finite.
 
     Parameters
     ----------
@@ -136,10 +140,6 @@ def first_absurd_row(
         The model's layout.
     states : numpy.ndarray
         Raw rows, shape (m, ``layout.state_size``).
-    absurd_angle : float
-        The largest |knee angle| a knee reaches, rad.
-    absurd_speed : float
-        The largest |knee or motor velocity| it reaches, rad/s.
 
     Returns
     -------
@@ -152,35 +152,36 @@ def first_absurd_row(
     motor, motor_rate = states[:, layout.motor], states[:, joints + layout.motor]
     with np.errstate(invalid="ignore"):
         fine = (
-            (np.abs(knee) <= absurd_angle)
-            & (np.abs(knee_rate) <= absurd_speed)
-            & (np.abs(motor_rate) <= absurd_speed)
+            (np.abs(knee) <= ABSURD_ANGLE)
+            & (np.abs(knee_rate) <= ABSURD_SPEED)
+            & (np.abs(motor_rate) <= ABSURD_SPEED)
             & np.isfinite(motor)
         )
     bad = np.flatnonzero(~fine)
     return int(bad[0]) if len(bad) else -1
 
 
-def absurdity(knee: float, motor: float, knee_rate: float, motor_rate: float, limits) -> str:
-    """Why one state is not a knee's (``first_absurd_row`` found it).
+def absurdity(layout: ReadingsLayout, state: np.ndarray) -> str:
+    """Why one raw row is not a knee's state (``first_absurd_row`` found it).
 
     Parameters
     ----------
-    knee, motor : float
-        Knee and motor angle, rad.
-    knee_rate, motor_rate : float
-        Their velocities, rad/s.
-    limits : tuple of float
-        The absurd angle (rad) and speed (rad/s).
+    layout : ReadingsLayout
+        The model's layout.
+    state : numpy.ndarray
+        The raw row, shape (``layout.state_size``,).
 
     Returns
     -------
     str
         ``non-finite state``, ``|knee angle| ... rad > pi`` or ``speed above ... rad/s``.
     """
-    absurd_angle, absurd_speed = limits
-    if not all(math.isfinite(x) for x in (knee, motor, knee_rate, motor_rate)):
+    joints, knees = layout.joint_count, layout.knee_count
+    row = state.tolist()
+    knee, knee_rate = sum(row[:knees]), sum(row[joints : joints + knees])
+    values = (knee, row[layout.motor], knee_rate, row[joints + layout.motor])
+    if not all(math.isfinite(x) for x in values):
         return "non-finite state"
-    if abs(knee) > absurd_angle:
+    if abs(knee) > ABSURD_ANGLE:
         return f"|knee angle| {abs(knee):.3g} rad > pi"
-    return f"speed above {absurd_speed:g} rad/s"
+    return f"speed above {ABSURD_SPEED:g} rad/s"
