@@ -46,8 +46,6 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
 from controllers.base import COMMAND_LIMIT, Controller, Gain, non_negative, positive, scalar
 from knee_testbed.errors import InvalidInputError
@@ -212,6 +210,11 @@ class DFCompensatorLaw:
         self.dt = dt
         self.output_limit = output_limit
         self.method = method
+        # Here, not at the top: scipy.signal alone takes 0.8 s to import, and every command
+        # that lists the controllers imports this module.
+        import scipy.linalg
+        import scipy.signal
+
         num_r, num_y, den = self.design.transfer_functions()
         self.continuous = (num_r, num_y, den)
         width = len(den)
@@ -245,6 +248,8 @@ class DFCompensatorLaw:
         for i in range(len(poles)):
             while np.any(np.isclose(poles[:i], poles[i], rtol=1e-6, atol=1e-9)):
                 poles[i] *= 1.0 - 1e-4
+        import scipy.signal
+
         placed = scipy.signal.place_poles(self.a.T, self.c[:, np.newaxis], poles)
         return placed.gain_matrix[0]
 

@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 from dm_control.rl import control
-from dm_control.suite import base
 from dm_env import specs
 
 from knee_testbed.errors import InvalidInputError
@@ -61,7 +60,7 @@ def tracking_reward(error: float) -> float:
     return math.exp(-0.5 * (distance * _GAUSSIAN_SCALE) ** 2)
 
 
-class KneeTask(base.Task):
+class KneeTask(control.Task):
     """Common parts: the motor command, encoders as the controller sees them, mesh-gap drift.
 
     On the ``full`` fidelity the encoder angles are quantised to the configured
@@ -96,7 +95,11 @@ class KneeTask(base.Task):
         random=None,
         arguments: TaskArguments | None = None,
     ) -> None:
-        super().__init__(random=random)
+        # dm_control's suite Task, whose seeding this repeats, imports every suite domain
+        # (0.3 s of each process's start); the knee needs none of its colours.
+        if not isinstance(random, np.random.RandomState):
+            random = np.random.RandomState(random)
+        self._random = random
         self.info: TaskInfo = task_info(self.name)
         if arguments is None:
             arguments = self.info.defaults
@@ -119,6 +122,17 @@ class KneeTask(base.Task):
         self._encoder = (0.0, 0.0, 0.0, 0.0)
         self._reference = (0.0, 0.0, 0.0)
         self._true_knee = self._tip = 0.0
+
+    @property
+    def random(self) -> np.random.RandomState:
+        """The task's random state: all of an episode's randomness is drawn from it.
+
+        Returns
+        -------
+        numpy.random.RandomState
+            Seeded by the ``random`` given to the constructor.
+        """
+        return self._random
 
     def reference(self, t: float) -> tuple[float, float, float]:
         """The reference trajectory at time ``t`` (each task defines it).
