@@ -452,11 +452,11 @@ def _simulate(
                     if rows.first_absurd(j + 1) >= 0:
                         done = j + 1
                         break
-                    (knee, _, play, _, _, _, contact, _, _, _, preload) = physics.readings()
-                    reference = rows.floats[j][5]
+                    seen = physics.readings()
+                    command, reference = rows.floats[j][0], rows.floats[j][5]
                     info = FrameInfo(
-                        k * h, reference, knee, rows.floats[j][0], play, gap, contact,
-                        preload if has_clamp else None,
+                        k * h, reference, seen[0], command, seen[2], gap, seen[6],
+                        seen[10] if has_clamp else None,
                     )  # fmt: skip
                     recorder.record(physics, info, k)
                     aside += clock() - paused

@@ -246,3 +246,20 @@ def test_panel_settings_size_the_overlay_for_the_grid(scene):
         assert _ink_rows(box) <= 1.5 * text_cap
     with FrameRenderer(model, data, VideoSettings(), "pid") as full:
         assert full._text.cap_height < MIN_CAP_PX * 2  # a video at its own size keeps small text
+
+
+def test_a_video_changes_nothing_the_run_records(tmp_path):
+    """Rendering frames while it runs, the run records the same timeseries and metrics, bit
+    for bit, as without a video (full fidelity: the clamp's preload falls during the run)."""
+    settings = VideoSettings(fps=10.0, **SMALL)
+    filmed = run_experiment("pid", duration=1.5, out=tmp_path / "run", video=settings)
+    plain = run_experiment("pid", duration=1.5, video=False)
+    assert filmed.metrics["video_frames"] == 15
+    assert len(np.unique(plain.timeseries["clamp_preload"])) > 100
+    assert filmed.timeseries.keys() == plain.timeseries.keys()
+    for name, values in plain.timeseries.items():
+        assert np.array_equal(filmed.timeseries[name], values), name
+    timing = {"wall_time", "realtime_factor", "video_frames", "render_time"}
+    assert {key: value for key, value in filmed.metrics.items() if key not in timing} == {
+        key: value for key, value in plain.metrics.items() if key not in timing
+    }
