@@ -239,7 +239,7 @@ def run_experiment(
     progress : bool, default False
         Show a progress bar in simulated seconds.
     on_progress : callable, optional
-        Called with the simulated time (s) after each simulated second.
+        Called with the simulated time (s) every half simulated second and at the end.
 
     Returns
     -------
@@ -425,7 +425,7 @@ def _simulate(
     drive, sensor_rows = physics.drive_train_sensor(), rows.sensor_rows
     qpos_rows, qvel_rows, preload_rows = rows.qpos_rows, rows.qvel_rows, rows.preload_rows
     record = rows.floats.append
-    aside = 0.0  # wall time of the video's frames and the blocks' conversions
+    aside = 0.0  # wall time of the video's frames, the blocks' conversions and progress
     start = clock()
     try:
         for first in range(0, n, block):
@@ -433,24 +433,35 @@ def _simulate(
             done = count
             for j in range(count):
                 k = first + j
-                action = policy(time_step)
-                if not isinstance(action, np.ndarray) or action.shape != (1,):
-                    action = np.asarray(action, dtype=float).reshape(-1)
-                u = float(action[0])
-                if not math.isfinite(u):
-                    divergence = _DivergenceError(k * h, "non-finite controller output")
-                    done = j
-                    break
-                before_step(action, physics)
                 qpos_rows[j][:] = qpos
                 qvel_rows[j][:] = qvel
                 preload_rows[j][:] = preload
                 sensor_rows[j][:] = drive
+                try:
+                    action = policy(time_step)
+                    if not isinstance(action, np.ndarray) or action.shape != (1,):
+                        action = np.asarray(action, dtype=float).reshape(-1)
+                    u = float(action[0])
+                except Exception:
+                    # A law that fails on a state no knee reaches: the state is the news.
+                    if rows.first_absurd(j + 1) >= 0:
+                        done = j + 1
+                        break
+                    raise
+                if not math.isfinite(u):
+                    if rows.first_absurd(j + 1) >= 0:
+                        done = j + 1
+                    else:
+                        divergence = _DivergenceError(k * h, "non-finite controller output")
+                        done = j
+                    break
+                before_step(action, physics)
                 record((min(max(u, -limit), limit), *observed()))
                 if recorder is not None and recorder.due(k):
                     paused = clock()
                     if rows.first_absurd(j + 1) >= 0:
                         done = j + 1
+                        aside += clock() - paused
                         break
                     seen = physics.readings()
                     command, reference = rows.floats[j][0], rows.floats[j][5]
@@ -471,19 +482,20 @@ def _simulate(
                     else:
                         time_step = TimeStep(StepType.LAST, reward, discount, observation)
                 except PhysicsError as error:
-                    divergence = _DivergenceError((k + 1) * h, f"MuJoCo: {error}")
+                    divergence = _DivergenceError(k * h + h, f"MuJoCo: {error}")
                     done = j + 1
                     break
             paused = clock()
             absurd = rows.store(done, h)
             if absurd is not None:
                 divergence = _DivergenceError(*absurd)
+            if divergence is None:
+                bar.update(round(count * h, 3))
+                if on_progress is not None:
+                    on_progress((first + count) * h)
             aside += clock() - paused
             if divergence is not None:
                 break
-            bar.update(round(count * h, 3))
-            if on_progress is not None:
-                on_progress((first + count) * h)
         if divergence is None and n > 0:
             # The state after the last step, which no row holds.
             qpos_rows[0][:], qvel_rows[0][:] = qpos, qvel

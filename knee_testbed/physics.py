@@ -13,7 +13,7 @@ from dm_control.rl import control
 from knee_testbed.errors import ModelFileError
 from knee_testbed.model import CHAIN_JOINTS, PLAY_JOINTS, build_model
 from knee_testbed.params import Fidelity, KneeParams, fidelity_features
-from knee_testbed.state_rows import ReadingsLayout, readings_columns
+from knee_testbed.state_rows import ReadingsLayout, chain_sum, readings_columns
 
 DRIVE_TRAIN = "drive_train"
 """Name of the drive-train plugin's instance and of its sensor in the MJCF."""
@@ -242,7 +242,7 @@ class KneePhysics(dm_mujoco.Physics):
             The angle; positive swings the foot forward.
         """
         # A Python sum of a list: numpy's reduction costs 6 times as much on 5 values.
-        return sum(self._qpos.tolist()[: self._knee_count])
+        return chain_sum(self._qpos.tolist()[: self._knee_count])
 
     def knee_velocity(self) -> float:
         """The knee joint's velocity, rad/s (of ``knee_angle``).
@@ -252,7 +252,7 @@ class KneePhysics(dm_mujoco.Physics):
         float
             The sum of the hinge velocities up to the knee gear.
         """
-        return sum(self._qvel.tolist()[: self._knee_count])
+        return chain_sum(self._qvel.tolist()[: self._knee_count])
 
     def shank_tip_angle(self) -> float:
         """The shank tip's angle: the knee joint's plus the shank's flex.
@@ -262,7 +262,7 @@ class KneePhysics(dm_mujoco.Physics):
         float
             The angle, rad (the knee's when there is no flex hinge).
         """
-        return sum(self._qpos.tolist())
+        return chain_sum(self._qpos.tolist())
 
     def joint_readings(self) -> tuple[float, float, float, float, float]:
         """What the encoders and the shank tip see, read at once (one copy of the state).
@@ -278,10 +278,10 @@ class KneePhysics(dm_mujoco.Physics):
         joints = self._knee_count
         return (
             qpos[self._motor_q],
-            sum(qpos[:joints]),
+            chain_sum(qpos[:joints]),
             qvel[self._motor_v],
-            sum(qvel[:joints]),
-            sum(qpos),
+            chain_sum(qvel[:joints]),
+            chain_sum(qpos),
         )
 
     def readings_layout(self) -> ReadingsLayout:

@@ -95,7 +95,8 @@ class RowBlocks:
         tuple of (float, str)
             The row's time (s) and why its state is not a knee's.
         """
-        return (self.first + row) * h, absurdity(self.layout, self.states[row])
+        # Reached by the step before the row's (t + h, as the run's clock adds it).
+        return (self.first + row - 1) * h + h, absurdity(self.layout, self.states[row])
 
     def store(self, count: int, h: float) -> tuple[float, str] | None:
         """Records the block's first ``count`` rows (those before a diverged one).

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -70,8 +71,30 @@ class ReadingsLayout:
     preload: int
 
 
+def chain_sum(values: Iterable[float]) -> float:
+    """The values added left to right, from 0.0: each reading of a chain of hinges.
+
+    Python's ``sum`` compensates its rounding from 3.12 on; this order is the one the
+    columns of many rows are added in (``readings_columns``), on every Python.
+
+    Parameters
+    ----------
+    values : iterable of float
+        The hinges' angles or velocities, in the chain's order.
+
+    Returns
+    -------
+    float
+        Their sum.
+    """
+    total = 0.0
+    for value in values:
+        total += value
+    return total
+
+
 def _sum_columns(block: np.ndarray, columns) -> np.ndarray:
-    """The columns added left to right, from 0.0: Python's ``sum`` of each row, bit for bit."""
+    """The columns added left to right, from 0.0: ``chain_sum`` of each row, bit for bit."""
     total = np.zeros(len(block))
     for column in columns:
         total += block[:, column]
@@ -178,7 +201,7 @@ def absurdity(layout: ReadingsLayout, state: np.ndarray) -> str:
     """
     joints, knees = layout.joint_count, layout.knee_count
     row = state.tolist()
-    knee, knee_rate = sum(row[:knees]), sum(row[joints : joints + knees])
+    knee, knee_rate = chain_sum(row[:knees]), chain_sum(row[joints : joints + knees])
     values = (knee, row[layout.motor], knee_rate, row[joints + layout.motor])
     if not all(math.isfinite(x) for x in values):
         return "non-finite state"

@@ -8,6 +8,7 @@ is declared in ``knee_testbed.task_registry``; each class here builds one of the
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import Any
 
@@ -254,7 +255,7 @@ class KneeTask(control.Task):
         """
         return self._encoder + self._reference + (self._tip,)
 
-    def get_observation(self, physics: KneePhysics) -> dict[str, np.ndarray]:
+    def get_observation(self, physics: KneePhysics) -> collections.OrderedDict:
         """The observation the controllers see, as read by the last ``after_step``.
 
         Parameters
@@ -264,16 +265,17 @@ class KneeTask(control.Task):
 
         Returns
         -------
-        dict of str to numpy.ndarray
+        collections.OrderedDict
             ``OBSERVATION_KEYS`` (in that order) -> a shape (1,) float64 array each.
         """
         # One fresh buffer per step (the observations of different steps share no memory),
         # one row of it per entry: a contiguous column reshaped costs a third less than
         # a transposed row.
         values = np.array(self.observed()).reshape(-1, 1)
-        # A plain dict keeps the keys' order as well and costs half an OrderedDict; the
-        # lengths agree by construction (a strict zip costs a fifth of the call).
-        return dict(zip(OBSERVATION_KEYS, values, strict=False))
+        # An OrderedDict: dm_control's flat observation keeps its order (and sorts any
+        # other mapping's keys). The lengths agree by construction; a strict zip costs a
+        # fifth of the call.
+        return collections.OrderedDict(zip(OBSERVATION_KEYS, values, strict=False))
 
     def get_reward(self, physics: KneePhysics) -> float:
         """``tracking_reward`` of the true (not the encoder's) knee angle's error.

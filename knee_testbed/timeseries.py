@@ -98,7 +98,7 @@ _CSV_BLOCK_ROWS = 1 << 15
 
 
 class Recorder:
-    """The table of one run, ``len(COLUMNS)`` x ``n_rows`` float64, filled row by row.
+    """The table of one run, ``len(COLUMNS)`` x ``n_rows`` float64, filled a block of rows at a time.
 
     Parameters
     ----------

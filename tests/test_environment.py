@@ -319,3 +319,16 @@ def test_the_reward_is_dm_controls_gaussian_tolerance():
             error, bounds=(-tolerance, tolerance), margin=10 * tolerance, sigmoid="gaussian"
         )
         assert tracking_reward(float(error)) == pytest.approx(float(expected), rel=1e-12, abs=1e-15)
+
+
+def test_the_flat_observation_keeps_the_observation_order():
+    """dm_control flattens an OrderedDict in its order (any other mapping's keys sorted):
+    the flat vector is OBSERVATION_KEYS in order."""
+    env = knee_testbed.load("track_sine", seed=3)
+    flat_env = knee_testbed.load(
+        "track_sine", seed=3, environment_kwargs={"flat_observation": True}
+    )
+    keyed, flat = env.reset().observation, flat_env.reset().observation["observations"]
+    expected = np.concatenate([keyed[key] for key in knee_testbed.tasks.OBSERVATION_KEYS])
+    assert np.array_equal(flat, expected)
+    assert list(keyed) == list(knee_testbed.tasks.OBSERVATION_KEYS)

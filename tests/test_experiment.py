@@ -334,3 +334,48 @@ def test_an_absurd_state_stops_the_run_at_the_step_that_reached_it(monkeypatch, 
     assert result.metrics["divergence"] == "speed above 1000 rad/s"
     assert len(result.timeseries["t"]) == round((at + 1e-3) * 1000)
     assert np.all(np.abs(result.timeseries["motor_velocity"]) < 1000)
+
+
+def test_a_law_that_fails_on_an_absurd_state_is_a_divergence_not_an_error(monkeypatch):
+    """The state is checked before the law is blamed: a law that raises on a state no knee
+    reaches reports that state, at the step that reached it; a law that raises on a
+    knee's state still raises."""
+    from knee_testbed import tasks
+
+    real_load = tasks.load
+
+    def load(*args, **kwargs):
+        env = real_load(*args, **kwargs)
+        physics = env.physics
+        real_step = physics.step
+
+        def step(nstep=1):
+            real_step(nstep)
+            if physics.time() >= 0.2 - 1e-9 and abs(physics.knee_angle()) < 5:
+                physics.data.qpos[physics.motor_dof()] += 10.0  # the knee beyond pi
+
+        physics.step = step
+        return env
+
+    monkeypatch.setattr(tasks, "load", load)
+
+    class Strict:
+        name = "strict"
+
+        def __init__(self, fails_at=math.inf):
+            self.fails_at = fails_at
+
+        def __call__(self, time_step):
+            if abs(time_step.observation["shank_tip_angle"][0]) > math.pi:
+                raise OverflowError("the law cannot take a knee beyond pi")
+            if time_step.observation["reference"][0] >= self.fails_at:
+                raise ZeroDivisionError("a bug of the law's own")
+            return np.array([0.1])
+
+    result = run_experiment(Strict(), duration=0.5)
+    assert result.metrics["divergence"].startswith("|knee angle| 10")
+    assert result.metrics["diverged_at"] == pytest.approx(0.2, abs=1e-9)
+    assert len(result.timeseries["t"]) == 200
+    monkeypatch.setattr(tasks, "load", real_load)
+    with pytest.raises(ZeroDivisionError):
+        run_experiment(Strict(fails_at=0.01), duration=0.5)
