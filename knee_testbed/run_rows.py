@@ -12,7 +12,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from knee_testbed.state_rows import absurdity, first_absurd_row, readings_columns
+from knee_testbed.state_rows import (
+    absurdity,
+    chain_state,
+    first_absurd,
+    first_absurd_row,
+    readings_columns,
+)
 from knee_testbed.timeseries import Recorder
 
 if TYPE_CHECKING:
@@ -95,8 +101,13 @@ class RowBlocks:
         tuple of (float, str)
             The row's time (s) and why its state is not a knee's.
         """
-        # Reached by the step before the row's (t + h, as the run's clock adds it).
-        return (self.first + row - 1) * h + h, absurdity(self.layout, self.states[row])
+        state = chain_state(self.layout, self.states[row : row + 1])
+        return self._at(row, h), absurdity(*(values[0].item() for values in state))
+
+    def _at(self, row: int, h: float) -> float:
+        """The time the block's ``row`` was reached: its step's start plus one period, s."""
+        # t + h, as the run's clock adds it.
+        return (self.first + row - 1) * h + h
 
     def store(self, count: int, h: float) -> tuple[float, str] | None:
         """Records the block's first ``count`` rows (those before a diverged one).
@@ -114,12 +125,19 @@ class RowBlocks:
             The divergence found among them (its time, s, and why), or None. The next
             block's first row follows the rows recorded.
         """
-        bad = self.first_absurd(count)
+        columns = readings_columns(self.layout, self.states[:count], self.sensors[:count])
+        knee, motor, _, knee_rate, motor_rate = columns[:5]
+        bad = first_absurd(knee, motor, knee_rate, motor_rate)
         kept = count if bad < 0 else bad
+        divergence = None
+        if bad >= 0:
+            why = absurdity(
+                *(values[bad].item() for values in (knee, motor, knee_rate, motor_rate))
+            )
+            divergence = (self._at(bad, h), why)
         if kept:
-            states, sensors = self.states[:kept], self.sensors[:kept]
             (knee, motor, play, knee_rate, motor_rate, play_rate, contact, low, high, tip,
-             preload) = readings_columns(self.layout, states, sensors)  # fmt: skip
+             preload) = (values[:kept] for values in columns)  # fmt: skip
             floats = np.array(self.floats[:kept])
             first = self.first
             t = np.arange(first, first + kept) * h
@@ -129,7 +147,6 @@ class RowBlocks:
                  tip, preload)
             )  # fmt: skip
             self.play_velocity[first : first + kept] = play_rate
-        divergence = None if bad < 0 else self.divergence(bad, h)
         self.first += kept
         self.floats.clear()
         return divergence

@@ -126,8 +126,7 @@ def readings_columns(
     """
     rows = len(states)
     joints = layout.joint_count
-    knee_columns = range(layout.knee_count)
-    velocity_columns = range(joints, joints + layout.knee_count)
+    knee, motor, knee_rate, motor_rate = chain_state(layout, states)
     low = _sum_columns(sensors, (i + 1 for i in layout.hinge_sensors))
     high = _sum_columns(sensors, (i + 2 for i in layout.hinge_sensors))
     if layout.mount < 0:
@@ -140,11 +139,11 @@ def readings_columns(
         side = np.where(play <= mount_low, -1, np.where(play >= mount_high, 1, 0))
     preload = states[:, layout.preload]
     return (
-        _sum_columns(states, knee_columns),
-        states[:, layout.motor],
+        knee,
+        motor,
         play,
-        _sum_columns(states, velocity_columns),
-        states[:, joints + layout.motor],
+        knee_rate,
+        motor_rate,
         rate,
         side.astype(np.int64),
         low,
@@ -152,6 +151,59 @@ def readings_columns(
         _sum_columns(states, range(joints)),
         preload,
     )
+
+
+def chain_state(layout: ReadingsLayout, states: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What the divergence check reads of many raw rows: the chain's angles and speeds.
+
+    Parameters
+    ----------
+    layout : ReadingsLayout
+        The model's layout.
+    states : numpy.ndarray
+        Raw rows, shape (m, ``layout.state_size``).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Knee angle, motor angle (rad), knee velocity and motor velocity (rad/s), each of
+        length m.
+    """
+    joints, knees = layout.joint_count, layout.knee_count
+    return (
+        _sum_columns(states, range(knees)),
+        states[:, layout.motor],
+        _sum_columns(states, range(joints, joints + knees)),
+        states[:, joints + layout.motor],
+    )
+
+
+def first_absurd(
+    knee: np.ndarray, motor: np.ndarray, knee_rate: np.ndarray, motor_rate: np.ndarray
+) -> int:
+    """The first index at which the chain is in a state no knee reaches, or not finite.
+
+    Parameters
+    ----------
+    knee, motor : numpy.ndarray
+        Knee and motor angles, rad.
+    knee_rate, motor_rate : numpy.ndarray
+        Their velocities, rad/s.
+
+    Returns
+    -------
+    int
+        The index, or -1 when every state is a knee's.
+    """
+    with np.errstate(invalid="ignore"):
+        fine = (
+            (np.abs(knee) <= ABSURD_ANGLE)
+            & (np.abs(knee_rate) <= ABSURD_SPEED)
+            & (np.abs(motor_rate) <= ABSURD_SPEED)
+            & np.isfinite(motor)
+        )
+    bad = np.flatnonzero(~fine)
+    return int(bad[0]) if len(bad) else -1
 
 
 def first_absurd_row(layout: ReadingsLayout, states: np.ndarray) -> int:
@@ -169,41 +221,25 @@ def first_absurd_row(layout: ReadingsLayout, states: np.ndarray) -> int:
     int
         The row's index, or -1 when every row is a knee's state.
     """
-    joints = layout.joint_count
-    knee = _sum_columns(states, range(layout.knee_count))
-    knee_rate = _sum_columns(states, range(joints, joints + layout.knee_count))
-    motor, motor_rate = states[:, layout.motor], states[:, joints + layout.motor]
-    with np.errstate(invalid="ignore"):
-        fine = (
-            (np.abs(knee) <= ABSURD_ANGLE)
-            & (np.abs(knee_rate) <= ABSURD_SPEED)
-            & (np.abs(motor_rate) <= ABSURD_SPEED)
-            & np.isfinite(motor)
-        )
-    bad = np.flatnonzero(~fine)
-    return int(bad[0]) if len(bad) else -1
+    return first_absurd(*chain_state(layout, states))
 
 
-def absurdity(layout: ReadingsLayout, state: np.ndarray) -> str:
-    """Why one raw row is not a knee's state (``first_absurd_row`` found it).
+def absurdity(knee: float, motor: float, knee_rate: float, motor_rate: float) -> str:
+    """Why one state of the chain is not a knee's (``first_absurd`` found it).
 
     Parameters
     ----------
-    layout : ReadingsLayout
-        The model's layout.
-    state : numpy.ndarray
-        The raw row, shape (``layout.state_size``,).
+    knee, motor : float
+        Knee and motor angle, rad.
+    knee_rate, motor_rate : float
+        Their velocities, rad/s.
 
     Returns
     -------
     str
         ``non-finite state``, ``|knee angle| ... rad > pi`` or ``speed above ... rad/s``.
     """
-    joints, knees = layout.joint_count, layout.knee_count
-    row = state.tolist()
-    knee, knee_rate = chain_sum(row[:knees]), chain_sum(row[joints : joints + knees])
-    values = (knee, row[layout.motor], knee_rate, row[joints + layout.motor])
-    if not all(math.isfinite(x) for x in values):
+    if not all(math.isfinite(x) for x in (knee, motor, knee_rate, motor_rate)):
         return "non-finite state"
     if abs(knee) > ABSURD_ANGLE:
         return f"|knee angle| {abs(knee):.3g} rad > pi"
