@@ -10,7 +10,6 @@ gains and their ranges are declared with ``controllers.gains``.
 
 from __future__ import annotations
 
-import collections
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -18,7 +17,7 @@ import numpy as np
 
 from controllers.gains import COMMAND_LIMIT, Gain, document_gains, validate_gains
 from knee_testbed.plant.params import KneeParams
-from knee_testbed.tasks.knee import OBSERVATION_KEYS
+from knee_testbed.tasks.knee import OBSERVATION_KEYS, observation_of
 
 INDEX: Mapping[str, int] = {key: i for i, key in enumerate(OBSERVATION_KEYS)}
 """Observation key -> its position among ``Controller.float_command``'s values."""
@@ -107,7 +106,7 @@ class Controller:
 
         Bit for bit the action of ``__call__`` on a time step holding these values, without
         its arrays: ``control`` gets a dict of the floats when ``reads_floats``, else the
-        observation dm_control gives (a fresh ``OrderedDict`` of shape (1,) arrays).
+        observation the environment gives (``knee_testbed.tasks.knee.observation_of``).
 
         Parameters
         ----------
@@ -124,8 +123,7 @@ class Controller:
             # The lengths agree by construction; even strict=False, passed, costs a tenth.
             observation: Mapping[str, Any] = dict(zip(OBSERVATION_KEYS, values))  # noqa: B905
         else:
-            arrays = np.array(values).reshape(-1, 1)
-            observation = collections.OrderedDict(zip(OBSERVATION_KEYS, arrays, strict=False))
+            observation = observation_of(values)
         return clip_command(float(self.control(observation)))
 
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from dm_control.rl import control
 
 import controllers
 import knee_testbed
@@ -86,7 +87,8 @@ def test_a_diverged_run_ends_with_a_cut_block_that_carries_its_divergence():
 
 def _stepped_by_hand(policy, task: str, steps: int) -> tuple[np.ndarray, np.ndarray]:
     """The commands and knee angles of ``policy`` on dm_control's ``Environment.step``."""
-    env = knee_testbed.load(task, seed=3, environment_kwargs={"time_limit": math.inf})
+    knee_env = knee_testbed.load(task, seed=3)
+    env = control.Environment(knee_env.physics, knee_env.task, n_sub_steps=4, legacy_step=False)
     time_step = env.reset()
     policy.reset()
     commands, knees = [], []

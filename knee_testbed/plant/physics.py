@@ -261,11 +261,16 @@ class KneePhysics(DriveTrainViews, dm_mujoco.Physics):
         """
         qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         joints = self._knee_count
-        knee = chain_sum(qpos[:joints])
+        # chain_sum's loops written out: its calls are a sixth of this, once a control step.
+        knee = knee_speed = 0.0
+        for angle in qpos[:joints]:
+            knee += angle
+        for speed in qvel[:joints]:
+            knee_speed += speed
         tip = knee  # chain_sum(qpos), bit for bit: the same sum, carried on past the knee
         for flex in qpos[joints:]:
             tip += flex
-        return qpos[self._motor_q], knee, qvel[self._motor_v], chain_sum(qvel[:joints]), tip
+        return qpos[self._motor_q], knee, qvel[self._motor_v], knee_speed, tip
 
     def readings_layout(self) -> ReadingsLayout:
         """Where this model keeps what ``readings`` needs, for ``readings_columns``.

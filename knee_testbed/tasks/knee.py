@@ -9,8 +9,8 @@ After dm_control's suite (``suite/pendulum.py``): one Physics subclass, Task cla
 
 from __future__ import annotations
 
-import collections
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -20,6 +20,7 @@ from dm_env import specs
 from knee_testbed.errors import InvalidInputError
 from knee_testbed.plant.params import Fidelity, KneeParams, fidelity_features
 from knee_testbed.plant.physics import KneePhysics
+from knee_testbed.tasks.environment import KneeEnvironment
 from knee_testbed.tasks.registry import TaskArguments, TaskInfo, task_class, task_info
 
 _TOLERANCE = math.radians(1.0)
@@ -291,7 +292,7 @@ class KneeTask(control.Task):
         """
         return self._encoder + self._reference + (self._tip,)
 
-    def get_observation(self, physics: KneePhysics) -> collections.OrderedDict:
+    def get_observation(self, physics: KneePhysics) -> dict[str, np.ndarray]:
         """The observation the controllers see, as read by the last ``after_step``.
 
         Parameters
@@ -301,17 +302,33 @@ class KneeTask(control.Task):
 
         Returns
         -------
-        collections.OrderedDict
+        dict
             ``OBSERVATION_KEYS`` (in that order) -> a shape (1,) float64 array each.
         """
-        # One fresh buffer per step (the observations of different steps share no memory),
-        # one row of it per entry: a contiguous column reshaped costs a third less than
-        # a transposed row.
-        values = np.array(self.observed()).reshape(-1, 1)
-        # An OrderedDict: dm_control's flat observation keeps its order (and sorts any
-        # other mapping's keys). The lengths agree by construction; a strict zip costs a
-        # fifth of the call, and even strict=False, passed, 8 % of it (1.50 against 1.63 us).
-        return collections.OrderedDict(zip(OBSERVATION_KEYS, values))  # noqa: B905
+        return observation_of(self.observed())
+
+    def step_readings(self, physics: KneePhysics) -> tuple[float, dict[str, np.ndarray]]:
+        """``after_step``, ``get_reward`` and ``get_observation`` in one call, bit for bit.
+
+        ``KneeEnvironment``'s control step, when the task keeps those three of this class
+        and its ``get_termination`` (``steps_fused``).
+
+        Parameters
+        ----------
+        physics : KneePhysics
+            The environment's physics, after the control period's physics steps.
+
+        Returns
+        -------
+        reward : float
+            ``get_reward``'s.
+        observation : dict
+            ``get_observation``'s.
+        """
+        self._read_encoders(physics)
+        reference = self._reference
+        error = self._true_knee - reference[0]
+        return tracking_reward(error), observation_of(self._encoder + reference + (self._tip,))
 
     def get_reward(self, physics: KneePhysics) -> float:
         """``tracking_reward`` of the true (not the encoder's) knee angle's error.
@@ -327,6 +344,57 @@ class KneeTask(control.Task):
             In (0, 1].
         """
         return tracking_reward(self._true_knee - self._reference[0])
+
+
+_FUSED_METHODS = ("after_step", "get_reward", "get_observation", "get_termination")
+"""What ``KneeTask.step_readings`` stands for: a task must keep all four of ``KneeTask``."""
+
+
+def steps_fused(task: control.Task) -> bool:
+    """Whether ``KneeTask.step_readings`` may stand for ``task``'s calls after the physics.
+
+    Parameters
+    ----------
+    task : dm_control.rl.control.Task
+        The environment's task.
+
+    Returns
+    -------
+    bool
+        True for a ``KneeTask`` that keeps its ``after_step``, ``get_reward``,
+        ``get_observation`` and ``get_termination`` (None: the knee never terminates).
+    """
+    return isinstance(task, KneeTask) and all(
+        getattr(type(task), name) is getattr(KneeTask, name) for name in _FUSED_METHODS
+    )
+
+
+_COLUMN = (-1, 1)
+"""The observation buffer's shape: one row per entry."""
+
+
+def observation_of(values: Sequence[float]) -> dict[str, np.ndarray]:
+    """The observation of ``KneeTask.observed``'s values: ``OBSERVATION_KEYS`` -> (1,) arrays.
+
+    One fresh buffer per step (the observations of different steps share no memory), one
+    row of it per entry: a contiguous column reshaped costs a third less than a transposed
+    row. A plain dict keeps its keys' order and costs half an ``OrderedDict`` (0.33 against
+    0.64 us for the 8 entries); ``KneeEnvironment`` flattens it in that order. The lengths
+    agree by construction: a strict zip costs a fifth of the call.
+
+    Parameters
+    ----------
+    values : sequence of float
+        One value per ``OBSERVATION_KEYS`` entry, in that order.
+
+    Returns
+    -------
+    dict
+        Key -> a shape (1,) float64 array, rows of one new (8, 1) array.
+    """
+    column = np.array(values)
+    column.shape = _COLUMN  # in place: a reshape's new array costs a tenth of the call
+    return dict(zip(OBSERVATION_KEYS, column))  # noqa: B905
 
 
 OBSERVATION_KEYS: tuple[str, ...] = (
@@ -414,7 +482,15 @@ def load(
         "legacy_step": False,
     }
     kwargs.update(environment_kwargs or {})
-    return control.Environment(physics, task_object, **kwargs)
+    readings = task_object.step_readings if steps_fused(task_object) else None
+    return KneeEnvironment(physics, task_object, readings=readings, **kwargs)
 
 
-__all__ = ["OBSERVATION_KEYS", "KneeTask", "load", "tracking_reward"]
+__all__ = [
+    "OBSERVATION_KEYS",
+    "KneeTask",
+    "load",
+    "observation_of",
+    "steps_fused",
+    "tracking_reward",
+]

@@ -71,4 +71,5 @@ class TrackSine(KneeTask):
             Angle (rad), velocity (rad/s) and acceleration (rad/s^2).
         """
         a, w = self.amplitude, self.omega
-        return a * math.sin(w * t), a * w * math.cos(w * t), -a * w * w * math.sin(w * t)
+        sine = math.sin(w * t)
+        return a * sine, a * w * math.cos(w * t), -a * w * w * sine
