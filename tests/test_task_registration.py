@@ -153,9 +153,10 @@ def test_an_arguments_class_belongs_to_one_task():
         )(type("HoldAgain", (KneeTask,), {}))
 
 
-def test_every_module_of_the_package_but_the_base_and_the_registry_is_one_task():
+def test_every_module_of_the_package_but_the_base_the_environment_and_the_registry_is_one_task():
     package = knee_testbed.tasks
-    modules = {m.name for m in pkgutil.iter_modules(package.__path__)} - {"knee", "registry"}
+    modules = {m.name for m in pkgutil.iter_modules(package.__path__)}
+    modules -= {"knee", "environment", "registry"}
     homes = {registry.task_class(task).__module__ for task in knee_testbed.TASKS}
     assert homes == {f"{package.__name__}.{name}" for name in modules}
     for name in modules:  # each task's arguments live beside its class

@@ -1,9 +1,9 @@
 """The knee's dm_control tasks: one module each, registered beside its class.
 
-``load(task, fidelity=..., params=..., seed=...)`` returns a ``control.Environment``, as
-dm_control's suite does; ``TASKS`` lists the task names and ``task_info`` what each takes.
-Each module of this package other than ``knee`` (the common base and ``load``) and
-``registry`` is a task: its class registers itself with ``registry.register``, so adding a
+``load(task, fidelity=..., params=..., seed=...)`` returns a ``control.Environment`` (a
+``KneeEnvironment``), as dm_control's suite does; ``TASKS`` lists the task names and
+``task_info`` what each takes. Each module of this package other than ``knee`` (the common
+base and ``load``), ``environment`` (``KneeEnvironment``) and ``registry`` is a task: its class registers itself with ``registry.register``, so adding a
 task is adding its module.
 """
 
