@@ -566,7 +566,7 @@ def test_a_sweeps_run_folders_have_no_plot_unless_asked_and_its_page_links_the_f
     spec = cli_spec("--fidelity", "ideal", "--duration", "0.2", "--grid", "mesh_gap_deg=1.5,3")
     assert run_remaining(spec, out, InlineExecutor()).counts["ok"] == 2
     folders = [out / row["run_dir"] for row in rows_of(out)]
-    assert all((folder / "timeseries.csv").is_file() for folder in folders)
+    assert all((folder / "timeseries.npz").is_file() for folder in folders)
     assert not any((folder / "plot.png").exists() for folder in folders)
     page = (write_sweep_report(out) / "report.html").read_text()
     assert "/plot.png" not in page and "/runs/" in page

@@ -26,6 +26,7 @@ from knee_testbed.commands.arguments import (
     text_assignments,
 )
 from knee_testbed.plant.params import FIDELITIES
+from knee_testbed.runs.timeseries import FORMATS
 from knee_testbed.studies.sweeps.expand import DEFAULT_MAX_RUNS
 from knee_testbed.tasks import TASKS
 
@@ -134,6 +135,14 @@ def _add_swept_values(what: argparse._ArgumentGroup) -> None:
         "--video", action="store_true", default=None, help="record each run's video (slow)"
     )
     what.add_argument(
+        "--timeseries",
+        choices=FORMATS,
+        default=None,
+        help="each run's timeseries file: npz (default for a new sweep; float64, exact),"
+        " csv (text, exact; 0.15 CPU s more a 20 s run) or parquet (needs the [analysis]"
+        " extra); a resumed sweep keeps the format it started with",
+    )
+    what.add_argument(
         "--run-plots",
         action="store_true",
         help="write each run's plot.png (0.4 CPU s a run; the report draws its own plots)",
@@ -199,10 +208,27 @@ def spec_from_args(args: argparse.Namespace) -> Any:
     InvalidInputError
         If the file is unreadable or the spec is not a valid sweep.
     """
-    from knee_testbed.studies.sweeps.toml_file import read_toml, spec_from_options
+    from knee_testbed.studies.sweeps.toml_file import spec_from_options
+
+    options = _options_from_args(args)
+    return spec_from_options(options, options["grid"], max_runs=args.max_runs)
+
+
+def _options_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """The TOML file's options (if any), each given option replacing or adding to them;
+    ``timeseries`` among them when the file or ``--timeseries`` names it."""
+    from knee_testbed.studies.sweeps.toml_file import read_toml
 
     options: dict[str, Any] = read_toml(args.spec) if args.spec else {"grid": {}}
-    for key in ("controllers", "tasks", "fidelities", "duration", "seeds", "controller_params"):
+    for key in (
+        "controllers",
+        "tasks",
+        "fidelities",
+        "duration",
+        "seeds",
+        "controller_params",
+        "timeseries",
+    ):
         value = getattr(args, key)
         if value is not None:
             options[key] = value
@@ -226,7 +252,7 @@ def spec_from_args(args: argparse.Namespace) -> Any:
     for name, value in text_assignments(args.grid_gain, "--grid-gain").items():
         grid[name if "." in name else f"gain.{name}"] = value
     options["grid"] = grid
-    return spec_from_options(options, grid, max_runs=args.max_runs)
+    return options
 
 
 def run(args: argparse.Namespace) -> int:
@@ -257,8 +283,15 @@ def run(args: argparse.Namespace) -> int:
     """
     from knee_testbed.runs.experiment import format_path
     from knee_testbed.studies.sweeps.study import plan_sweep, run_sweep
+    from knee_testbed.studies.sweeps.toml_file import spec_from_options
 
-    plan = plan_sweep(spec_from_args(args), out=args.out, max_runs=args.max_runs)
+    options = _options_from_args(args)
+    plan = plan_sweep(
+        spec_from_options(options, options["grid"], max_runs=args.max_runs),
+        out=args.out,
+        max_runs=args.max_runs,
+        timeseries=options.get("timeseries"),
+    )
     folder = plan.folder
     if args.dry_run:
         resuming = " (resuming)" if plan.resuming else ""

@@ -211,6 +211,8 @@ class SweepFile(Provenance):
     run_ids: list[str] = Field(default_factory=list)
     columns: list[str] = Field(default_factory=list)
     command: str | None = None
+    # Absent in a sweep.json written before sweeps chose their runs' format: CSV then.
+    timeseries: str = "csv"
 
 
 _TomlValue = float | str | list[float | str] | dict[str, Any]
@@ -246,6 +248,7 @@ class SweepToml(pydantic.BaseModel):
     sample: int | SampleTable | None = None
     controller_params: str | None = None
     video: bool | None = None
+    timeseries: str | None = None
 
 
 CONFIG_SCHEMAS: dict[str, type[Schema]] = {"run": RunConfig, "compare": CompareConfig}

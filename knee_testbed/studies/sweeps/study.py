@@ -19,7 +19,13 @@ from knee_testbed.runs.execution import default_workers
 from knee_testbed.runs.executors import make_executor
 from knee_testbed.studies.sweeps.command import sweep_command
 from knee_testbed.studies.sweeps.expand import DEFAULT_MAX_RUNS
-from knee_testbed.studies.sweeps.runner import SweepSummary, prepare, run_remaining
+from knee_testbed.studies.sweeps.runner import (
+    DEFAULT_TIMESERIES,
+    SweepSummary,
+    prepare,
+    run_remaining,
+    sweep_timeseries,
+)
 from knee_testbed.studies.sweeps.runs import RunSpec
 from knee_testbed.studies.sweeps.spec import SweepSpec
 from knee_testbed.studies.sweeps.toml_file import read_toml, spec_from_options
@@ -45,6 +51,8 @@ class SweepPlan:
         Whether ``folder`` already holds this sweep.
     max_runs : int
         The largest sweep accepted.
+    timeseries : str, default DEFAULT_TIMESERIES
+        The runs' timeseries format (``runner.sweep_timeseries``).
     """
 
     spec: SweepSpec
@@ -54,6 +62,7 @@ class SweepPlan:
     columns: list[str]
     resuming: bool
     max_runs: int
+    timeseries: str = DEFAULT_TIMESERIES
 
     @property
     def command(self) -> str:
@@ -83,10 +92,15 @@ def load_spec(spec: SweepSpec | Mapping[str, Any] | str | Path) -> SweepSpec:
         invalid (naming it, e.g. ``grid["leg_length"]``).
     """
 
+    return _read_spec(spec)[0]
+
+
+def _read_spec(spec: SweepSpec | Mapping[str, Any] | str | Path) -> tuple[SweepSpec, str | None]:
+    """``load_spec``'s spec, and the runs' timeseries format its options or file name (or None)."""
     if isinstance(spec, SweepSpec):
-        return spec
+        return spec, None
     options = read_toml(spec) if isinstance(spec, (str, Path)) else dict(spec)
-    return spec_from_options(options, dict(options.get("grid", {})))
+    return spec_from_options(options, dict(options.get("grid", {}))), options.get("timeseries")
 
 
 def plan_sweep(
@@ -94,17 +108,22 @@ def plan_sweep(
     *,
     out: str | Path | None = None,
     max_runs: int = DEFAULT_MAX_RUNS,
+    timeseries: str | None = None,
 ) -> SweepPlan:
     """Checks a sweep and its folder and lists its runs; writes nothing.
 
     Parameters
     ----------
     spec : SweepSpec, mapping, str or Path
-        As ``load_spec`` takes it.
+        As ``load_spec`` takes it; the options or TOML file may name ``timeseries``.
     out : str or Path, optional
         The sweep folder (default ``renders/sweep-<spec hash>``).
     max_runs : int, default DEFAULT_MAX_RUNS
         Refuse a sweep of more runs than this.
+    timeseries : {"csv", "npz", "parquet"}, optional
+        The runs' timeseries files (overriding the spec's options or file). Default: npz
+        for a new sweep (``runner.DEFAULT_TIMESERIES``), the format it started with for a
+        resumed one (CSV for a sweep.json that names none).
 
     Returns
     -------
@@ -115,9 +134,12 @@ def plan_sweep(
     ------
     InvalidInputError
         On a bad spec, a ``max_runs`` that is not a positive integer, a sweep of more
-        runs than ``max_runs``, or a run whose values are refused.
+        runs than ``max_runs``, a run whose values are refused, or a ``timeseries`` that
+        is not a format or not the resumed sweep's (``argument="timeseries"``).
     UnsafeOutputError
         If ``out`` is empty, a file, or a folder holding another sweep or other files.
+    knee_testbed.runs.tables.MissingExtraError
+        If the format is ``"parquet"`` and pyarrow is not installed.
 
     Examples
     --------
@@ -141,12 +163,13 @@ def plan_sweep(
     knee-testbed sweep --controllers pid ... --seeds 0:2 --grid mesh_gap_deg=1.5:3.0:4 --out .../sweep
     >>> scratch.cleanup()
     """
-    spec = load_spec(spec)
+    spec, named = _read_spec(spec)
     if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
         raise InvalidInputError(f"must be a positive integer, got {max_runs!r}", "max_runs")
     target = out if out is not None else Path("renders") / f"sweep-{spec.spec_hash}"
     folder, runs, columns, resuming = prepare(spec, target, max_runs)  # refuses an empty out
-    return SweepPlan(spec, Path(target), folder, runs, columns, resuming, max_runs)
+    chosen = sweep_timeseries(folder, resuming, timeseries if timeseries is not None else named)
+    return SweepPlan(spec, Path(target), folder, runs, columns, resuming, max_runs, chosen)
 
 
 def run_sweep(
@@ -162,6 +185,7 @@ def run_sweep(
     progress: bool = False,
     on_start: Callable[[SweepPlan, str], None] | None = None,
     run_plots: bool = False,
+    timeseries: str | None = None,
 ) -> SweepSummary:
     """Runs a sweep's remaining runs into its folder (resuming it when it holds some).
 
@@ -190,6 +214,9 @@ def run_sweep(
     run_plots : bool, default False
         Each run folder gets its plot.png, as ``knee-testbed run`` writes it (the
         sweep's report draws its own plots without them).
+    timeseries : {"csv", "npz", "parquet"}, optional
+        The runs' timeseries files, as ``plan_sweep`` takes it (ignored with a
+        SweepPlan): npz for a new sweep, a resumed one's own format by default.
 
     Returns
     -------
@@ -200,8 +227,8 @@ def run_sweep(
     ------
     InvalidInputError
         On a bad spec, a worker count below 1, a timeout that is not positive, more than
-        one of ``workers``, ``scheduler`` and ``dask_local``, or a scheduler that cannot
-        be reached or has no workers.
+        one of ``workers``, ``scheduler`` and ``dask_local``, a scheduler that cannot
+        be reached or has no workers, or as ``plan_sweep`` (a ``timeseries`` refused).
     UnsafeOutputError
         If the folder holds another sweep or other files, cannot be written, or another
         sweep is running in it.
@@ -225,7 +252,11 @@ def run_sweep(
     2 of 2 runs done (2 ok, 0 diverged, 0 error); ran 0 now in 0.0 s
     """
 
-    plan = spec if isinstance(spec, SweepPlan) else plan_sweep(spec, out=out, max_runs=max_runs)
+    plan = (
+        spec
+        if isinstance(spec, SweepPlan)
+        else plan_sweep(spec, out=out, max_runs=max_runs, timeseries=timeseries)
+    )
     for name, value in (("workers", workers), ("dask_local", dask_local)):
         if value is not None and (
             isinstance(value, bool) or not isinstance(value, int) or value < 1
@@ -249,4 +280,5 @@ def run_sweep(
             command=plan.command,
             prepared=(plan.folder, plan.runs, plan.columns, plan.resuming),
             run_plots=run_plots,
+            timeseries=plan.timeseries,
         )

@@ -29,7 +29,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         ``task`` as the plural names, ``[sample]``'s ``n`` and ``seed`` as ``sample`` and
         ``sample_seed``) plus ``grid``: swept name -> value spec, with ``[grid.gain]``,
         ``[grid.CONTROLLER]`` and ``[grid_gain]`` tables flattened to dotted names, for
-        ``spec_from_options``.
+        ``spec_from_options``; and ``timeseries``, the runs' format, when the file names it.
 
     Raises
     ------
@@ -59,7 +59,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     ):
         if key in data:
             out[target] = data[key]
-    for key in ("duration", "seeds", "controller_params", "video"):
+    for key in ("duration", "seeds", "controller_params", "video", "timeseries"):
         if key in data:
             out[key] = data[key]
     for key, target in (("set", "params"), ("gains", "gains"), ("task_kwargs", "task_kwargs")):
@@ -140,7 +140,9 @@ def spec_from_options(
     Parameters
     ----------
     options : mapping
-        Keyword arguments of ``sweep_spec`` (a ``"grid"`` key among them is ignored).
+        Keyword arguments of ``sweep_spec``; a ``"grid"`` key among them is ignored, and so
+        is ``"timeseries"`` (how the runs are stored is not part of which runs they are:
+        ``plan_sweep`` takes it).
     grid : mapping
         Swept name -> its values (``parse_axis``).
     max_runs : int, optional
@@ -168,4 +170,5 @@ def spec_from_options(
                 argument="max_runs",
             )
     axes = [parse_axis(name, value, sample=sample is not None) for name, value in grid.items()]
-    return sweep_spec(**{k: v for k, v in options.items() if k != "grid"}, axes=axes)
+    spec_options = {k: v for k, v in options.items() if k not in ("grid", "timeseries")}
+    return sweep_spec(**spec_options, axes=axes)

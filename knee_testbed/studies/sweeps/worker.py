@@ -31,7 +31,8 @@ def execute_run(payload: Mapping[str, Any]) -> dict[str, Any]:
     ----------
     payload : mapping
         From ``run_payload``: ``run_id``, ``run`` (the run's spec as plain data),
-        ``folder``, ``sweep_dir``, ``video`` and ``plot`` (absent: no plot.png).
+        ``folder``, ``sweep_dir``, ``video``, ``plot`` (absent: no plot.png) and
+        ``timeseries`` (the format; absent: CSV).
 
     Returns
     -------
@@ -71,6 +72,7 @@ def execute_run(payload: Mapping[str, Any]) -> dict[str, Any]:
             out=out,
             video=bool(payload.get("video")),
             plot=bool(payload.get("plot")),
+            timeseries=payload.get("timeseries", "csv"),
         )
         metrics = dict(result.metrics)
         outcome["metrics"] = metrics
@@ -100,7 +102,9 @@ def execute_run(payload: Mapping[str, Any]) -> dict[str, Any]:
     return outcome
 
 
-def run_payload(run: RunSpec, sweep_dir: Path, video: bool, plot: bool = False) -> dict[str, Any]:
+def run_payload(
+    run: RunSpec, sweep_dir: Path, video: bool, plot: bool = False, timeseries: str = "csv"
+) -> dict[str, Any]:
     """What ``execute_run`` needs of one run, as plain picklable data.
 
     Parameters
@@ -113,12 +117,14 @@ def run_payload(run: RunSpec, sweep_dir: Path, video: bool, plot: bool = False) 
         Whether the run records its video.
     plot : bool, default False
         Whether the run folder gets its plot.png.
+    timeseries : str, default "csv"
+        The run's timeseries format (``knee_testbed.runs.timeseries.FORMATS``).
 
     Returns
     -------
     dict
         ``run_id``, ``run`` (the run's spec without its index), ``folder``, ``sweep_dir``
-        (as str), ``video`` and ``plot``.
+        (as str), ``video``, ``plot`` and ``timeseries``.
     """
     return {
         "run_id": run.run_id,
@@ -138,4 +144,5 @@ def run_payload(run: RunSpec, sweep_dir: Path, video: bool, plot: bool = False) 
         "sweep_dir": str(sweep_dir),
         "video": video,
         "plot": plot,
+        "timeseries": timeseries,
     }
