@@ -22,7 +22,7 @@ venv: $(STAMP)
 # is 4 panels of 320 px across) at 15 frames a second: a third of the default's rendering
 # (8 against 15 ms a frame in `knee-testbed bench --only render`, 15 against 25 frames).
 demo: $(STAMP)
-	$(BIN)/knee-testbed compare --controllers all --duration 20 --video-size 320x240 --fps 15 --out renders/demo
+	$(BIN)/knee-testbed compare --controllers all --duration 20 --video-size 320x240 --fps 15 --run-plots --out renders/demo
 
 # The full study: every registered controller on the default 100 s task (thesis sec. 4.4).
 study: $(STAMP)

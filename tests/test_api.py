@@ -87,6 +87,7 @@ def test_compare_refuses_bad_input_by_python_argument(tmp_path):
         ({"controllers": "pid", "seeds": 0}, "seeds"),
         ({"controllers": "pid", "jobs": 0}, "jobs"),
         ({"controllers": "pid", "timeseries": "xls"}, "timeseries"),
+        ({"controllers": "pid", "run_plots": "yes"}, "run_plots"),
     ]
     for kwargs, argument in cases:
         with pytest.raises(InvalidInputError) as caught:
@@ -245,6 +246,8 @@ def test_report_judges_folders_and_writes_only_when_asked(tmp_path):
     assert judged.verdicts == source.verdicts and judged.path is None
     written = knee_testbed.report([source.path], out=tmp_path / "report")
     assert (written.path / "report.html").is_file()
+    assert not list(source.path.glob("runs/*/plot.png"))  # drawn only with run_plots=True
+    assert len(list((written.path / "plots").glob("*.png"))) == 2  # the report draws them
     rows = (written.path / "summary.csv").read_text().splitlines()
     assert [row.split(",")[0] for row in rows[1:]] == ["pid", "zero"]
     with pytest.raises(knee_testbed.KneeTestbedError, match="not a run, compare or sweep"):
@@ -282,6 +285,7 @@ def test_the_new_names_are_exported_lazily():
 def test_report_reads_a_comparison_of_several_seeds(tmp_path):
     source = knee_testbed.compare("pid", seeds=2, out=tmp_path / "cmp", **QUICK)
     assert (source.path / "runs" / "pid" / "seed1").is_dir()
+    assert not list(source.path.glob("runs/*/seed*/plot.png"))  # drawn only with run_plots
     judged = knee_testbed.report([source.path])
     assert [r.config["seed"] for r in judged.results] == [0, 0]  # each controller's first seed
     first = {r.controller: r.metrics["rms_error"] for r in source.results}

@@ -184,8 +184,24 @@ def test_compare_writes_summary_plots_grid_video_and_report(tmp_path, capsys):
     assert 'src="comparison.mp4"' in page
     for name in names:
         assert f'src="runs/{name}/video.mp4"' in page
+        assert not (out / "runs" / name / "plot.png").exists()  # only with --run-plots
+        assert f'alt="{name} plot"' not in page
+    assert "--run-plots" in page and "knee-testbed report DIR" in page  # how to get them
     assert "http://" not in page and "https://" not in page
     assert [p.name for p in tmp_path.iterdir()] == ["cmp"]
+
+
+def test_compare_run_plots_writes_every_runs_plot_and_the_report_embeds_them(tmp_path):
+    out = tmp_path / "cmp"
+    args = ["compare", "--controllers", "pid", "--duration", "0.5", "--no-video", "--seeds", "2"]
+    assert main([*args, "--run-plots", "--quiet", "--out", str(out), "--jobs", "1"]) == 0
+    for name in ("pid", "zero"):
+        for seed in (0, 1):
+            assert (out / "runs" / name / f"seed{seed}" / "plot.png").is_file(), (name, seed)
+    page = (out / "report.html").read_text()
+    assert 'alt="pid plot"' in page and 'alt="zero plot"' in page
+    assert "knee-testbed report DIR" not in page  # no hint when the plots are there
+    assert "--run-plots" in json.loads((out / "config.json").read_text())["command"].split()
 
 
 def test_compare_in_parallel_matches_serial_and_quiet_prints_only_the_report(tmp_path, capsys):

@@ -219,6 +219,7 @@ def report(tmp_path_factory) -> Path:
             "--quiet",
             "--jobs",
             "1",
+            "--run-plots",  # each run's plot.png, embedded: the images checked
         ]
     )
     assert code == 0

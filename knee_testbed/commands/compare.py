@@ -65,6 +65,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         " controller (videos and plots of the first seed only)",
     )
     parser.add_argument(
+        "--run-plots",
+        action="store_true",
+        help="write each run's plot.png, shown in the report (0.3 CPU s a 20 s run, a third"
+        " of the runs' cost; `knee-testbed report DIR` draws them later)",
+    )
+    parser.add_argument(
         "--max-runs",
         type=positive_number(int, "--max-runs"),
         default=DEFAULT_MAX_RUNS,
@@ -184,6 +190,7 @@ def run(args: argparse.Namespace) -> int:
         task_kwargs=parse_assignments(args.task_arg, "--task-arg"),
         video=video_settings(args),
         timeseries=args.timeseries,
+        run_plots=args.run_plots,
         out=args.out if args.out is not None else default_out("compare", args.task),
         jobs=args.jobs,
         progress=not args.quiet,

@@ -231,6 +231,7 @@ def compare(
     task_kwargs: Mapping[str, Any] | None = None,
     video: bool | VideoSettings = True,
     timeseries: str = "csv",
+    run_plots: bool = False,
     out: str | Path | None = None,
     jobs: int | None = None,
     progress: bool = False,
@@ -266,6 +267,10 @@ def compare(
         Each run's video and the grid video (only with ``out``).
     timeseries : str
         ``"csv"``, ``"npz"`` or ``"parquet"``: the runs' timeseries files.
+    run_plots : bool, default False
+        Each run folder gets its plot.png (only with ``out``; every seed's), embedded in
+        the report: 0.3 CPU s a 20 s run, a third of what the comparison's runs cost
+        without them. ``knee-testbed report`` draws them afterwards without simulating.
     out : str or Path, optional
         The comparison folder; without it nothing is written.
     jobs : int, optional
@@ -287,7 +292,7 @@ def compare(
     ------
     InvalidInputError
         On bad input, before anything is run or written; more runs than ``max_runs``
-        (``argument="max_runs"``).
+        (``argument="max_runs"``); a ``run_plots`` that is not a bool.
     UnsafeOutputError
         When ``out`` is not a folder the testbed may replace.
     OutputWriteError
@@ -343,6 +348,8 @@ def compare(
     check_run_count(len(names) * seeds, max_runs, f"{len(names)} controllers x {seeds} seed(s)")
     seed_list = [validate_seed(inputs.seed + k, "seeds") for k in range(seeds)]
     law_timeout = check_law_timeout(law_timeout)
+    if not isinstance(run_plots, bool):
+        raise InvalidInputError(f"expected true or false, got {run_plots!r}", "run_plots")
     per_gains = split_gains(dict(gains or {}), chosen)
     for item, name in zip(chosen, names, strict=True):
         make_controller(item, inputs.plant, per_gains[name])
@@ -356,13 +363,16 @@ def compare(
         n_jobs=n_jobs,
         progress=progress,
         panel=_panel(inputs.video, len(names)),
-        config=_comparison_config(task, inputs, names, seed_list, per_gains, chosen, timeseries),
+        config=_comparison_config(
+            task, inputs, names, seed_list, per_gains, chosen, (timeseries, run_plots)
+        ),
         run_arguments=dict(
             task=task,
             duration=inputs.duration,
             fidelity=inputs.fidelity.name,
             params=inputs.plant,
             timeseries=timeseries,
+            plot=run_plots,
             task_kwargs=inputs.task_kwargs,
             law_timeout=law_timeout,
         ),
@@ -456,10 +466,12 @@ def _comparison_config(
     seed_list: list[int],
     per_gains: dict[str, dict[str, float]],
     chosen: list[Any],
-    timeseries: str,
+    files: tuple[str, bool],
 ) -> dict[str, Any]:
-    """config.json of the comparison: what ran, and the command that repeats it."""
+    """config.json of the comparison: what ran, and the command that repeats it (``files``:
+    the runs' timeseries format and whether they draw their plots)."""
     settings = inputs.video
+    timeseries, run_plots = files
     config: dict[str, Any] = {
         **provenance("compare"),
         "controllers": names,
@@ -493,6 +505,7 @@ def _comparison_config(
         task_kwargs=inputs.task_kwargs,
         video=settings,
         timeseries=timeseries,
+        run_plots=run_plots,
     )
     return config
 

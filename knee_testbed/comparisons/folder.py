@@ -20,6 +20,14 @@ from knee_testbed.runs.folders import write_json
 from knee_testbed.runs.progress import progress_bar
 from knee_testbed.video.grid import compose_grid
 
+NO_RUN_PLOTS = (
+    "The runs have no plot.png: a comparison draws them only when asked, with"
+    " <code>knee-testbed compare ... --run-plots</code> (<code>compare(...,"
+    " run_plots=True)</code>), 0.3 CPU s a 20 s run; <code>knee-testbed report DIR</code>"
+    " draws them afterwards from this folder (DIR), without simulating."
+)
+"""What the report says under the runs when they have no plots to embed (HTML)."""
+
 Verdicts = Mapping[str, tuple[str, str]]
 """Controller -> (verdict, the numbers behind it), as ``knee_testbed.comparisons.verdict.verdicts`` gives."""
 
@@ -207,4 +215,5 @@ def write_comparison_files(
         comparison_video="comparison.mp4" if video else None,
         verdicts=verdicts,
         spread=spread,
+        missing_plots=NO_RUN_PLOTS,
     )

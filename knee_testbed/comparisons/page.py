@@ -196,6 +196,7 @@ def write_report(
     verdicts: Mapping[str, tuple[str, str]] | None = None,
     plots: Mapping[str, Path] | None = None,
     spread: Mapping[str, Mapping[str, Any]] | None = None,
+    missing_plots: str | None = None,
 ) -> Path:
     """Write a comparison's report.html in ``folder``.
 
@@ -224,6 +225,8 @@ def write_report(
     spread : Mapping, optional
         ``{controller: {metric: (mean, std), "diverged": n}}`` across seeds, shown in a
         table of its own.
+    missing_plots : str, optional
+        HTML shown under the runs when a run has no plot to embed: how to get them.
 
     Returns
     -------
@@ -249,11 +252,10 @@ def write_report(
             "<h2>Tracking errors and metrics</h2>",
             f'<img alt="comparison plot" src="{data_uri(folder / comparison_png, "image/png")}">',
         ]
-    parts += [
-        '<h2>Runs</h2><div class="runs">',
-        *_run_cards(results, folder, plots or {}),
-        "</div>",
-    ]
+    cards, plotless = _run_cards(results, folder, plots or {})
+    parts += ['<h2>Runs</h2><div class="runs">', *cards, "</div>"]
+    if plotless and missing_plots:
+        parts.append(f'<p class="meta">{missing_plots}</p>')
     parts += [
         "<h2>Configuration</h2>",
         f"<details open><summary>config.json</summary><pre>{html.escape(json.dumps(config, indent=2))}</pre></details>",
@@ -302,9 +304,13 @@ def _metric_sections(
     return parts
 
 
-def _run_cards(results: Sequence[Any], folder: Path, plots: Mapping[str, Path]) -> list[str]:
-    """Each run's card: its video, its plot embedded, its folder, rerun command and gains."""
+def _run_cards(
+    results: Sequence[Any], folder: Path, plots: Mapping[str, Path]
+) -> tuple[list[str], int]:
+    """Each run's card (its video, its plot embedded, its folder, rerun command and gains),
+    and how many runs had no plot to embed."""
     parts: list[str] = []
+    plotless = 0
     for result in results:
         run_dir = Path(result.path) if result.path is not None else None
         rel = Path(os.path.relpath(run_dir, folder)) if run_dir is not None else None
@@ -315,6 +321,8 @@ def _run_cards(results: Sequence[Any], folder: Path, plots: Mapping[str, Path]) 
         if plot is not None and plot.is_file():
             uri = data_uri(plot, "image/png")
             parts.append(f'<img alt="{html.escape(result.controller)} plot" src="{uri}">')
+        else:
+            plotless += 1
         if rel is not None:
             parts.append(
                 f'<p class="meta">folder <code>{html.escape(rel.as_posix())}</code>; rerun: '
@@ -324,4 +332,4 @@ def _run_cards(results: Sequence[Any], folder: Path, plots: Mapping[str, Path]) 
         parts.append(
             f"<details><summary>gains</summary><pre>{html.escape(gains)}</pre></details></div>"
         )
-    return parts
+    return parts, plotless

@@ -103,6 +103,7 @@ def compare_command(
     task_kwargs: Mapping[str, Any],
     video: VideoSettings | None,
     timeseries: str,
+    run_plots: bool = False,
 ) -> str:
     """The ``knee-testbed compare`` command that repeats a comparison.
 
@@ -118,6 +119,8 @@ def compare_command(
         Controller -> its gain overrides.
     video : VideoSettings or None
         The runs' video settings as given (None: no video).
+    run_plots : bool, default False
+        Whether each run folder got its plot.png (``--run-plots``).
 
     Returns
     -------
@@ -133,5 +136,7 @@ def compare_command(
     words += _timeseries_words(timeseries)
     if seeds != 1:
         words += ["--seeds", str(seeds)]
+    if run_plots:
+        words.append("--run-plots")
     words += _video_words(video.to_dict() if video else None)
     return shlex.join(words)
