@@ -103,10 +103,11 @@ def _watch_parent(parent: int) -> None:
 
 
 def _warm_up() -> None:
-    """The modules a run needs, imported before the first: it then costs what the others do."""
+    """The modules every run needs, imported before the first: it then costs what the others
+    do. Not matplotlib (0.19 CPU s): most runs on a pool draw no plot (a sweep's, a
+    comparison's without ``run_plots``), and one that does imports it at its first plot."""
     with contextlib.suppress(Exception):
         import controllers  # noqa: F401
-        import knee_testbed.reports.run_plots  # noqa: F401
         import knee_testbed.runs.experiment  # noqa: F401
 
 

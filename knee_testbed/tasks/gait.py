@@ -26,11 +26,11 @@ How it is scaled:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from importlib import resources
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from knee_testbed.tasks.knee import KneeTask
 from knee_testbed.tasks.registry import TaskArguments, argument, register
@@ -55,9 +55,14 @@ def read_profile() -> tuple[np.ndarray, np.ndarray]:
     return table[:, 0] / 100.0, table[:, 1]
 
 
+@functools.cache
 def _unit_profile() -> tuple[list[list[float]], float]:
     """The spline's pieces on [0, 1), scaled to [-1, 1]: per piece the coefficients of
-    (phase - start)^3 ... ^0, and the number of pieces per unit phase."""
+    (phase - start)^3 ... ^0, and the number of pieces per unit phase; made at first use."""
+    # Here, not at the top: scipy.interpolate takes 0.2 CPU s to import, and every command
+    # and pool worker imports every task module (knee_testbed.tasks) to know the tasks.
+    from scipy.interpolate import CubicSpline
+
     phase, flexion = read_profile()
     knots = np.append(phase[:-1], 1.0)
     values = np.append(flexion[:-1], flexion[0])
@@ -68,9 +73,6 @@ def _unit_profile() -> tuple[list[list[float]], float]:
     coefficients = spline.c * scale
     coefficients[3] -= 1.0 + low * scale  # the constant term: -1 at the least flexion
     return coefficients.T.tolist(), float(len(knots) - 1)
-
-
-_PIECES, _PIECES_PER_CYCLE = _unit_profile()
 
 
 def unit_profile(phase: float) -> tuple[float, float, float]:
@@ -87,10 +89,11 @@ def unit_profile(phase: float) -> tuple[float, float, float]:
         The profile in [-1, 1] (-1 at the least flexion, +1 at the most), and its first
         and second derivatives per unit phase.
     """
+    pieces, per_cycle = _unit_profile()
     phase %= 1.0
-    index = min(int(phase * _PIECES_PER_CYCLE), len(_PIECES) - 1)
-    a, b, c, d = _PIECES[index]
-    x = phase - index / _PIECES_PER_CYCLE
+    index = min(int(phase * per_cycle), len(pieces) - 1)
+    a, b, c, d = pieces[index]
+    x = phase - index / per_cycle
     return ((a * x + b) * x + c) * x + d, (3 * a * x + 2 * b) * x + c, 6 * a * x + 2 * b
 
 
