@@ -72,7 +72,6 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.special import expit
 
 from controllers.base import COMMAND_LIMIT, Controller, scalar
 from controllers.gains import (
@@ -107,6 +106,11 @@ def sigmoid(z: np.ndarray) -> np.ndarray:
     numpy.ndarray
         Element-wise, in (0, 1).
     """
+    # Here, not at the top: scipy.special takes 0.2 CPU s to import, and every process that
+    # lists the laws (each command, each pool worker) imports this module; once imported,
+    # the statement costs 0.16 us a call.
+    from scipy.special import expit
+
     return expit(z)
 
 

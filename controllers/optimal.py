@@ -62,7 +62,6 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from controllers.base import COMMAND_LIMIT, Controller, scalar
 from controllers.gains import (
@@ -329,6 +328,10 @@ class GapTraversal:
         k = int(np.argmin(costs))
         low, high = math.log(grid[max(k - 1, 0)]), math.log(grid[min(k + 1, len(grid) - 1)])
         if high > low:
+            # Here, not at the top: scipy.optimize takes 0.1 CPU s to import, and every
+            # process that lists the laws (each command, each pool worker) imports this module.
+            from scipy.optimize import minimize_scalar
+
             best = minimize_scalar(
                 lambda z: self._cost_at(math.exp(z), *values),
                 bounds=(low, high),
