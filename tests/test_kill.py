@@ -64,3 +64,25 @@ def test_workers_die_with_a_killed_compare_and_the_debris_is_cleaned(tmp_path):
     finished = subprocess.run([*command, "--duration", "0.2"], cwd=tmp_path, timeout=300)
     assert finished.returncode == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp"]
+
+
+def test_a_sigterm_to_a_sweep_stops_its_workers_and_leaves_no_staging(tmp_path):
+    """SIGTERM to the sweep: it stops its pool (the server passes the signal on: the workers
+    end their runs and remove their staging folders) and exits 143, none of them left."""
+    out = tmp_path / "sweep"
+    command = [sys.executable, "-m", "knee_testbed", "sweep", "--controller", "pid,robust"]
+    command += ["--workers", "2", "--quiet", "--out", str(out)]
+    parent = subprocess.Popen([*command, "--duration", "60"], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    staging: list[Path] = []
+    while time.monotonic() < deadline and len(staging) < 2:  # both runs under way
+        time.sleep(0.2)
+        staging = list((out / "runs").glob(".*.partial")) if (out / "runs").is_dir() else []
+    assert len(staging) == 2, staging
+    descendants = children_of(parent.pid)  # the fork server and its two workers
+    assert len(descendants) == 3, descendants
+    parent.send_signal(signal.SIGTERM)
+    _, stderr = parent.communicate(timeout=60)
+    assert parent.returncode == 143, stderr
+    assert not [pid for pid in descendants if alive(pid)], "workers left running"
+    assert not list((out / "runs").iterdir()), "a run's staging folder was left"

@@ -29,15 +29,19 @@ N_RUNS = 2 * 3 * 2
 
 
 def _children(pid: int) -> set[int]:
-    found = set()
+    """Every live descendant of ``pid``: the pool's fork server and the workers it forked."""
+    parents: dict[int, int] = {}
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
                 fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
             except OSError:
                 continue
-            if int(fields[1]) == pid:
-                found.add(int(entry.name))
+            parents[int(entry.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
     return found
 
 

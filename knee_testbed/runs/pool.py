@@ -1,11 +1,13 @@
 """The testbed's process pool on this machine: ``LocalPool``.
 
-Each worker is a fresh interpreter (``knee_testbed.runs.pool_worker``), started with the
-parent's import path and environment (``MUJOCO_GL=egl`` for headless rendering) and
-nothing else: no GL or MuJoCo state inherited, and, unlike multiprocessing's ``spawn``,
-the parent's ``__main__`` is never imported again. A plain script without an ``if
-__name__ == "__main__":`` guard, standard input, ``python -c``, the REPL and Jupyter
-all start the same workers.
+Each worker (``knee_testbed.runs.pool_worker``) is forked by the pool's fork server
+(``knee_testbed.runs.fork_server``), a fresh interpreter started with the parent's
+import path and environment (``MUJOCO_GL=egl`` for headless rendering) and nothing else,
+which has imported what every run needs: the workers pay those imports once, not each.
+No GL or MuJoCo state is inherited from the parent, and, unlike multiprocessing's
+``spawn``, the parent's ``__main__`` is never imported again. A plain script without an
+``if __name__ == "__main__":`` guard, standard input, ``python -c``, the REPL and
+Jupyter all start the same workers.
 
 A worker runs one payload at a time, so an interrupt stops quickly and a sweep of
 thousands of runs holds little memory. A worker that dies mid-run (a segfault, the OOM
@@ -17,14 +19,11 @@ the parent dies, even by ``kill -9``.
 from __future__ import annotations
 
 import contextlib
-import json
-import os
 import pickle
 import selectors
 import signal
 import socket
 import subprocess
-import sys
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
@@ -36,10 +35,8 @@ from knee_testbed.runs.execution import (
     default_workers,
     headless_environment,
 )
-from knee_testbed.runs.pool_worker import BOOT, receive_message, send_message
-
-STOP_WAIT_S = 5.0
-"""Seconds a stopped worker has to clean up (its run's staging folder) before SIGKILL."""
+from knee_testbed.runs.fork_server import STOP_WAIT_S, ForkServer
+from knee_testbed.runs.pool_worker import receive_message, send_message
 
 
 class RemoteTraceback(Exception):  # noqa: N818 - a traceback, shown as the cause
@@ -64,17 +61,10 @@ def _ended(returncode: int | None) -> str:
 
 
 class _Worker:
-    """One worker process and the parent's end of its channel."""
+    """One worker process, forked by ``server``, and the parent's end of its channel."""
 
-    def __init__(self) -> None:
-        parent_end, child_end = socket.socketpair()
-        fd = child_end.fileno()
-        command = [sys.executable, "-c", BOOT, str(fd), str(os.getpid()), json.dumps(sys.path)]
-        try:
-            self.process = subprocess.Popen(command, pass_fds=(fd,), stdin=subprocess.DEVNULL)
-        finally:
-            child_end.close()
-        self.channel = parent_end
+    def __init__(self, server: ForkServer) -> None:
+        self.channel, self.process = server.fork()
         self.job: tuple[str, Any] | None = None
 
     def send(self, key: str, blob: bytes) -> None:
@@ -160,6 +150,21 @@ class LocalPool(Executor):
         self.progress = progress
         self._idle: list[_Worker] = []
         self._busy: dict[socket.socket, _Worker] = {}
+        self._server: ForkServer | None = None
+
+    def _new_worker(self) -> _Worker:
+        """A worker forked by the server, started (again, if it ended) on first use."""
+        if self._server is not None and not self._server.alive():
+            self._server.close()
+            self._server = None
+        if self._server is None:
+            self._server = ForkServer()
+        return _Worker(self._server)
+
+    def _close_server(self) -> None:
+        if self._server is not None:
+            self._server.close()
+            self._server = None
 
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[tuple[str, Any]]
@@ -205,12 +210,12 @@ class LocalPool(Executor):
             except Exception as error:  # not picklable: the payload's failure
                 yield key, error
                 continue
-            worker = self._idle.pop() if self._idle else _Worker()
+            worker = self._idle.pop() if self._idle else self._new_worker()
             try:
                 worker.send(key, blob)
             except OSError:  # an idle worker that died meanwhile: a new one takes the run
                 worker.ending()
-                worker = _Worker()
+                worker = self._new_worker()
                 worker.send(key, blob)
             worker.job = (key, payload)
             self._busy[worker.channel] = worker
@@ -247,15 +252,18 @@ class LocalPool(Executor):
             pending.appendleft((key, payload))
 
     def close(self) -> None:
-        """Stops the idle workers (each finishes what it is doing first)."""
+        """Stops the idle workers (each finishes what it is doing first), then the server."""
         _stop_all(self._idle, now=False)
         self._idle.clear()
+        if not self._busy:
+            self._close_server()
 
     def terminate(self) -> None:
         """Stops every worker now, runs in flight abandoned (their folders removed)."""
         _stop_all([*self._idle, *self._busy.values()])
         self._idle.clear()
         self._busy.clear()
+        self._close_server()
 
     def __exit__(self, exc_type: object, *exc: object) -> None:
         if exc_type is None:

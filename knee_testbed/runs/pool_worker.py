@@ -1,17 +1,18 @@
-"""A worker process of ``knee_testbed.runs.pool.LocalPool``: a fresh interpreter that runs
-payloads it is sent over a socket and sends their results back.
+"""A worker process of ``knee_testbed.runs.pool.LocalPool``: it runs payloads it is sent
+over a socket and sends their results back.
 
-The pool starts it as ``python -c BOOT SOCKET PARENT PATH``: the interpreter takes the
-parent's ``sys.path``, imports this module, and serves. It never imports the parent's
-``__main__``, unlike multiprocessing's ``spawn``, which runs the parent's script again
-in every worker (a script without an ``if __name__ == "__main__":`` guard then starts
-its work again in each, and one read from standard input cannot be found at all).
+The pool's fork server (``knee_testbed.runs.fork_server``), a fresh interpreter started
+with the parent's ``sys.path`` that has imported what every run needs (``warm_up``),
+forks each worker, which then serves. No worker imports the parent's ``__main__``,
+unlike multiprocessing's ``spawn``, which runs the parent's script again in every worker
+(a script without an ``if __name__ == "__main__":`` guard then starts its work again in
+each, and one read from standard input cannot be found at all).
 
 Each message is a length-prefixed pickle (``send_message``, ``receive_message``). The
 parent sends ``(key, pickled (fn, payload))`` or None (stop); the worker answers
 ``("progress", message)`` for each ``report_progress`` and ``("done", key, result,
 traceback)`` once per payload, its result or the exception it raised. The worker exits
-when its parent dies, even by ``kill -9``; SIGTERM ends a run as Ctrl-C does, so that the
+when its parent (the server, which exits with the pool) dies, even by ``kill -9``; SIGTERM ends a run as Ctrl-C does, so that the
 run's staging folder is removed.
 """
 
@@ -28,14 +29,8 @@ import time
 import traceback
 from typing import Any
 
-from knee_testbed.runs.execution import headless_environment, listen_to_progress
+from knee_testbed.runs.execution import listen_to_progress
 from knee_testbed.runs.stop_signals import end_on_sigterm
-
-BOOT = (
-    "import json, sys; sys.path[:] = json.loads(sys.argv[3]);"
-    " from knee_testbed.runs.pool_worker import serve; serve(int(sys.argv[1]), int(sys.argv[2]))"
-)
-"""The worker's ``python -c`` program: the parent's import path, then ``serve``."""
 
 _HEADER = struct.Struct("!Q")
 
@@ -102,11 +97,18 @@ def _watch_parent(parent: int) -> None:
             os._exit(1)
 
 
-def _warm_up() -> None:
-    """The modules every run needs, imported before the first: it then costs what the others
-    do. Not matplotlib (0.19 CPU s): most runs on a pool draw no plot (a sweep's, a
-    comparison's without ``run_plots``), and one that does imports it at its first plot."""
+def warm_up() -> None:
+    """The modules every run needs, imported by the fork server before it forks the workers:
+    each inherits them, and its first run costs what the others do.
+
+    scipy.signal (0.5 CPU s) is the metrics' high-pass filter, which every run of 8 s or
+    more imports. Not matplotlib (0.19 CPU s): most runs on a pool draw no plot (a
+    sweep's, a comparison's without ``run_plots``), and one that does imports it at its
+    first plot.
+    """
     with contextlib.suppress(Exception):
+        import scipy.signal  # noqa: F401
+
         import controllers  # noqa: F401
         import knee_testbed.runs.experiment  # noqa: F401
 
@@ -143,12 +145,10 @@ def serve(fd: int, parent: int) -> None:
         The parent's process id (watched: this worker exits when it changes).
     """
     channel = socket.socket(fileno=fd)
-    headless_environment()
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     end_on_sigterm()
     listen_to_progress(lambda message: send_message(channel, ("progress", message)))
     try:
-        _warm_up()
         while (message := receive_message(channel)) is not None:
             key, blob = message
             result, trace = _run(blob)
@@ -157,8 +157,7 @@ def serve(fd: int, parent: int) -> None:
             except Exception as error:  # a result that does not pickle
                 failure = RuntimeError(f"the run's result cannot be sent back: {error}")
                 send_message(channel, ("done", key, failure, trace))
-    # The parent is gone, or stopped us: SIGTERM raises Terminated, a KeyboardInterrupt,
-    # which may come while the worker still warms up (then no traceback either).
+    # The parent is gone, or stopped us: SIGTERM raises Terminated, a KeyboardInterrupt.
     except (EOFError, OSError, KeyboardInterrupt):
         pass
     finally:
