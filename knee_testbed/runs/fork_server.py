@@ -85,6 +85,8 @@ def _fork_worker(fd: int, control: socket.socket) -> int:
             control.close()
             signal.signal(signal.SIGINT, signal.default_int_handler)
             serve(fd, server)
+        except KeyboardInterrupt:  # stopped again (Ctrl-C, then the pool's SIGTERM) as it ended
+            code = 1
         except BaseException:
             traceback.print_exc()
             code = 1
