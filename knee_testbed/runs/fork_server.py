@@ -234,7 +234,13 @@ class ForkServer:
         self.gone = False
 
     def alive(self) -> bool:
-        """Whether the server still serves (its process runs and its socket is open)."""
+        """Whether the server still serves.
+
+        Returns
+        -------
+        bool
+            True while its process runs and its control socket is open.
+        """
         return not self.gone and self.process.poll() is None
 
     def _receive(self, timeout: float | None) -> tuple[Any, ...] | None:
@@ -284,8 +290,26 @@ class ForkServer:
         raise OSError("the pool's fork server ended")
 
     def wait_for(self, pid: int, timeout: float | None) -> int | None:
-        """Waits until the server has reaped worker ``pid``; returns its code (None: the
-        server ended first). Raises ``subprocess.TimeoutExpired`` after ``timeout`` s."""
+        """Waits until the server has reaped one of its workers.
+
+        Parameters
+        ----------
+        pid : int
+            The worker's process id.
+        timeout : float or None
+            Seconds to wait at most (None: no limit).
+
+        Returns
+        -------
+        int or None
+            Its exit status, or minus the signal that killed it; None when the server
+            ended first.
+
+        Raises
+        ------
+        subprocess.TimeoutExpired
+            If the worker has not ended within ``timeout``.
+        """
         deadline = None if timeout is None else time.monotonic() + timeout
         while pid not in self.ended and not self.gone:
             left = None if deadline is None else deadline - time.monotonic()
@@ -298,7 +322,15 @@ class ForkServer:
         return self.ended.pop(pid, None)
 
     def send_signal(self, pid: int, signum: int) -> None:
-        """Asks the server to send ``signum`` to its worker ``pid`` (if it still runs)."""
+        """Asks the server to signal one of its workers, if that worker still runs.
+
+        Parameters
+        ----------
+        pid : int
+            The worker's process id (the server signals only its own, unreaped children).
+        signum : int
+            The signal.
+        """
         with contextlib.suppress(OSError):
             self.control.send(pickle.dumps(("signal", pid, signum)))
 
