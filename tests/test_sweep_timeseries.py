@@ -56,12 +56,14 @@ def test_a_new_sweep_writes_npz_and_records_it_and_its_runs_read_back(tmp_path):
 def test_the_cli_writes_csv_when_asked_and_the_toml_key_names_the_format(tmp_path):
     assert main([*CLI, "--timeseries", "csv", "--out", str(tmp_path / "csv")]) == 0
     assert _files(tmp_path / "csv") == {"timeseries.csv"}
-    assert json.loads((tmp_path / "csv" / "sweep.json").read_text())["timeseries"] == "csv"
+    meta = json.loads((tmp_path / "csv" / "sweep.json").read_text())
+    assert meta["timeseries"] == "csv" and "--timeseries csv" in meta["command"]
     toml = tmp_path / "study.toml"
     toml.write_text('controller = "pid"\nfidelity = "ideal"\ntimeseries = "csv"\n')
     assert plan_sweep(toml, out=tmp_path / "toml").timeseries == "csv"
     assert plan_sweep(toml, out=tmp_path / "toml", timeseries="npz").timeseries == "npz"
     assert plan_sweep(SPEC, out=tmp_path / "toml").timeseries == "npz"
+    assert "--timeseries" not in plan_sweep(SPEC, out=tmp_path / "toml").command  # the default
 
 
 def test_a_resumed_sweep_keeps_its_format_and_refuses_another(tmp_path):

@@ -16,6 +16,7 @@ import numpy as np
 from knee_testbed.runs.provenance import assignments
 from knee_testbed.studies.sweeps.axes import Axis, clean_float
 from knee_testbed.studies.sweeps.expand import DEFAULT_MAX_RUNS
+from knee_testbed.studies.sweeps.runner import DEFAULT_TIMESERIES
 from knee_testbed.studies.sweeps.spec import SweepSpec
 
 
@@ -42,7 +43,9 @@ def _seeds_text(seeds: Sequence[int]) -> str:
     return ",".join(str(seed) for seed in seeds)
 
 
-def sweep_command(spec: SweepSpec, out: str | Path, max_runs: int) -> str:
+def sweep_command(
+    spec: SweepSpec, out: str | Path, max_runs: int, timeseries: str = DEFAULT_TIMESERIES
+) -> str:
     """The ``knee-testbed sweep`` command that resumes a sweep into ``out``.
 
     Parameters
@@ -53,6 +56,9 @@ def sweep_command(spec: SweepSpec, out: str | Path, max_runs: int) -> str:
         The sweep folder, as given.
     max_runs : int
         The largest sweep the call accepted.
+    timeseries : str, default DEFAULT_TIMESERIES
+        The runs' timeseries format, named when it is not the default: the command makes
+        the same files in a new folder too.
 
     Returns
     -------
@@ -75,6 +81,8 @@ def sweep_command(spec: SweepSpec, out: str | Path, max_runs: int) -> str:
         words += ["--controller-params", spec.controller_params]
     if spec.video:
         words.append("--video")
+    if timeseries != DEFAULT_TIMESERIES:
+        words += ["--timeseries", timeseries]
     words += ["--out", str(out)]
     if max_runs != DEFAULT_MAX_RUNS:
         words += ["--max-runs", str(max_runs)]

@@ -68,7 +68,7 @@ class SweepPlan:
     def command(self) -> str:
         """The ``knee-testbed sweep`` command that resumes this sweep."""
 
-        return sweep_command(self.spec, self.out, self.max_runs)
+        return sweep_command(self.spec, self.out, self.max_runs, self.timeseries)
 
 
 def load_spec(spec: SweepSpec | Mapping[str, Any] | str | Path) -> SweepSpec:
