@@ -61,3 +61,17 @@ def test_a_killed_server_takes_its_workers_and_the_pool_starts_another():
         assert wait_until_gone([old, first["pid"]]) == []  # the idle worker exits too
         [(_, second)] = list(pool.map_unordered(where, [("b", 0)]))
         assert second["ppid"] == pool._server.process.pid != old
+
+
+def test_a_server_that_cannot_start_loses_each_run_saying_so_and_the_next_one_serves(monkeypatch):
+    from knee_testbed.runs import fork_server
+    from knee_testbed.runs.execution import WorkerLostError
+
+    with LocalPool(1) as pool:
+        monkeypatch.setattr(fork_server, "SERVER_BOOT", "import sys; sys.exit(3)")
+        lost = dict(pool.map_unordered(where, [("a", 0), ("b", 0)]))
+        assert all(isinstance(error, WorkerLostError) for error in lost.values()), lost
+        assert "fork server ended before it started a worker (exit status 3)" in str(lost["a"])
+        monkeypatch.undo()
+        [(_, served)] = list(pool.map_unordered(where, [("c", 0)]))
+        assert served["warm"]

@@ -153,13 +153,22 @@ class LocalPool(Executor):
         self._server: ForkServer | None = None
 
     def _new_worker(self) -> _Worker:
-        """A worker forked by the server, started (again, if it ended) on first use."""
+        """A worker forked by the server, started (again, if it ended) on first use; a
+        ``WorkerLostError`` if the server ends before it forks one (its error, on stderr)."""
         if self._server is not None and not self._server.alive():
             self._server.close()
             self._server = None
         if self._server is None:
             self._server = ForkServer()
-        return _Worker(self._server)
+        try:
+            return _Worker(self._server)
+        except OSError:
+            server, self._server = self._server, None
+            server.close()
+            how = _ended(server.process.returncode).split(":")[0]
+            raise WorkerLostError(
+                f"the pool's fork server ended before it started a worker ({how})"
+            ) from None
 
     def _close_server(self) -> None:
         if self._server is not None:
@@ -210,13 +219,17 @@ class LocalPool(Executor):
             except Exception as error:  # not picklable: the payload's failure
                 yield key, error
                 continue
-            worker = self._idle.pop() if self._idle else self._new_worker()
             try:
-                worker.send(key, blob)
-            except OSError:  # an idle worker that died meanwhile: a new one takes the run
-                worker.ending()
-                worker = self._new_worker()
-                worker.send(key, blob)
+                worker = self._idle.pop() if self._idle else self._new_worker()
+                try:
+                    worker.send(key, blob)
+                except OSError:  # an idle worker that died meanwhile: a new one takes the run
+                    worker.ending()
+                    worker = self._new_worker()
+                    worker.send(key, blob)
+            except WorkerLostError as lost:  # no worker could be started for it
+                yield key, lost
+                continue
             worker.job = (key, payload)
             self._busy[worker.channel] = worker
             selector.register(worker.channel, selectors.EVENT_READ)
