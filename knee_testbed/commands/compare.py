@@ -67,8 +67,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--run-plots",
         action="store_true",
-        help="write each run's plot.png, shown in the report (0.3 CPU s a 20 s run, a third"
-        " of the runs' cost; `knee-testbed report DIR` draws them later)",
+        help="write each run's plot.png, shown in the report (0.32 CPU s a 20 s run, whose"
+        " physics takes about as much; `knee-testbed report DIR` draws them later)",
     )
     parser.add_argument(
         "--max-runs",

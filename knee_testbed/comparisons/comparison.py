@@ -269,8 +269,9 @@ def compare(
         ``"csv"``, ``"npz"`` or ``"parquet"``: the runs' timeseries files.
     run_plots : bool, default False
         Each run folder gets its plot.png (only with ``out``; every seed's), embedded in
-        the report: 0.3 CPU s a 20 s run, a third of what the comparison's runs cost
-        without them. ``knee-testbed report`` draws them afterwards without simulating.
+        the report: 0.32 CPU s a 20 s run (3.8 s for the 12 runs of every law, which cost
+        10.2 CPU s without them). ``knee-testbed report`` draws them afterwards without
+        simulating.
     out : str or Path, optional
         The comparison folder; without it nothing is written.
     jobs : int, optional
