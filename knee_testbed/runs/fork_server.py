@@ -56,11 +56,6 @@ _MESSAGE_BYTES = 4096
 """The largest control message (each is a small tuple)."""
 
 
-def _exit_code(status: int) -> int:
-    """A wait status as ``subprocess`` gives it: the exit status, or minus the signal."""
-    return os.waitstatus_to_exitcode(status)
-
-
 def _reap(children: set[int], control: socket.socket) -> None:
     """Waits for every worker that ended and tells the pool how (nothing blocks)."""
     while children:
@@ -71,8 +66,9 @@ def _reap(children: set[int], control: socket.socket) -> None:
         if pid == 0:
             return
         children.discard(pid)
+        code = os.waitstatus_to_exitcode(status)  # as subprocess: minus the signal, if one
         with contextlib.suppress(OSError):
-            control.send(pickle.dumps(("ended", pid, _exit_code(status))))
+            control.send(pickle.dumps(("ended", pid, code)))
 
 
 def _fork_worker(fd: int, control: socket.socket) -> int:
