@@ -386,20 +386,7 @@ def run_remaining(
     with _locked(folder):
         by_id = {run.run_id: run for run in runs}
         if not resuming:
-            meta = {
-                **provenance("sweep"),
-                "format": 1,
-                "spec": spec.to_dict(),
-                "n_runs": len(runs),
-                "run_ids": list(by_id),
-                "columns": columns,
-                "command": command,
-                "timeseries": timeseries,
-            }
-            tmp = folder / f".{SPEC_FILE}.tmp"
-            write_json(tmp, meta)
-            os.replace(tmp, folder / SPEC_FILE)
-            fsync_dir(folder)
+            _write_spec_file(folder, spec, list(by_id), columns, command, timeseries)
         (folder / RUNS_DIR).mkdir(exist_ok=True)
         _clean_staging(folder)
         results = ResultsFile(folder / RESULTS_FILE, columns)
@@ -409,53 +396,14 @@ def run_remaining(
             retry = {rid for rid, row in results.rows.items() if row["status"] in FAILED}
             results.remove(retry)
         already = len(results.rows)
-        recovered = 0
         try:
-            for run in runs:
-                if run.run_id in results.rows or run.run_id in retry:
-                    continue
-                outcome = _recover(folder, run)
-                if outcome is not None:
-                    row = make_row(run, outcome, columns)
-                    results.append(row)
-                    recovered += 1
-                    if on_row:
-                        on_row(row)
+            recovered = _recover_rows(folder, runs, retry, results, on_row)
             todo = [run for run in runs if run.run_id not in results.rows]
-            bar = progress_bar(len(todo), "sweep", "runs", enabled=progress)
-            counts = {s: 0 for s in STATUSES}
-            for row in results.rows.values():
-                counts[row["status"]] += 1
-            try:
-                payloads = [
-                    (run.run_id, run_payload(run, folder, spec.video, run_plots, timeseries))
-                    for run in todo
-                ]
-                for run_id, outcome in executor.map_unordered(execute_run, payloads):
-                    run = by_id[run_id]
-                    if isinstance(outcome, BaseException):
-                        outcome = {
-                            "status": "error",
-                            "error": one_line(f"{type(outcome).__name__}: {outcome}"),
-                            "metrics": {},
-                        }
-                    if outcome.get("files"):
-                        _write_shipped(folder, run, outcome["files"])
-                    if outcome.get("traceback"):
-                        errors = folder / ERRORS_DIR
-                        errors.mkdir(exist_ok=True)
-                        atomic_write(errors / f"{run_id}.txt", outcome["traceback"])
-                    row = make_row(run, outcome, columns)
-                    results.append(row)
-                    counts[row["status"]] += 1
-                    if on_row:
-                        on_row(row)
-                    bar.set_postfix_str(
-                        f"{counts['diverged']} diverged, {counts['error']} error", refresh=False
-                    )
-                    bar.update()
-            finally:
-                bar.close()
+            payloads = [
+                (run.run_id, run_payload(run, folder, spec.video, run_plots, timeseries))
+                for run in todo
+            ]
+            _run_payloads(executor, payloads, folder, by_id, results, progress, on_row)
         finally:
             results.close()
         final = {s: 0 for s in STATUSES}
@@ -471,3 +419,99 @@ def run_remaining(
             wall_time=time.perf_counter() - start,
             repaired_lines=results.repaired,
         )
+
+
+def _write_spec_file(
+    folder: Path,
+    spec: SweepSpec,
+    run_ids: list[str],
+    columns: list[str],
+    command: str,
+    timeseries: str,
+) -> None:
+    """sweep.json of a first start: provenance, the spec, the run ids, the columns."""
+    meta = {
+        **provenance("sweep"),
+        "format": 1,
+        "spec": spec.to_dict(),
+        "n_runs": len(run_ids),
+        "run_ids": run_ids,
+        "columns": columns,
+        "command": command,
+        "timeseries": timeseries,
+    }
+    tmp = folder / f".{SPEC_FILE}.tmp"
+    write_json(tmp, meta)
+    os.replace(tmp, folder / SPEC_FILE)
+    fsync_dir(folder)
+
+
+def _recover_rows(
+    folder: Path,
+    runs: list[RunSpec],
+    retry: set[str],
+    results: ResultsFile,
+    on_row: Callable[[dict[str, str]], None] | None,
+) -> int:
+    """Rows for the complete run folders a kill left without one; returns their count."""
+    recovered = 0
+    for run in runs:
+        if run.run_id in results.rows or run.run_id in retry:
+            continue
+        outcome = _recover(folder, run)
+        if outcome is not None:
+            row = make_row(run, outcome, results.columns)
+            results.append(row)
+            recovered += 1
+            if on_row:
+                on_row(row)
+    return recovered
+
+
+def _run_payloads(
+    executor: Any,
+    payloads: list[tuple[str, dict[str, Any]]],
+    folder: Path,
+    by_id: dict[str, RunSpec],
+    results: ResultsFile,
+    progress: bool,
+    on_row: Callable[[dict[str, str]], None] | None,
+) -> None:
+    """Runs the payloads on ``executor``, each outcome's row appended as it arrives."""
+    bar = progress_bar(len(payloads), "sweep", "runs", enabled=progress)
+    counts = {s: 0 for s in STATUSES}
+    for row in results.rows.values():
+        counts[row["status"]] += 1
+    try:
+        for run_id, outcome in executor.map_unordered(execute_run, payloads):
+            row = _record_outcome(folder, by_id[run_id], outcome, results)
+            counts[row["status"]] += 1
+            if on_row:
+                on_row(row)
+            bar.set_postfix_str(
+                f"{counts['diverged']} diverged, {counts['error']} error", refresh=False
+            )
+            bar.update()
+    finally:
+        bar.close()
+
+
+def _record_outcome(
+    folder: Path, run: RunSpec, outcome: Any, results: ResultsFile
+) -> dict[str, str]:
+    """A finished run's files (shipped ones, its traceback) and its row, appended."""
+    if isinstance(outcome, BaseException):
+        outcome = {
+            "status": "error",
+            "error": one_line(f"{type(outcome).__name__}: {outcome}"),
+            "metrics": {},
+        }
+    if outcome.get("files"):
+        _write_shipped(folder, run, outcome["files"])
+    if outcome.get("traceback"):
+        errors = folder / ERRORS_DIR
+        errors.mkdir(exist_ok=True)
+        atomic_write(errors / f"{run.run_id}.txt", outcome["traceback"])
+    row = make_row(run, outcome, results.columns)
+    results.append(row)
+    return row
