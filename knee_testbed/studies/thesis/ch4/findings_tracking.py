@@ -96,6 +96,21 @@ def finding_robust_vs_adaptive(v: OutcomeView) -> dict[str, str]:
     }
 
 
+_NEURAL_CLAIM = (
+    "The neural-network controller only makes the motor jitter: its command changes "
+    "faster than the motor (T = 0.2 s) can follow (sec. 4.4.1)"
+)
+
+_NEURAL_CRITERION = (
+    f"Jitter: on `full` the motor angle's RMS above {OSCILLATION_CUTOFF_HZ:g} Hz is at least "
+    f"{JITTER_MOTOR_DEG:g} deg and at least {JITTER_RATIO:g}x the knee's (the motor moves, "
+    f"the shank does not follow). Failure: the run diverges, or its rms error is at least "
+    f"{TRACKING_FAILURE:g}x PID's or above {ACCEPTABLE_RMS_DEG:g} deg. Reproduced: jitter "
+    "and failure; partly: one; not reproduced: neither. The command's roughness (du RMS, "
+    "reversals, fast share) is reported against PID's."
+)
+
+
 def finding_neural_jitter(v: OutcomeView) -> dict[str, str]:
     """Sec. 4.4.1: the neural controller only made the motor jitter.
 
@@ -116,11 +131,30 @@ def finding_neural_jitter(v: OutcomeView) -> dict[str, str]:
     fails = v.diverged(n) or (
         v.rms_deg(n) >= TRACKING_FAILURE * v.rms_deg(p) or v.rms_deg(n) >= ACCEPTABLE_RMS_DEG
     )
-    verdict = verdict_of(int(jitter) + int(fails), 2)
     params = nominal_params()
     corner = 1.0 / (2 * math.pi * params.motor_time_constant)
-    free_corner = nominal_damping(params) / params.motor_armature / (2 * math.pi)
-    peak = v.signal(n, "u_peak_hz")
+    others = [f for f in ("ideal", "sandwiched") if v.has(f"neural/{f}")]
+    mechanism = _neural_mechanism(v, jitter, others, corner)
+    if not jitter:
+        mechanism.append(
+            "The motor does not oscillate much more than the knee: no jitter in this sense on "
+            "the simulated joint."
+        )
+    if not fails:
+        mechanism.append("The neural law tracks acceptably on `full`, unlike on the real robot.")
+    return {
+        "id": "neural_jitter",
+        "claim": _NEURAL_CLAIM,
+        "criterion": _NEURAL_CRITERION,
+        "measured": _neural_measured(v, others, corner),
+        "verdict": verdict_of(int(jitter) + int(fails), 2),
+        "mechanism": " ".join(mechanism) or "As the thesis says.",
+    }
+
+
+def _neural_measured(v: OutcomeView, others: list[str], corner: float) -> str:
+    """The neural and PID runs' command roughness and motion, and neural's exact-sensor runs."""
+    n, p = "neural/full", "pid/full"
 
     def command(key: str) -> str:
         return (
@@ -136,8 +170,7 @@ def finding_neural_jitter(v: OutcomeView) -> dict[str, str]:
             f"{_fmt(v.signal(key, 'knee_osc_rms_deg'))} deg RMS above {OSCILLATION_CUTOFF_HZ:g} Hz"
         )
 
-    others = [f for f in ("ideal", "sandwiched") if v.has(f"neural/{f}")]
-    measured = (
+    return (
         f"Neural on `full`: command {command(n)}; {motion(n)}; {v.summary(n)}. PID on `full`: "
         f"command {command(p)}; {motion(p)}; {v.summary(p)}. Neural with exact sensors: "
         + "; ".join(
@@ -146,50 +179,37 @@ def finding_neural_jitter(v: OutcomeView) -> dict[str, str]:
         )
         + "."
     )
-    mechanism = []
-    if jitter and math.isfinite(peak):
+
+
+def _neural_mechanism(v: OutcomeView, jitter: bool, others: list[str], corner: float) -> list[str]:
+    """Why the neural law's motor jitters: its cycle against the corners, the exact-sensor
+    runs, PID's own rattle (empty when the spectral peak is not finite)."""
+    n, p = "neural/full", "pid/full"
+    params = nominal_params()
+    free_corner = nominal_damping(params) / params.motor_armature / (2 * math.pi)
+    peak = v.signal(n, "u_peak_hz")
+    if not (jitter and math.isfinite(peak)):
+        return []
+    mechanism = [
+        f"The command cycles at {peak:.1f} Hz, {peak / corner:.0f}x the corner "
+        f"1/(2 pi T) = {corner:.2f} Hz of motor plus leg (T = {params.motor_time_constant:g} s) "
+        f"and {peak / free_corner:.1f}x that of the motor alone ({free_corner:.1f} Hz, its "
+        "reflected rotor inertia against the same damping): the leg cannot follow, the unloaded "
+        "motor does and swings back and forth inside the gap. This is the thesis's 'limited "
+        "response time', in the sense that the loaded motor is too slow for the command."
+    ]
+    exact = [f for f in others if jitters(v, f"neural/{f}")]
+    if exact:
         mechanism.append(
-            f"The command cycles at {peak:.1f} Hz, {peak / corner:.0f}x the corner "
-            f"1/(2 pi T) = {corner:.2f} Hz of motor plus leg (T = {params.motor_time_constant:g} s) "
-            f"and {peak / free_corner:.1f}x that of the motor alone ({free_corner:.1f} Hz, its "
-            "reflected rotor inertia against the same damping): the leg cannot follow, the unloaded "
-            "motor does and swings back and forth inside the gap. This is the thesis's 'limited "
-            "response time', in the sense that the loaded motor is too slow for the command."
+            f"The cycle also appears with exact sensors ({', '.join(f'`{f}`' for f in exact)}), "
+            "so encoder quantisation is not its cause: it is the dynamic inversion's own loop "
+            "through the gap (controllers/neural.py: while the motor crosses, the torque "
+            "estimate stays near 0 and u winds up at the K_b + K_z3 Z_m = 50 1/s gain; the "
+            "impact's spike in the estimate reverses u and sends the motor back)."
         )
-        exact = [f for f in others if jitters(v, f"neural/{f}")]
-        if exact:
-            mechanism.append(
-                f"The cycle also appears with exact sensors ({', '.join(f'`{f}`' for f in exact)}), "
-                "so encoder quantisation is not its cause: it is the dynamic inversion's own loop "
-                "through the gap (controllers/neural.py: while the motor crosses, the torque "
-                "estimate stays near 0 and u winds up at the K_b + K_z3 Z_m = 50 1/s gain; the "
-                "impact's spike in the estimate reverses u and sends the motor back)."
-            )
-        if jitters(v, p):
-            mechanism.append(
-                "PID makes this model's motor rattle too (see the PID finding), unlike on the "
-                "thesis's joint."
-            )
-    elif not jitter:
+    if jitters(v, p):
         mechanism.append(
-            "The motor does not oscillate much more than the knee: no jitter in this sense on "
-            "the simulated joint."
+            "PID makes this model's motor rattle too (see the PID finding), unlike on the "
+            "thesis's joint."
         )
-    if not fails:
-        mechanism.append("The neural law tracks acceptably on `full`, unlike on the real robot.")
-    return {
-        "id": "neural_jitter",
-        "claim": "The neural-network controller only makes the motor jitter: its command changes "
-        "faster than the motor (T = 0.2 s) can follow (sec. 4.4.1)",
-        "criterion": (
-            f"Jitter: on `full` the motor angle's RMS above {OSCILLATION_CUTOFF_HZ:g} Hz is at least "
-            f"{JITTER_MOTOR_DEG:g} deg and at least {JITTER_RATIO:g}x the knee's (the motor moves, "
-            f"the shank does not follow). Failure: the run diverges, or its rms error is at least "
-            f"{TRACKING_FAILURE:g}x PID's or above {ACCEPTABLE_RMS_DEG:g} deg. Reproduced: jitter "
-            "and failure; partly: one; not reproduced: neither. The command's roughness (du RMS, "
-            "reversals, fast share) is reported against PID's."
-        ),
-        "measured": measured,
-        "verdict": verdict,
-        "mechanism": " ".join(mechanism) or "As the thesis says.",
-    }
+    return mechanism
