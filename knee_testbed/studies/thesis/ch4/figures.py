@@ -203,6 +203,7 @@ def plot_neural_jitter(
         return
     s = neural["series"]
     t = s["t"]
+    pid_series = pid["series"] if pid is not None and pid.get("series") is not None else None
     figure = Figure(figsize=(12, 9), layout="constrained")
     axes = figure.subplots(2, 2)
     figure.suptitle(
@@ -220,20 +221,39 @@ def plot_neural_jitter(
 
     end = float(t[-1]) if t.size else 0.0
     start = max(0.0, min(end / 2, end - 2.0))
+    _plot_jitter_window(axes[0, 1], axes[1, 0], s, pid_series, start)
+    _plot_jitter_spectra(axes[1, 1], s, pid_series, fs)
+    _save(figure, path)
+
+
+def _plot_jitter_window(
+    command_ax: Any,
+    motor_ax: Any,
+    s: dict[str, np.ndarray],
+    pid_series: dict[str, np.ndarray] | None,
+    start: float,
+) -> None:
+    """Panels (b) and (c): the commands and the motor's velocity over 2 s from ``start``."""
+    t = s["t"]
     window = (t >= start) & (t <= start + 2.0)
-    ax = axes[0, 1]
+    ax = command_ax
     ax.plot(t[window], s["u"][window], color="C3", lw=0.8, label="neural u")
-    if pid is not None and pid.get("series") is not None:
-        ps = pid["series"]
-        pw = (ps["t"] >= start) & (ps["t"] <= start + 2.0)
-        ax.plot(ps["t"][pw], ps["u"][pw], color="0.55", lw=0.8, label="PID u (same run time)")
+    if pid_series is not None:
+        pw = (pid_series["t"] >= start) & (pid_series["t"] <= start + 2.0)
+        ax.plot(
+            pid_series["t"][pw],
+            pid_series["u"][pw],
+            color="0.55",
+            lw=0.8,
+            label="PID u (same run time)",
+        )
     ax.set_xlabel("time (s)")
     ax.set_ylabel("command (V)")
     ax.set_title(f"(b) command, {start:.1f}-{start + 2:.1f} s", fontsize=10, loc="left")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
 
-    ax = axes[1, 0]
+    ax = motor_ax
     ax.plot(
         t[window],
         np.degrees(s["motor_velocity"][window]),
@@ -250,17 +270,21 @@ def plot_neural_jitter(
     twin.plot(t[window], s["u"][window], color="C3", lw=0.6, alpha=0.6)
     twin.set_ylabel("neural u (V)", color="C3")
 
-    ax = axes[1, 1]
+
+def _plot_jitter_spectra(
+    ax: Any, s: dict[str, np.ndarray], pid_series: dict[str, np.ndarray] | None, fs: float
+) -> None:
+    """Panel (d): the power spectra of the commands and the motor velocity, the corners."""
     p = KneeParams()
     corner = 1.0 / (2 * math.pi * p.motor_time_constant)
-    if t.size >= 16:
+    if s["t"].size >= 16:
         f, pu = welch(s["u"], fs)
         _, pv = welch(s["motor_velocity"], fs)
         keep = f > 0
         ax.loglog(f[keep], pu[keep], color="C3", lw=1.0, label="neural u (V^2/Hz)")
         ax.loglog(f[keep], pv[keep], color="C1", lw=1.0, label="motor velocity ((rad/s)^2/Hz)")
-        if pid is not None and pid.get("series") is not None:
-            fp, pp = welch(pid["series"]["u"], fs)
+        if pid_series is not None:
+            fp, pp = welch(pid_series["u"], fs)
             ax.loglog(fp[fp > 0], pp[fp > 0], color="0.55", lw=1.0, label="PID u (V^2/Hz)")
     ax.axvline(
         corner, color="k", ls="--", lw=1.0, label=f"motor corner 1/(2 pi T) = {corner:.2f} Hz"
@@ -270,7 +294,6 @@ def plot_neural_jitter(
     ax.set_title("(d) power spectra", fontsize=10, loc="left")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="lower left", fontsize=8)
-    _save(figure, path)
 
 
 def write_figures(folder: Path, outcomes: dict[str, dict[str, Any]], fs: float) -> list[str]:
