@@ -196,9 +196,43 @@ def findings_markdown(
     str
         The Markdown text.
     """
+    lines = [*_setting_lines(config), "## Findings", ""]
+    lines += ["| # | the thesis | the testbed | verdict |", "| --- | --- | --- | --- |"]
+    for i, f in enumerate(findings, 1):
+        measured = f["measured"].replace("|", "\\|")
+        lines.append(f"| {i} | {f['claim']} | {measured} | **{f['verdict']}** |")
+    lines.append("")
+    for i, f in enumerate(findings, 1):
+        lines += [
+            f"### {i}. {f['claim']}",
+            "",
+            f"- Verdict: **{f['verdict']}**",
+            f"- Criterion: {f['criterion']}",
+            f"- Measured: {f['measured']}",
+            f"- Mechanism: {f['mechanism']}",
+            "",
+        ]
+    lines += movement_markdown(findings, shares)
+    lines += ["## Table 4.4 in simulation", "", table_markdown(rows)]
+    lines += _trouble_lines(rows, outcomes)
+    lines += [
+        "",
+        "## Figures",
+        "",
+        "fig4_9.png-fig4_11.png (optimal, C/c = 1, 1.05, 1.1), fig4_12.png-fig4_14.png (PID, "
+        "robust, adaptive on `full`), fig4_15.png-fig4_16.png (robust, adaptive on `sandwiched`, "
+        "with their commands), neural_jitter.png (the neural command and the motor's response on "
+        "`full`, against PID's command).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _setting_lines(config: dict[str, Any]) -> list[str]:
+    """findings.md's title and its setting: the task, the fidelities, the mount, the start."""
     p = nominal_params()
     half_gap = p.total_gap_deg / 2
-    lines = [
+    return [
         "# Thesis chapter 4 on the simulated NUSBIP-I knee",
         "",
         f"Every registered law on {config['duration']:g} s of `{TASK}` (30 deg, 60 s period), seed "
@@ -216,29 +250,15 @@ def findings_markdown(
         "rest (`start_spread` = 0, sec. 4.4.2: 'At the beginning, the motor and the shank are "
         "well contact').",
         "",
-        "## Findings",
-        "",
-        "| # | the thesis | the testbed | verdict |",
-        "| --- | --- | --- | --- |",
     ]
-    for i, f in enumerate(findings, 1):
-        measured = f["measured"].replace("|", "\\|")
-        lines.append(f"| {i} | {f['claim']} | {measured} | **{f['verdict']}** |")
-    lines.append("")
-    for i, f in enumerate(findings, 1):
-        lines += [
-            f"### {i}. {f['claim']}",
-            "",
-            f"- Verdict: **{f['verdict']}**",
-            f"- Criterion: {f['criterion']}",
-            f"- Measured: {f['measured']}",
-            f"- Mechanism: {f['mechanism']}",
-            "",
-        ]
-    lines += movement_markdown(findings, shares)
-    lines += ["## Table 4.4 in simulation", "", table_markdown(rows)]
+
+
+def _trouble_lines(
+    rows: Sequence[dict[str, Any]], outcomes: dict[str, dict[str, Any]]
+) -> list[str]:
+    """The diverged, failed or saturated runs, and the laws that do not work on `ideal`."""
     notes = anomalies(outcomes)
-    lines += ["## Diverged, failed or saturated runs", ""]
+    lines = ["## Diverged, failed or saturated runs", ""]
     if notes:
         for key, note in notes:
             name = _law(key)
@@ -258,14 +278,4 @@ def findings_markdown(
             lines.append(f"- variant: {v.summary(key)}")
     if not failing:
         lines.append("- none")
-    lines += [
-        "",
-        "## Figures",
-        "",
-        "fig4_9.png-fig4_11.png (optimal, C/c = 1, 1.05, 1.1), fig4_12.png-fig4_14.png (PID, "
-        "robust, adaptive on `full`), fig4_15.png-fig4_16.png (robust, adaptive on `sandwiched`, "
-        "with their commands), neural_jitter.png (the neural command and the motor's response on "
-        "`full`, against PID's command).",
-        "",
-    ]
-    return "\n".join(lines)
+    return lines
