@@ -8,6 +8,7 @@ import fcntl
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -259,3 +260,27 @@ def test_rerun_from_python_never_writes_over_the_run_it_repeats(folders_read, tm
         with pytest.raises(UnsafeOutputError, match="which this command reads"):
             knee_testbed.rerun(config, out=root / out, video=False)
     assert snapshot(root) == before
+
+
+def test_a_second_stop_while_the_staging_folder_is_removed_leaves_nothing(tmp_path, monkeypatch):
+    """Ctrl-C, then SIGTERM during the staging folder's removal (the pool's stop reaching a
+    worker that Ctrl-C already interrupts): the folder is removed all the same, and the
+    second stop is raised after it."""
+    from knee_testbed.runs.stop_signals import Terminated, sigterm_as_exception
+
+    remove = shutil.rmtree
+
+    def removed_under_sigterm(path, *args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)  # its handler runs before the next line
+        remove(path, *args, **kwargs)
+
+    monkeypatch.setattr(output.shutil, "rmtree", removed_under_sigterm)
+    with (
+        sigterm_as_exception(),
+        pytest.raises(Terminated),
+        output.staged_folder(tmp_path / "run") as staging,
+    ):
+        (staging / "timeseries.csv").write_text("t\n0\n")
+        raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

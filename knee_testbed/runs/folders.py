@@ -51,6 +51,7 @@ from knee_testbed.runs.manifest import (
     foreign_entry,
     write_manifest,
 )
+from knee_testbed.runs.stop_signals import stops_held
 
 CONFIG_FILE = "config.json"
 """A run folder's configuration: everything needed to rerun it."""
@@ -321,8 +322,9 @@ def staged_folder(out: str | Path, reads: Sequence[str | Path] = ()) -> Iterator
         os.chmod(staging, 0o755)
         replace_folder(staging, target)
     except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        _remove_created(created)
+        with stops_held():  # a second stop must not leave the staging folder half removed
+            shutil.rmtree(staging, ignore_errors=True)
+            _remove_created(created)
         raise
     finally:
         if fd is not None:

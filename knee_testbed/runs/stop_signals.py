@@ -58,3 +58,47 @@ def sigterm_as_exception() -> Iterator[None]:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+_STOPS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def stops_held() -> Iterator[None]:
+    """Ctrl-C and SIGTERM held off during a block that cleans up after a stop.
+
+    A second stop while a staging folder is being removed (the pool sends SIGTERM to a
+    worker that Ctrl-C already interrupts) would end the removal half done and leave the
+    folder behind. In the block a stop is noted, not raised; after it, the first noted stop
+    is raised (``KeyboardInterrupt``, or ``Terminated`` for SIGTERM). In another thread than
+    the main one, which no signal handler runs in, the block runs as it is.
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    KeyboardInterrupt
+        After the block, if Ctrl-C came during it (``Terminated`` if SIGTERM did first).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    noted: list[int] = []
+
+    def note(signum: int, frame: Any) -> None:
+        noted.append(signum)
+
+    previous = {}
+    for stop in _STOPS:
+        handler = signal.getsignal(stop)
+        if handler not in (signal.SIG_IGN, signal.SIG_DFL, None):
+            previous[stop] = signal.signal(stop, note)
+    try:
+        yield
+    finally:
+        for stop, handler in previous.items():
+            signal.signal(stop, handler)
+    if noted:
+        raise Terminated if noted[0] == signal.SIGTERM else KeyboardInterrupt
