@@ -28,6 +28,7 @@ def test_the_loops_replay_the_environment_loop_bit_for_bit_and_report_every_loop
     for check in (
         "replay_bit_identical",
         "fixed_actions_bit_identical",
+        "floats_bit_identical",
         "run_replay_bit_identical",
         "run_starts_as_env",
     ):
@@ -35,6 +36,7 @@ def test_the_loops_replay_the_environment_loop_bit_for_bit_and_report_every_loop
     assert list(report.rows) == [
         "bare_replay",
         "float_pid",
+        "env_floats",
         "env_fixed",
         "env_pid",
         "run_experiment",

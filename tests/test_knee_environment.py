@@ -126,3 +126,49 @@ def test_the_observation_spec_is_dm_control_s():
     mine.reset(), theirs.reset()
     assert mine.observation_spec() == theirs.observation_spec()
     assert list(mine.observation_spec()) == list(OBSERVATION_KEYS)
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+@pytest.mark.parametrize("task", knee_testbed.TASKS)
+def test_the_float_interface_steps_the_same_episode_as_step(task, fidelity):
+    """``step_values`` with the policy's ``float_command``: the same state, rewards,
+    discounts and step types as ``step`` with the policy, the observation's values as
+    floats, through a time limit and the reset after it."""
+    limit = 0.05
+    kwargs = {"fidelity": fidelity, "seed": 5, "environment_kwargs": {"time_limit": limit}}
+    arrays, floats = knee_testbed.load(task, **kwargs), knee_testbed.load(task, **kwargs)
+    policies = controllers.make("pid"), controllers.make("pid")
+    keyed, valued = arrays.reset(), floats.reset_values()
+    for _ in range(130):
+        assert valued.step_type == keyed.step_type
+        assert valued.reward == keyed.reward and valued.discount == keyed.discount
+        assert type(valued.observation) is tuple
+        assert all(type(value) is float for value in valued.observation)
+        assert valued.observation == tuple(keyed.observation[key][0] for key in OBSERVATION_KEYS)
+        assert np.array_equal(floats.physics.data.qpos, arrays.physics.data.qpos)
+        if keyed.first():
+            for policy in policies:
+                policy.reset()
+        action = policies[0](keyed)
+        command = policies[1].float_command(valued.observation)
+        assert command == float(action[0])
+        keyed, valued = arrays.step(action), floats.step_values(command)
+
+
+def test_the_float_interface_of_a_task_that_overrides_a_step_method_is_its_step():
+    class Halved(TrackSine):
+        def get_reward(self, physics):
+            return 0.5 * super().get_reward(physics)
+
+    def built():
+        env = knee_testbed.load("track_sine", seed=2)
+        task = Halved(env.task.params, fidelity_features("full"), random=2)
+        return KneeEnvironment(env.physics, task, n_sub_steps=4, legacy_step=False)
+
+    arrays, floats = built(), built()
+    keyed, valued = arrays.reset(), floats.reset_values()
+    for _ in range(20):
+        assert valued.reward == keyed.reward
+        assert valued.observation == tuple(float(v[0]) for v in keyed.observation.values())
+        keyed, valued = arrays.step([0.3]), floats.step_values(0.3)
+    assert 0 < valued.reward <= 0.5

@@ -11,6 +11,12 @@ of the four, the step that resets) is ``control.Environment.step`` itself. A fla
 observation is the observation's arrays concatenated in the task's order, as dm_control
 flattens an ``OrderedDict`` (it sorts the keys of any other mapping). A test holds this
 environment to ``control.Environment``, time step for time step, bit for bit.
+
+Beside dm_control's interface, ``reset_values`` and ``step_values`` take the command as a
+float and give the observation as floats (``KneeTask.observed``: one per
+``OBSERVATION_KEYS`` entry, in that order) in the same ``TimeStep``: the same episode bit
+for bit, without the observation's arrays and the action's, for a policy on floats
+(``controllers.Controller.float_command``).
 """
 
 from __future__ import annotations
@@ -78,6 +84,7 @@ class KneeEnvironment(control.Environment):
     ) -> None:
         super().__init__(physics, task, flat_observation=False, **kwargs)
         self.flat_observation = bool(flat_observation)
+        self._fused = readings is not None
         self._readings = None if self.flat_observation else readings
 
     def reset(self) -> dm_env.TimeStep:
@@ -117,6 +124,56 @@ class KneeEnvironment(control.Environment):
             self._reset_next_step = True
             return _new_time_step(dm_env.TimeStep, (_LAST, reward, 1.0, observation))
         return _new_time_step(dm_env.TimeStep, (_MID, reward, 1.0, observation))
+
+    def reset_values(self) -> dm_env.TimeStep:
+        """``reset``, the observation as floats.
+
+        Returns
+        -------
+        dm_env.TimeStep
+            The first time step; its observation the task's values (``KneeTask.observed``).
+        """
+        time_step = super().reset()
+        return time_step._replace(observation=self._values(time_step.observation))
+
+    def step_values(self, command: float) -> dm_env.TimeStep:
+        """``step`` with the command as a float, the observation as floats.
+
+        The same episode as ``step([command])``, bit for bit: the same state, reward,
+        discount and step type, the observation's values as ``KneeTask.observed`` gives
+        them (a float each, in ``OBSERVATION_KEYS`` order).
+
+        Parameters
+        ----------
+        command : float
+            The motor command, V.
+
+        Returns
+        -------
+        dm_env.TimeStep
+            The next time step (after the time limit's last, the first of a new episode),
+            its observation a tuple of floats.
+        """
+        if self._reset_next_step:
+            return self.reset_values()
+        if not self._fused:
+            time_step = super().step((command,))
+            return time_step._replace(observation=self._values(time_step.observation))
+        task, physics = self._task, self._physics
+        task.before_step((command,), physics)
+        physics.step(self._n_sub_steps)
+        reward = task.step_reward(physics)
+        self._step_count += 1
+        if self._step_count >= self._step_limit:
+            self._reset_next_step = True
+            return _new_time_step(dm_env.TimeStep, (_LAST, reward, 1.0, task.observed()))
+        return _new_time_step(dm_env.TimeStep, (_MID, reward, 1.0, task.observed()))
+
+    def _values(self, observation: Mapping[str, np.ndarray]) -> tuple[float, ...]:
+        """An observation's values as floats: the task's own when it is a knee task's."""
+        if self._fused:
+            return self._task.observed()
+        return tuple(float(value.ravel()[0]) for value in observation.values())
 
     def observation_spec(self) -> Mapping[str, specs.Array]:
         """The observation's spec: an ``Array`` per entry, named by its key.

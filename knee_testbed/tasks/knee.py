@@ -330,6 +330,23 @@ class KneeTask(control.Task):
         error = self._true_knee - reference[0]
         return tracking_reward(error), observation_of(self._encoder + reference + (self._tip,))
 
+    def step_reward(self, physics: KneePhysics) -> float:
+        """``after_step`` and ``get_reward`` in one call: ``step_readings`` without the
+        observation's arrays (``KneeEnvironment.step_values`` reads ``observed``).
+
+        Parameters
+        ----------
+        physics : KneePhysics
+            The environment's physics, after the control period's physics steps.
+
+        Returns
+        -------
+        float
+            ``get_reward``'s.
+        """
+        self._read_encoders(physics)
+        return tracking_reward(self._true_knee - self._reference[0])
+
     def get_reward(self, physics: KneePhysics) -> float:
         """``tracking_reward`` of the true (not the encoder's) knee angle's error.
 

@@ -11,6 +11,9 @@ loops) and times a chunk of ``chunk`` simulated seconds of it with ``time.thread
   ``ctrl``, then ``mj_step``: the least a Python policy's loop costs;
 - ``env_fixed``: ``env.step`` with the same actions given in advance (no policy);
 - ``env_pid``: ``env.step`` with the PID policy (``controllers.make("pid")``);
+- ``env_floats``: the environment's float interface beside dm_control's
+  (``KneeEnvironment.step_values``) with the PID policy's (``float_command``): the same
+  trajectory (checked bit for bit), without the observation's and the action's arrays;
 - ``run_experiment``: one whole run of ``run_duration`` s (set-up, recording and metrics
   included), against the bare replay of that run's own commands in the same round.
 """
@@ -75,6 +78,17 @@ class Episode:
         """
         self.env.task.random.set_state(self.random_state)
         return self.env.reset()
+
+    def reset_values(self):
+        """``reset`` on the environment's float interface (``KneeEnvironment.reset_values``).
+
+        Returns
+        -------
+        dm_env.TimeStep
+            The first time step, its observation as floats, the same every time.
+        """
+        self.env.task.random.set_state(self.random_state)
+        return self.env.reset_values()
 
     def restore(self) -> None:
         """The bare model set to the saved start (``mj_setState``, then ``mj_forward``)."""
@@ -204,6 +218,35 @@ def env_loop(episode: Episode, steps: int, actions: list[np.ndarray] | None) -> 
     return seconds, given, episode.data.qpos.copy()
 
 
+def env_floats_loop(episode: Episode, steps: int) -> tuple[float, np.ndarray]:
+    """``env.step_values`` from the saved start with the PID policy's ``float_command``.
+
+    Parameters
+    ----------
+    episode : Episode
+        The environment and its start.
+    steps : int
+        Control steps.
+
+    Returns
+    -------
+    tuple
+        ``time.thread_time`` of the loop (s) and the final ``qpos``.
+    """
+    env = episode.env
+    policy = controllers.make("pid")
+    time_step = episode.reset_values()
+
+    def loop() -> None:
+        nonlocal time_step
+        command, step = policy.float_command, env.step_values
+        for _ in range(steps):
+            time_step = step(command(time_step.observation))
+
+    seconds = thread_seconds(loop)
+    return seconds, episode.data.qpos.copy()
+
+
 def bare_physics_us(chunk: float = 2.0, rounds: int = 5) -> float:
     """The bare replay's CPU microseconds per control step: the reference of a section.
 
@@ -241,13 +284,20 @@ class _Round:
 
     def __init__(self, episode: Episode, steps: int, run_duration: float) -> None:
         self.episode, self.steps, self.run_duration = episode, steps, run_duration
-        self.checks = {"replay": True, "fixed": True, "run_replay": True, "run_start": True}
+        self.checks = {
+            "replay": True,
+            "fixed": True,
+            "floats": True,
+            "run_replay": True,
+            "run_start": True,
+        }
 
     def loops(self) -> dict[str, CpuLoop]:
         """The loops by row name, in the order a round runs them."""
         return {
             "env_pid": self.env_pid,
             "env_fixed": self.env_fixed,
+            "env_floats": self.env_floats,
             "bare_replay": self.replay,
             "float_pid": lambda: float_pid(self.episode, self.steps),
             "run_experiment": self.run,
@@ -262,6 +312,11 @@ class _Round:
     def env_fixed(self) -> float:
         seconds, _, qpos = env_loop(self.episode, self.steps, self.actions)
         self.checks["fixed"] &= bool(np.array_equal(qpos, self.qpos))
+        return seconds
+
+    def env_floats(self) -> float:
+        seconds, qpos = env_floats_loop(self.episode, self.steps)
+        self.checks["floats"] &= bool(np.array_equal(qpos, self.qpos))
         return seconds
 
     def replay(self) -> float:
@@ -304,13 +359,14 @@ def bench_loops(chunk: float = 2.0, run_duration: float = 100.0, rounds: int = 5
     Returns
     -------
     Report
-        Rows ``bare_replay``, ``float_pid``, ``env_fixed``, ``env_pid`` (against the
+        Rows ``bare_replay``, ``float_pid``, ``env_floats``, ``env_fixed``, ``env_pid`` (against the
         chunk's bare replay) and ``run_experiment`` (against its own bare replay), each
         with ``us_min``, ``us_median``, ``x_bare``, ``x_bare_of_min`` and
         ``overhead_us`` (``cpu.per_step_row``); facts ``chunk_steps``, ``run_steps``,
         ``rounds``, ``physics_steps_per_control_step`` and the checks
         ``replay_bit_identical`` (the replay ends in the environment loop's state, every
         round), ``fixed_actions_bit_identical`` (so does the loop of given actions),
+        ``floats_bit_identical`` (and the float interface's loop),
         ``run_replay_bit_identical`` (the replay of a run's commands reaches its last
         recorded motor angle) and ``run_starts_as_env`` (the run's first commands are the
         environment loop's).
@@ -320,7 +376,7 @@ def bench_loops(chunk: float = 2.0, run_duration: float = 100.0, rounds: int = 5
     round_ = _Round(episode, steps, run_duration)
     times = interleave(round_.loops(), rounds)
     report = Report()
-    for name in ("bare_replay", "float_pid", "env_fixed", "env_pid"):
+    for name in ("bare_replay", "float_pid", "env_floats", "env_fixed", "env_pid"):
         report.rows[name] = per_step_row(times[name], steps, times["bare_replay"])
     report.rows["run_experiment"] = per_step_row(
         times["run_experiment"], run_steps, times["run_replay"]
@@ -333,6 +389,7 @@ def bench_loops(chunk: float = 2.0, run_duration: float = 100.0, rounds: int = 5
         physics_steps_per_control_step=float(episode.n_sub),
         replay_bit_identical=float(checks["replay"]),
         fixed_actions_bit_identical=float(checks["fixed"]),
+        floats_bit_identical=float(checks["floats"]),
         run_replay_bit_identical=float(checks["run_replay"]),
         run_starts_as_env=float(checks["run_start"]),
     )
