@@ -274,11 +274,18 @@ class KneeEnv(gymnasium.Env):
         """
         return self._env.control_timestep()
 
-    def _observation(self, observation: collections.OrderedDict) -> Any:
+    def _observation(self, observation: Any) -> Any:
+        """The dict of arrays (Dict space), or the values as floats scaled (Box space)."""
         if not self._flatten:
             return observation
-        values = np.concatenate(list(observation.values()))
-        return (values / _SCALES).astype(np.float32)
+        return (np.array(observation) / _SCALES).astype(np.float32)
+
+    def _knee_step(self, volts: np.ndarray) -> Any:
+        """The environment's step: on floats for the Box space (``step_values``: the same
+        episode, without the observation's arrays), dm_control's for the Dict space."""
+        if self._flatten:
+            return self._env.step_values(float(volts[0]))
+        return self._env.step(volts)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -313,7 +320,7 @@ class KneeEnv(gymnasium.Env):
         super().reset(seed=seed)
         if seed is not None:
             self._env.task.random.seed(seed)
-        time_step = self._env.reset()
+        time_step = self._env.reset_values() if self._flatten else self._env.reset()
         self._started = True
         return self._observation(time_step.observation), {}
 
@@ -340,7 +347,7 @@ class KneeEnv(gymnasium.Env):
         volts = checked_action(action)
         if not self._started:
             raise gymnasium.error.ResetNeeded("call reset() before step()")
-        time_step = self._env.step(volts)
+        time_step = self._knee_step(volts)
         terminated = time_step.last() and time_step.discount == 0.0
         truncated = time_step.last() and not terminated
         self._started = not time_step.last()
