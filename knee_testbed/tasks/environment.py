@@ -112,18 +112,9 @@ class KneeEnvironment(control.Environment):
         """
         if self._reset_next_step:
             return self.reset()
-        readings = self._readings
-        if readings is None:
+        if self._readings is None:
             return self._flattened(super().step(action))
-        task, physics = self._task, self._physics
-        task.before_step(action, physics)
-        physics.step(self._n_sub_steps)
-        reward, observation = readings(physics)
-        self._step_count += 1
-        if self._step_count >= self._step_limit:
-            self._reset_next_step = True
-            return _new_time_step(dm_env.TimeStep, (_LAST, reward, 1.0, observation))
-        return _new_time_step(dm_env.TimeStep, (_MID, reward, 1.0, observation))
+        return self._control_step(action, self._readings)
 
     def reset_values(self) -> dm_env.TimeStep:
         """``reset``, the observation as floats.
@@ -159,15 +150,26 @@ class KneeEnvironment(control.Environment):
         if not self._fused:
             time_step = super().step((command,))
             return time_step._replace(observation=self._values(time_step.observation))
+        return self._control_step((command,), self._reward_and_values)
+
+    def _control_step(
+        self, action: Any, readings: Callable[[Any], tuple[float, Any]]
+    ) -> dm_env.TimeStep:
+        """``control.Environment.step``'s calls with the task's after the physics in one
+        (``readings``), and no termination: the knee task's control step."""
         task, physics = self._task, self._physics
-        task.before_step((command,), physics)
+        task.before_step(action, physics)
         physics.step(self._n_sub_steps)
-        reward = task.step_reward(physics)
+        reward, observation = readings(physics)
         self._step_count += 1
+        kind = _MID
         if self._step_count >= self._step_limit:
-            self._reset_next_step = True
-            return _new_time_step(dm_env.TimeStep, (_LAST, reward, 1.0, task.observed()))
-        return _new_time_step(dm_env.TimeStep, (_MID, reward, 1.0, task.observed()))
+            self._reset_next_step, kind = True, _LAST
+        return _new_time_step(dm_env.TimeStep, (kind, reward, 1.0, observation))
+
+    def _reward_and_values(self, physics: Any) -> tuple[float, tuple[float, ...]]:
+        """``readings`` of ``step_values``: the reward and the observation's values."""
+        return self._task.step_reward(physics), self._task.observed()
 
     def _values(self, observation: Mapping[str, np.ndarray]) -> tuple[float, ...]:
         """An observation's values as floats: the task's own when it is a knee task's."""

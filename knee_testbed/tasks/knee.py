@@ -325,10 +325,7 @@ class KneeTask(control.Task):
         observation : dict
             ``get_observation``'s.
         """
-        self._read_encoders(physics)
-        reference = self._reference
-        error = self._true_knee - reference[0]
-        return tracking_reward(error), observation_of(self._encoder + reference + (self._tip,))
+        return self.step_reward(physics), observation_of(self.observed())
 
     def step_reward(self, physics: KneePhysics) -> float:
         """``after_step`` and ``get_reward`` in one call: ``step_readings`` without the
