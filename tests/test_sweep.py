@@ -18,6 +18,7 @@ from knee_testbed.cli import build_parser, main
 from knee_testbed.commands.sweep import spec_from_args
 from knee_testbed.errors import InvalidInputError
 from knee_testbed.runs.execution import InlineExecutor
+from knee_testbed.runs.folders import held_lock
 from knee_testbed.studies.sweeps.axes import parse_axis, parse_seeds
 from knee_testbed.studies.sweeps.results import (
     RESULTS_FILE,
@@ -28,7 +29,7 @@ from knee_testbed.studies.sweeps.results import (
     make_row,
     read_results,
 )
-from knee_testbed.studies.sweeps.runner import _locked, run_remaining
+from knee_testbed.studies.sweeps.runner import LOCK_FILE, run_remaining
 from knee_testbed.studies.sweeps.spec import SweepSpec, sweep_spec
 from knee_testbed.studies.sweeps.worker import execute_run, run_payload
 
@@ -415,11 +416,16 @@ def test_execute_run_ships_the_folder_when_the_sweep_folder_is_not_visible(tmp_p
 
 
 def test_one_sweep_per_folder_at_a_time(tmp_path):
+    """A sweep whose folder's lock another process holds is refused, nothing run."""
     out = tmp_path / "sweep"
+    spec = cli_spec("--fidelity", "ideal", "--duration", "0.3", "--out", str(out))
     out.mkdir()
-    with _locked(out), pytest.raises(ValueError, match="another sweep"):  # noqa: SIM117
-        with _locked(out):
-            pass
+    with (
+        held_lock(out / LOCK_FILE, "a holder", "out"),
+        pytest.raises(ValueError, match="another sweep is running in"),
+    ):
+        run_remaining(spec, out, InlineExecutor())
+    assert not (out / "runs").exists()
 
 
 def test_build_spec_api():

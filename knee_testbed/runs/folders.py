@@ -216,6 +216,41 @@ def _lock(folder: Path) -> int | None:
     return fd
 
 
+@contextlib.contextmanager
+def held_lock(path: Path, holder: str, argument: str) -> Iterator[None]:
+    """An exclusive ``flock`` on the file ``path`` (created if absent) for the block.
+
+    Parameters
+    ----------
+    path : Path
+        The lock file, in the folder it guards.
+    holder : str
+        Who else would hold it, for the refusal ("another sweep").
+    argument : str
+        The argument the refusal names.
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    UnsafeOutputError
+        If another process holds the lock: "<holder> is running in <the folder>".
+    """
+    handle = open(path, "a")  # noqa: SIM115 - held for the block
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise UnsafeOutputError(
+                f"{holder} is running in {str(path.parent)!r}", argument=argument
+            ) from None
+        yield
+    finally:
+        handle.close()
+
+
 def _claim(target: Path, staging: Path) -> None:
     """Removes staging folders of dead writers to ``target``; UnsafeOutputError if a live writer
     started before this one."""

@@ -11,8 +11,6 @@ another suite, other controllers or runs of another plant or library is refused.
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import io
 import json
 import os
@@ -26,6 +24,7 @@ import numpy as np
 from knee_testbed.errors import InvalidInputError, UnsafeOutputError
 from knee_testbed.plant.params import KneeParams
 from knee_testbed.runs.experiment import run_experiment
+from knee_testbed.runs.folders import held_lock
 from knee_testbed.studies.benchmark.metrics import CELL_KEYS, cell_metrics
 from knee_testbed.studies.benchmark.suite import Cell
 from knee_testbed.studies.sweeps.results import ResultsFile, atomic_write, make_row, one_line
@@ -161,21 +160,6 @@ def traced(cell: Cell, first: Cell) -> bool:
     return cell.plant == first.plant and cell.seed == first.seed
 
 
-@contextlib.contextmanager
-def _locked(folder: Path):
-    handle = open(folder / ".benchmark.lock", "a")  # noqa: SIM115 - held for the block
-    try:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise UnsafeOutputError(
-                f"another benchmark is running in {str(folder)!r}", argument="cells"
-            ) from None
-        yield
-    finally:
-        handle.close()
-
-
 def check_cells_folder(folder: Path, spec: Mapping[str, Any]) -> None:
     """Refuses a cells folder that holds another benchmark, or files that are not one.
 
@@ -254,7 +238,7 @@ def run_cells(
         raise UnsafeOutputError(
             f"cannot write {str(folder)!r}: {error.strerror or error}", "cells"
         ) from None
-    with _locked(folder):
+    with held_lock(folder / ".benchmark.lock", "another benchmark", "cells"):
         if not (folder / SPEC_FILE).exists():
             atomic_write(folder / SPEC_FILE, json.dumps(spec, indent=1, sort_keys=True) + "\n")
         results = ResultsFile(folder / RESULTS_FILE, COLUMNS)

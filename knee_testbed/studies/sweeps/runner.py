@@ -13,7 +13,7 @@ from typing import Any
 
 from knee_testbed.errors import InvalidInputError, InvalidRunFolderError, UnsafeOutputError
 from knee_testbed.plant.params import KneeParams
-from knee_testbed.runs.folders import provenance, staged_folder, write_json
+from knee_testbed.runs.folders import held_lock, provenance, staged_folder, write_json
 from knee_testbed.runs.progress import progress_bar
 from knee_testbed.runs.safe_read import read_config, read_json
 from knee_testbed.runs.schemas import RunMetrics, SweepFile
@@ -204,23 +204,6 @@ def sweep_timeseries(folder: Path, resuming: bool, asked: str | None = None) -> 
     return stored
 
 
-@contextlib.contextmanager
-def _locked(folder: Path):
-    import fcntl
-
-    handle = open(folder / LOCK_FILE, "a")  # noqa: SIM115 - held for the block
-    try:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise UnsafeOutputError(
-                f"another sweep is running in {str(folder)!r}", argument="out"
-            ) from None
-        yield
-    finally:
-        handle.close()
-
-
 def _clean_staging(folder: Path) -> None:
     """Removes what a kill left half-written: run folders being staged by a worker, and
     temporary files of an atomic rewrite."""
@@ -383,7 +366,7 @@ def run_remaining(
         raise UnsafeOutputError(
             f"cannot write {str(folder)!r}: {error.strerror or error}", argument="out"
         ) from None
-    with _locked(folder):
+    with held_lock(folder / LOCK_FILE, "another sweep", "out"):
         by_id = {run.run_id: run for run in runs}
         if not resuming:
             _write_spec_file(folder, spec, list(by_id), columns, command, timeseries)
