@@ -43,11 +43,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import numpy as np
 
-from controllers.base import COMMAND_LIMIT, INDEX, Controller, clip_command, scalar
+from controllers.base import COMMAND_LIMIT, KneeAngleLaw
 from controllers.gains import (
     Gain,
     angle_gain,
@@ -80,7 +80,6 @@ def _poly(*factors: list[float] | np.ndarray) -> np.ndarray:
     return out
 
 
-_REFERENCE, _KNEE_ANGLE = INDEX["reference"], INDEX["knee_angle"]
 """Where ``float_command`` finds what ``control`` reads."""
 
 
@@ -305,7 +304,7 @@ def knee_motor_model(params) -> dict[str, float]:
     }
 
 
-class DFCompensator(Controller):
+class DFCompensator(KneeAngleLaw):
     """Eq. 3.3 on the knee: C = Table 4.4 PID, P and Q of sec. 3.4, knee motor as G."""
 
     name = "df_compensator"
@@ -343,36 +342,3 @@ class DFCompensator(Controller):
             **knee_motor_model(self.params),
             **design,
         )
-
-    reads_floats = True  # control reads the observation through scalar alone
-
-    def control(self, observation: Mapping[str, np.ndarray]) -> float:
-        """Eq. 3.3's command from the reference and the knee encoder.
-
-        Parameters
-        ----------
-        observation : mapping of str to numpy.ndarray
-            The task's observation (``knee_testbed.tasks.knee.OBSERVATION_KEYS``).
-
-        Returns
-        -------
-        float
-            The command, V, within +-``output_limit``.
-        """
-        return self.law(scalar(observation, "reference"), scalar(observation, "knee_angle"))
-
-    def float_command(self, values: Sequence[float]) -> float:
-        """``Controller.float_command`` reading ``control``'s two values by position.
-
-        Parameters
-        ----------
-        values : sequence of float
-            The observation's values (``knee_testbed.tasks.knee.OBSERVATION_KEYS`` order).
-
-        Returns
-        -------
-        float
-            ``control``'s command clipped as ``__call__`` clips it, bit for bit, without
-            the dict of floats (0.45 against 1.17 us a call).
-        """
-        return clip_command(float(self.law(values[_REFERENCE], values[_KNEE_ANGLE])))

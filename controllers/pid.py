@@ -38,14 +38,11 @@ chapters); ``PID`` is the knee's dm_control policy around it (Table 4.4 gains).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
-import numpy as np
-
-from controllers.base import COMMAND_LIMIT, INDEX, Controller, clip_command, scalar
+from controllers.base import COMMAND_LIMIT, KneeAngleLaw
 from controllers.gains import Gain, angle_gain, command, integral_gain, rate_gain, time_constant
 
-_REFERENCE, _KNEE_ANGLE = INDEX["reference"], INDEX["knee_angle"]
 """Where ``float_command`` finds what ``control`` reads."""
 
 
@@ -127,7 +124,7 @@ class PIDLaw:
         return output
 
 
-class PID(Controller):
+class PID(KneeAngleLaw):
     """PID on the knee encoder (thesis sec. 4.3.1, Table 4.4: Kp 35, Ki 10, Kd 5, +-1 V)."""
 
     name = "pid"
@@ -149,36 +146,3 @@ class PID(Controller):
             derivative_tau=self.derivative_tau,
             output_limit=self.output_limit,
         )
-
-    reads_floats = True  # control reads the observation through scalar alone
-
-    def control(self, observation: Mapping[str, np.ndarray]) -> float:
-        """The PID's command from the reference and the knee encoder.
-
-        Parameters
-        ----------
-        observation : mapping of str to numpy.ndarray
-            The task's observation (``knee_testbed.tasks.knee.OBSERVATION_KEYS``).
-
-        Returns
-        -------
-        float
-            The command, V, within +-``output_limit``.
-        """
-        return self.law(scalar(observation, "reference"), scalar(observation, "knee_angle"))
-
-    def float_command(self, values: Sequence[float]) -> float:
-        """``Controller.float_command`` reading ``control``'s two values by position.
-
-        Parameters
-        ----------
-        values : sequence of float
-            The observation's values (``knee_testbed.tasks.knee.OBSERVATION_KEYS`` order).
-
-        Returns
-        -------
-        float
-            ``control``'s command clipped as ``__call__`` clips it, bit for bit, without
-            the dict of floats (0.45 against 1.17 us a call).
-        """
-        return clip_command(float(self.law(values[_REFERENCE], values[_KNEE_ANGLE])))
