@@ -273,6 +273,25 @@ def video_settings(args: argparse.Namespace) -> Any:
     return False if args.no_video else settings
 
 
+def add_executor_arguments(parser: Any) -> None:
+    """``--workers``, ``--scheduler`` and ``--dask-local``: where a study's runs execute.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser or argument group
+        Filled in place.
+    """
+    parser.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: the cores)"
+    )
+    parser.add_argument(
+        "--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler to use"
+    )
+    parser.add_argument(
+        "--dask-local", type=int, default=None, metavar="N", help="start a local Dask cluster of N"
+    )
+
+
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Options shared by ``run`` and ``compare``.
 

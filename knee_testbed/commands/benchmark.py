@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 
+from knee_testbed.commands.arguments import add_executor_arguments
 from knee_testbed.studies.benchmark.suite import SUITES
 
 # What a command runs is imported inside its functions (start-up time): the CLI imports
@@ -66,13 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--about", default=None, help="a note for the card (e.g. a training budget)"
     )
-    parser.add_argument("--workers", type=int, default=None, help="local worker processes")
-    parser.add_argument(
-        "--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler"
-    )
-    parser.add_argument(
-        "--dask-local", type=int, default=None, metavar="N", help="a local Dask cluster of N"
-    )
+    add_executor_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

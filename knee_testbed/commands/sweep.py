@@ -20,6 +20,7 @@ import sys
 from typing import Any
 
 from knee_testbed.commands.arguments import (
+    add_executor_arguments,
     add_options,
     assignment_options,
     positive_number,
@@ -154,15 +155,7 @@ def _add_where_and_how(where: argparse._ArgumentGroup) -> None:
     where.add_argument(
         "--out", default=None, metavar="DIR", help="sweep folder (default renders/sweep-<hash>)"
     )
-    where.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: the cores)"
-    )
-    where.add_argument(
-        "--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler to use"
-    )
-    where.add_argument(
-        "--dask-local", type=int, default=None, metavar="N", help="start a local Dask cluster of N"
-    )
+    add_executor_arguments(where)
     where.add_argument(
         "--connect-timeout",
         type=float,
