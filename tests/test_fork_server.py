@@ -8,9 +8,9 @@ import os
 import signal
 import sys
 import time
-from pathlib import Path
 
 import pytest
+from processes import alive
 
 from knee_testbed.runs.pool import LocalPool
 
@@ -25,14 +25,6 @@ def where(_: object) -> dict[str, object]:
         "warm": all(m in sys.modules for m in ("scipy.signal", "knee_testbed.runs.experiment")),
         "main": getattr(sys.modules.get("__main__"), "__file__", None),
     }
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def wait_until_gone(pids: list[int], seconds: float = 10.0) -> list[int]:

@@ -11,34 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import alive, descendants
 
 pytestmark = pytest.mark.slow  # see pyproject.toml's markers
-
-
-def children_of(pid: int) -> set[int]:
-    """Every live descendant of ``pid``, from /proc (no psutil needed)."""
-    parents: dict[int, int] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if fields[0] != "Z":
-                parents[int(entry.name)] = int(fields[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {child for child, parent in parents.items() if parent in frontier} - found
-        found |= frontier
-    return found
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def test_workers_die_with_a_killed_compare_and_the_debris_is_cleaned(tmp_path):
@@ -50,7 +25,7 @@ def test_workers_die_with_a_killed_compare_and_the_debris_is_cleaned(tmp_path):
     workers: set[int] = set()
     while time.monotonic() < deadline and len(workers) < 2:  # the two workers
         time.sleep(0.5)
-        workers = children_of(parent.pid)
+        workers = descendants(parent.pid)
     assert len(workers) >= 2, workers
     time.sleep(2)  # the runs are under way
     os.kill(parent.pid, signal.SIGKILL)
@@ -79,10 +54,10 @@ def test_a_sigterm_to_a_sweep_stops_its_workers_and_leaves_no_staging(tmp_path):
         time.sleep(0.2)
         staging = list((out / "runs").glob(".*.partial")) if (out / "runs").is_dir() else []
     assert len(staging) == 2, staging
-    descendants = children_of(parent.pid)  # the fork server and its two workers
-    assert len(descendants) == 3, descendants
+    tree = descendants(parent.pid)  # the fork server and its two workers
+    assert len(tree) == 3, tree
     parent.send_signal(signal.SIGTERM)
     _, stderr = parent.communicate(timeout=60)
     assert parent.returncode == 143, stderr
-    assert not [pid for pid in descendants if alive(pid)], "workers left running"
+    assert not [pid for pid in tree if alive(pid)], "workers left running"
     assert not list((out / "runs").iterdir()), "a run's staging folder was left"

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import alive, descendants
 
 pytestmark = pytest.mark.slow  # see pyproject.toml's markers
 
@@ -26,31 +27,6 @@ COMMAND = [
     "--quiet",
 ]  # fmt: skip
 N_RUNS = 2 * 3 * 2
-
-
-def _children(pid: int) -> set[int]:
-    """Every live descendant of ``pid``: the pool's fork server and the workers it forked."""
-    parents: dict[int, int] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            parents[int(entry.name)] = int(fields[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {child for child, parent in parents.items() if parent in frontier} - found
-        found |= frontier
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def _complete_rows(path: Path) -> int:
@@ -71,9 +47,9 @@ def test_kill_9_midway_then_rerun_gives_every_run_exactly_once(tmp_path):
         while _complete_rows(results) < 3:
             assert process.poll() is None, process.communicate()
             assert time.monotonic() < deadline, "the sweep wrote no rows in time"
-            workers |= _children(process.pid)
+            workers |= descendants(process.pid, zombies=True)
             time.sleep(0.02)
-        workers |= _children(process.pid)
+        workers |= descendants(process.pid, zombies=True)
         process.send_signal(signal.SIGKILL)
         process.wait(timeout=10)
     finally:
@@ -86,9 +62,9 @@ def test_kill_9_midway_then_rerun_gives_every_run_exactly_once(tmp_path):
     assert workers, "no worker processes seen"
     # The workers notice that their parent is gone and exit (no orphan keeps writing).
     deadline = time.monotonic() + 15
-    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+    while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not any(_alive(pid) for pid in workers), "orphaned workers still running"
+    assert not any(alive(pid) for pid in workers), "orphaned workers still running"
 
     # A torn last line, as a crash during the write would leave it.
     with results.open("ab") as handle:
